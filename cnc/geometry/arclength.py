@@ -1,0 +1,153 @@
+"""Arc-length parametrization of a smooth curve: adaptive Gauss-Legendre table plus Newton inversion.
+
+A curve with parameter ``u`` and speed ``|dP/du|`` (mm per unit of u) is reparametrized by arc length
+``s`` (mm). ``ArcLengthTable`` holds only data (nodes ``u``, cumulative lengths ``s``, speeds at the nodes);
+every method takes the vectorized ``speed(u) -> (n,)`` callable, so a table never refers back to its curve.
+
+Accuracy: each leaf of the adaptive quadrature agrees with its two-half refinement to ``tolerance / 100``
+(mm), so the total length is accurate to well below ``tolerance``; ``param(s)`` starts from a monotone
+cubic Hermite interpolation of the inverse map on the table and refines with Newton steps
+``u <- u - (S(u) - s) / |dP/du|``, where ``S(u)`` is the tabulated length plus a Gauss-Legendre integral
+from the table node below ``u``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+Speed = Callable[[np.ndarray], np.ndarray]
+
+_GL_ORDER = 8          # nodes per leaf when building the table
+_NEWTON_ORDER = 4      # nodes per partial-leaf integral in a Newton step (the leaf is already short)
+_MAX_LEVELS = 48       # bisection depth limit (2^-48 of a knot span is below float resolution)
+_MAX_ACTIVE = 1 << 18  # intervals refined at once; beyond this the table is accepted as it is
+
+
+def clip_lengths(s: np.ndarray | float, length: float) -> np.ndarray:
+    """Arc lengths as a flat float64 array clipped to [0, length] (mm); scalars become shape (1,)."""
+    s = np.asarray(s, dtype=np.float64).reshape(-1)
+    return np.clip(s, 0.0, length)
+
+
+def _gl_rule(order: int) -> tuple[np.ndarray, np.ndarray]:
+    x, w = np.polynomial.legendre.leggauss(order)
+    return 0.5 * (x + 1.0), 0.5 * w          # nodes and weights on [0, 1]
+
+
+_RULES = {n: _gl_rule(n) for n in (_GL_ORDER, _NEWTON_ORDER)}
+
+
+def gauss_legendre(speed: Speed, a: np.ndarray, b: np.ndarray, order: int = _GL_ORDER) -> np.ndarray:
+    """Integral of ``speed`` over each interval [a_i, b_i], one vectorized call (mm)."""
+    x, w = _RULES.get(order) or _gl_rule(order)
+    a = np.asarray(a, dtype=np.float64)
+    h = np.asarray(b, dtype=np.float64) - a
+    u = a[:, None] + h[:, None] * x[None, :]
+    f = speed(u.reshape(-1)).reshape(u.shape)
+    return h * (f @ w)
+
+
+def _hermite(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, du: np.ndarray,
+             f0: np.ndarray, f1: np.ndarray) -> np.ndarray:
+    """Cubic Hermite interpolation of the inverse map u(s) on one interval (du/ds = 1/speed at the ends).
+
+    Falls back to linear where the cubic would not be monotone (Fritsch-Carlson: both end slopes within
+    3x the secant) or a speed is zero; the result is clipped to [u0, u0 + du].
+    """
+    t = np.divide(s - s0, ds, out=np.full_like(s, 0.5), where=ds > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        m0, m1 = ds / f0, ds / f1                      # du over the interval, from the end slopes
+    ok = (f0 > 0) & (f1 > 0) & (m0 <= 3.0 * du) & (m1 <= 3.0 * du)
+    m0, m1 = np.where(ok, m0, du), np.where(ok, m1, du)
+    t2, t3 = t * t, t * t * t
+    u = u0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * du + (t3 - t2) * m1
+    return np.clip(u, u0, u0 + du)
+
+
+def _hermite_error(speed: Speed, a: np.ndarray, m: np.ndarray, b: np.ndarray, left: np.ndarray,
+                   total: np.ndarray) -> np.ndarray:
+    """Arc-length error (mm) of the Hermite inverse u(s) over [a, b], checked at the midpoint m."""
+    f = speed(np.concatenate([a, m, b])).reshape(3, -1)
+    guess = _hermite(left, np.zeros_like(left), total, a, b - a, f[0], f[2])
+    return np.abs(guess - m) * f[1]
+
+
+@dataclass(frozen=True)
+class ArcLengthTable:
+    """Cumulative arc length ``s`` (mm) at increasing parameter nodes ``u``; ``speed`` = |dP/du| there."""
+
+    u: np.ndarray
+    s: np.ndarray
+    speed: np.ndarray
+
+    @property
+    def length(self) -> float:
+        """Total arc length, mm."""
+        return float(self.s[-1])
+
+    @classmethod
+    def build(cls, speed: Speed, breaks: np.ndarray, tolerance: float,
+              ds_max: float = np.inf) -> ArcLengthTable:
+        """Adaptive Gauss-Legendre over the smooth pieces between ``breaks`` (e.g. the knots).
+
+        A leaf is accepted when its coarse and two-half estimates differ by < tolerance/100 mm, the cubic
+        Hermite inverse over it misses its midpoint by < tolerance/10 mm (so the first guess of ``param``,
+        made on the leaf's halves, is closer still and one Newton step lands at rounding level) and it is at
+        most ``ds_max`` mm long.
+        """
+        breaks = np.unique(np.asarray(breaks, dtype=np.float64))
+        a, b = breaks[:-1], breaks[1:]
+        scale = max(abs(breaks[0]), abs(breaks[-1]), breaks[-1] - breaks[0])
+        leaves: list[tuple[np.ndarray, ...]] = []
+        for level in range(_MAX_LEVELS + 1):
+            if a.size == 0:
+                break
+            m = 0.5 * (a + b)
+            coarse = gauss_legendre(speed, a, b)
+            left, right = gauss_legendre(speed, a, m), gauss_legendre(speed, m, b)
+            fine = left + right
+            done = (np.abs(coarse - fine) <= tolerance / 100.0) & (fine <= ds_max)
+            done &= _hermite_error(speed, a, m, b, left, fine) <= tolerance / 10.0
+            done |= (b - a) <= 1e-14 * scale
+            if level == _MAX_LEVELS or a.size > _MAX_ACTIVE:
+                done[:] = True
+            leaves.append((a[done], m[done], left[done], right[done]))
+            a, b = np.concatenate([a[~done], m[~done]]), np.concatenate([m[~done], b[~done]])
+        la, lm, ll, lr = (np.concatenate(col) for col in zip(*leaves))
+        order = np.argsort(la)
+        u = np.empty(2 * la.size + 1)
+        u[0:-1:2], u[1:-1:2], u[-1] = la[order], lm[order], breaks[-1]
+        ds = np.empty(2 * la.size)
+        ds[0::2], ds[1::2] = ll[order], lr[order]
+        s = np.concatenate([[0.0], np.cumsum(ds)])
+        return cls(u=u, s=s, speed=np.asarray(speed(u), dtype=np.float64))
+
+    def length_at(self, u: np.ndarray | float, speed: Speed) -> np.ndarray:
+        """Arc length S(u) from the start to parameter ``u`` (mm), vectorized."""
+        u = np.clip(np.asarray(u, dtype=np.float64).reshape(-1), self.u[0], self.u[-1])
+        j = np.clip(np.searchsorted(self.u, u, side="right") - 1, 0, self.u.size - 2)
+        return self.s[j] + gauss_legendre(speed, self.u[j], u, _GL_ORDER)
+
+    def param(self, s: np.ndarray, speed: Speed, newton_steps: int = 1) -> np.ndarray:
+        """Parameter u at arc length ``s`` (mm, already clipped to [0, length]), vectorized."""
+        j = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, self.s.size - 2)
+        u0, u1 = self.u[j], self.u[j + 1]
+        u = self._hermite_guess(s, j)
+        x, w = _RULES[_NEWTON_ORDER]
+        for _ in range(newton_steps):
+            h = u - u0
+            nodes = np.concatenate([(u0[:, None] + h[:, None] * x[None, :]).reshape(-1), u])
+            f = speed(nodes)
+            f_u = f[-u.size:]
+            s_u = self.s[j] + h * (f[:-u.size].reshape(u.size, x.size) @ w)
+            step = np.divide(s_u - s, f_u, out=np.zeros_like(u), where=f_u > 0)
+            u = np.clip(u - step, u0, u1)
+        return u
+
+    def _hermite_guess(self, s: np.ndarray, j: np.ndarray) -> np.ndarray:
+        """First guess of u(s) on table interval j."""
+        return _hermite(s, self.s[j], self.s[j + 1] - self.s[j], self.u[j], self.u[j + 1] - self.u[j],
+                        self.speed[j], self.speed[j + 1])

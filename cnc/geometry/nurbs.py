@@ -1,0 +1,206 @@
+"""Exact NURBS segment (G06.2, G5.2): rational B-spline evaluated in homogeneous coordinates (mm).
+
+One scipy ``BSpline`` carries the 4-column coefficients [w*x, w*y, w*z, w]; the curve and its rational
+derivatives follow from the quotient rule (A = homogeneous xyz part, w = weight part):
+
+    C   = A / w
+    C'  = (A'  - w' C) / w
+    C'' = (A'' - 2 w' C' - w'' C) / w
+    C''' = (A''' - 3 w' C'' - 3 w'' C' - w''' C) / w          (for d kappa / du)
+
+curvature kappa = |C' x C''| / |C'|^3 (1/mm). Arc length and the arc-length-to-parameter map come from
+an adaptive Gauss-Legendre table over the knot spans plus Newton refinement (cnc.geometry.arclength).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.interpolate import BSpline
+from scipy.optimize import brentq
+
+from cnc.geometry.arclength import ArcLengthTable, clip_lengths
+from cnc.geometry.base import Blend
+
+_DS_MAX = 2.0               # mm, longest table interval
+_GRID_PER_SPAN = 64         # samples of d kappa / du per knot span when bracketing curvature maxima
+
+
+def _validate(degree: int, points: np.ndarray, weights: np.ndarray, knots: np.ndarray) -> None:
+    """Raise ValueError naming the first NURBS rule that the data break."""
+    n = len(points)
+    if int(degree) != degree or degree < 1:
+        raise ValueError(f"NURBS degree must be a whole number >= 1, got {degree!r}")
+    if points.ndim != 2 or points.shape[1] != 3:
+        raise ValueError(f"NURBS control points must be an (n, 3) array (X, Y, Z in mm), got shape {points.shape}")
+    if n < degree + 1:
+        raise ValueError(f"NURBS of degree {degree} needs at least {degree + 1} control points, got {n}")
+    if weights.shape != (n,):
+        raise ValueError(f"NURBS needs one weight per control point: {n} points, {weights.size} weights")
+    if knots.shape != (n + degree + 1,):
+        raise ValueError(f"NURBS needs control points + degree + 1 = {n + degree + 1} knots, got {knots.size}")
+    if not (np.all(np.isfinite(points)) and np.all(np.isfinite(weights)) and np.all(np.isfinite(knots))):
+        raise ValueError("NURBS control points, weights and knots must be finite numbers")
+    if np.any(weights <= 0):
+        raise ValueError(f"NURBS weights must be > 0, got {weights[weights <= 0][0]:g}")
+    if np.any(np.diff(knots) < 0):
+        i = int(np.argmax(np.diff(knots) < 0))
+        raise ValueError(f"NURBS knots must be non-decreasing: knot {i + 2} ({knots[i + 1]:g}) "
+                         f"< knot {i + 1} ({knots[i]:g})")
+    k = degree + 1
+    if np.any(knots[:k] != knots[0]) or np.any(knots[-k:] != knots[-1]):
+        raise ValueError(f"NURBS knots must be clamped: the first and last {k} knots (degree + 1) must be equal")
+    if knots[-1] <= knots[0]:
+        raise ValueError("NURBS knot vector spans no parameter range (first knot == last knot)")
+    _, counts = np.unique(knots[k:-k], return_counts=True)
+    if counts.size and counts.max() > degree:
+        raise ValueError(f"NURBS interior knot repeated more than degree ({degree}) times: the curve would break")
+
+
+class Nurbs:
+    """Rational B-spline of ``degree`` with (n, 3) ``control_points`` (mm), n ``weights`` and clamped ``knots``.
+
+    ``feed`` is mm/s; ``tolerance`` (mm) is the arc-length accuracy target (Table 1: 1e-6 mm).
+    """
+
+    kind = "nurbs"
+    rapid = False
+
+    def __init__(self, degree: int, control_points, weights, knots, *, feed: float,
+                 blend: Blend = Blend(), line: int = 0, tolerance: float = 1e-6) -> None:
+        points = np.array(control_points, dtype=np.float64)
+        weights = np.array(weights, dtype=np.float64).reshape(-1)
+        knots = np.array(knots, dtype=np.float64).reshape(-1)
+        _validate(degree, points, weights, knots)
+        if not tolerance > 0:
+            raise ValueError(f"NURBS arc-length tolerance must be > 0 mm, got {tolerance!r}")
+        self.degree, self.control_points, self.weights, self.knots = int(degree), points, weights, knots
+        self.feed, self.blend, self.line, self.tolerance = float(feed), blend, int(line), float(tolerance)
+        self.start, self.end = points[0].copy(), points[-1].copy()     # clamped: the curve ends there
+        self._spline = BSpline(knots, np.column_stack([points * weights[:, None], weights]), self.degree)
+        self.domain = (float(knots[0]), float(knots[-1]))
+        self._table = ArcLengthTable.build(self.speed, np.unique(knots), self.tolerance, _DS_MAX)
+        if not self._table.length > 0:
+            raise ValueError("NURBS has zero length (all control points coincide)")
+        self._maxima: np.ndarray | None = None
+
+    # -- parameter space ---------------------------------------------------------------------------
+
+    def _homogeneous(self, u: np.ndarray, nu: int) -> np.ndarray:
+        if nu > self.degree:
+            return np.zeros((u.size, 4))
+        return self._spline(u, nu)
+
+    def _u(self, u: np.ndarray | float) -> np.ndarray:
+        return np.clip(np.asarray(u, dtype=np.float64).reshape(-1), *self.domain)
+
+    def evaluate(self, u: np.ndarray | float) -> np.ndarray:
+        """Curve points C(u) (n, 3) mm at parameters ``u`` (clipped to the knot range)."""
+        h = self._homogeneous(self._u(u), 0)
+        return h[:, :3] / h[:, 3:]
+
+    def derivatives(self, u: np.ndarray | float, order: int = 2) -> tuple[np.ndarray, ...]:
+        """(C, C', ..., C^(order)) at parameters ``u``, each (n, 3): mm, mm/u, mm/u^2, mm/u^3 (order <= 3)."""
+        u = self._u(u)
+        hs = [self._homogeneous(u, nu) for nu in range(order + 1)]
+        w = [h[:, 3:] for h in hs]
+        binom = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
+        out: list[np.ndarray] = []
+        for k in range(order + 1):          # Leibniz rule on A = w C, solved for C^(k)
+            acc = hs[k][:, :3].copy()
+            for i in range(1, k + 1):
+                acc -= binom[k][i] * w[i] * out[k - i]
+            out.append(acc / w[0])
+        return tuple(out)
+
+    def speed(self, u: np.ndarray) -> np.ndarray:
+        """|C'(u)| (n,), mm per unit parameter."""
+        h, h1 = self._spline(u), self._spline(u, 1)
+        d = h1[:, :3] * h[:, 3:] - h1[:, 3:] * h[:, :3]           # C' = (A' w - w' A) / w^2
+        return np.sqrt(np.einsum("ij,ij->i", d, d)) / (h[:, 3] * h[:, 3])
+
+    def curvature_at(self, u: np.ndarray | float) -> np.ndarray:
+        """Curvature |C' x C''| / |C'|^3 (n,) 1/mm at parameters ``u`` (inf where C' = 0)."""
+        _, d1, d2 = self.derivatives(u)
+        v = np.linalg.norm(d1, axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            k = np.linalg.norm(np.cross(d1, d2), axis=1) / v ** 3
+        return np.where(v > 0, k, np.inf)
+
+    def _dcurvature(self, u: np.ndarray | float) -> np.ndarray:
+        """d kappa / du (n,): d|X|/du / |C'|^3 - 3 |X| (C'.C'') / |C'|^5 with X = C' x C'', X' = C' x C'''."""
+        _, d1, d2, d3 = self.derivatives(u, order=3)
+        x = np.cross(d1, d2)
+        nx = np.linalg.norm(x, axis=1)
+        v = np.linalg.norm(d1, axis=1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dnx = np.einsum("ij,ij->i", x, np.cross(d1, d3)) / nx
+            g = dnx / v ** 3 - 3 * nx * np.einsum("ij,ij->i", d1, d2) / v ** 5
+        return np.where((nx > 0) & (v > 0), g, 0.0)
+
+    def arclength(self, u: np.ndarray | float) -> np.ndarray:
+        """Arc length S(u) (n,) mm from the start of the curve to parameter ``u``."""
+        return self._table.length_at(self._u(u), self.speed)
+
+    def param(self, s: np.ndarray | float) -> np.ndarray:
+        """Parameter u (n,) at arc lengths ``s`` (mm, clipped to [0, length]).
+
+        Hermite first guess on the table (within ~1e-7 mm) and one Newton step: S(param(s)) = s to
+        rounding level (measured 6e-14 mm on the butterfly), well inside ``tolerance``.
+        """
+        return self._table.param(clip_lengths(s, self.length), self.speed, newton_steps=1)
+
+    # -- the Segment contract ----------------------------------------------------------------------
+
+    @property
+    def length(self) -> float:
+        """Arc length, mm (adaptive Gauss-Legendre, error well below ``tolerance``)."""
+        return self._table.length
+
+    def point(self, s: np.ndarray | float) -> np.ndarray:
+        """Positions (n, 3) mm at arc lengths ``s``; point(0) is start and point(length) is end exactly."""
+        s = clip_lengths(s, self.length)
+        p = self.evaluate(self.param(s))
+        p[s <= 0.0] = self.start
+        p[s >= self.length] = self.end
+        return p
+
+    def tangent(self, s: np.ndarray | float) -> np.ndarray:
+        """Unit tangents C'/|C'| (n, 3) at arc lengths ``s``."""
+        _, d1 = self.derivatives(self.param(s), order=1)
+        return d1 / np.linalg.norm(d1, axis=1)[:, None]
+
+    def curvature(self, s: np.ndarray | float) -> np.ndarray:
+        """Curvature (n,) 1/mm at arc lengths ``s``."""
+        return self.curvature_at(self.param(s))
+
+    def curvature_maxima(self) -> np.ndarray:
+        """Arc lengths (mm, increasing) of the interior local maxima of curvature.
+
+        d kappa / du is sampled on a fine grid per knot span; each change from + to - (values below a
+        noise floor count as zero, so a circle has none) is refined with brentq.
+        """
+        if self._maxima is None:
+            self._maxima = self._find_maxima()
+        return self._maxima.copy()
+
+    def _find_maxima(self) -> np.ndarray:
+        spans = np.unique(self.knots)
+        grid = np.unique(np.concatenate([np.linspace(a, b, _GRID_PER_SPAN + 1)
+                                         for a, b in zip(spans[:-1], spans[1:])]))
+        g = self._dcurvature(grid)
+        kappa = self.curvature_at(grid)
+        floor = 1e-9 * np.max(kappa[np.isfinite(kappa)], initial=0.0) / (self.domain[1] - self.domain[0])
+        sign = np.where(g > floor, 1, np.where(g < -floor, -1, 0))
+        nz = np.flatnonzero(sign)
+        roots = []
+        for i, j in zip(nz[:-1], nz[1:]):
+            if sign[i] > 0 and sign[j] < 0:
+                f = lambda u: float(self._dcurvature(u)[0])  # noqa: E731
+                roots.append(brentq(f, grid[i], grid[j], xtol=1e-14, rtol=4 * np.finfo(float).eps))
+        if not roots:
+            return np.empty(0)
+        return self.arclength(np.array(roots))
+
+    def __repr__(self) -> str:
+        return (f"Nurbs(degree={self.degree}, {len(self.control_points)} control points, "
+                f"length={self.length:.6g} mm, feed={self.feed:g} mm/s, line={self.line})")
