@@ -39,6 +39,10 @@ def main(argv: list[str] | None = None) -> int:
     except InputError as exc:
         print(f"cnc: {exc}", file=sys.stderr)
         return 1
+    except BrokenPipeError:  # e.g. `cnc parse x.nc | head`: the reader left; not an error of ours
+        import os
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except KeyboardInterrupt:
         print("cnc: interrupted", file=sys.stderr)
         return 130

@@ -1,0 +1,70 @@
+"""``cnc parse PROGRAM``: read a G-code program and print a summary of the path it describes."""
+
+from __future__ import annotations
+
+import argparse
+from collections import Counter
+
+from cnc.config import load_machine
+from cnc.gcode import Program, parse_file
+from cnc.geometry import Dwell, Stop
+
+HELP = "parse a G-code program and print a segment summary (counts, length, bounding box, feeds)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("program", help="G-code file (UTF-8)")
+    parser.add_argument("--machine", metavar="FILE", help="machine configuration TOML (default: built-in)")
+    parser.add_argument("--lenient", action="store_true",
+                        help="unknown M codes and feed moves before any F word become warnings")
+
+
+def summary(program: Program) -> list[str]:
+    """The summary lines printed by ``cnc parse`` (lengths mm, feeds mm/min and mm/s, time s)."""
+    kinds: Counter[str] = Counter()
+    rapid_count = 0
+    feed_len = rapid_len = dwell = 0.0
+    stops = []
+    for it in program.items:
+        if isinstance(it, Stop):
+            stops.append(f"{it.code} (line {it.line})")
+            kinds["Stop"] += 1
+        elif isinstance(it, Dwell):
+            dwell += it.seconds
+            kinds["Dwell"] += 1
+        else:
+            kinds[type(it).__name__] += 1
+            if it.rapid:
+                rapid_count += 1
+                rapid_len += it.length
+            else:
+                feed_len += it.length
+    order = ["Line", "Arc", "Nurbs", "Dwell", "Stop"]
+    parts = [f"{kinds[k]} {k}" + (f" ({rapid_count} rapid)" if k == "Line" and rapid_count else "")
+             for k in order if kinds[k]]
+    lo, hi = program.bbox
+    feeds = ", ".join(f"{f * 60:g}" for f in program.feeds) or "-"
+    feeds_s = ", ".join(f"{f:g}" for f in program.feeds) or "-"
+    lines = [
+        f"program       {program.file}",
+        f"items         {sum(kinds.values())}: {', '.join(parts) or 'none'}",
+        f"path length   {feed_len + rapid_len:.3f} mm (feed {feed_len:.3f} mm, rapid {rapid_len:.3f} mm)",
+        "bounding box  " + "  ".join(f"{a} {lo[i]:.3f} .. {hi[i]:.3f}" for i, a in enumerate("XYZ")) + " mm",
+        f"start / end   ({', '.join(f'{v:.3f}' for v in program.start)}) -> "
+        f"({', '.join(f'{v:.3f}' for v in program.end)}) mm",
+        f"feeds         {feeds} mm/min = {feeds_s} mm/s (programmed; the planner clamps to the machine)",
+        f"dwell total   {dwell:g} s",
+        f"stops         {', '.join(stops) or 'none'}",
+        f"warnings      {len(program.warnings)}",
+    ]
+    lines += [f"  {w}" for w in program.warnings]
+    lines.append(f"messages      {len(program.messages)}")
+    lines += [f"  {m}" for m in program.messages]
+    return lines
+
+
+def run(args: argparse.Namespace) -> int:
+    machine = load_machine(args.machine)
+    program = parse_file(args.program, machine, lenient=args.lenient)
+    print("\n".join(summary(program)))
+    return 0

@@ -1,0 +1,104 @@
+"""The G/M code tables: modal groups (LinuxCNC numbering) and the codes refused with a reason.
+
+Codes are keyed by their canonical text without the letter: ``"1"``, ``"90.1"``, ``"6.2"``.
+"""
+
+from __future__ import annotations
+
+# --- G codes: key -> modal group (0 = non-modal) ---------------------------------------------------
+G_GROUPS: dict[str, int] = {
+    "0": 1, "1": 1, "2": 1, "3": 1, "5.2": 1, "5.3": 1, "6.2": 1,
+    "80": 9,          # accepted as a no-op in its own group (canned cycles are refused anyway)
+    "4": 0, "28": 0, "30": 0, "53": 0, "92": 0, "92.1": 0,
+    "17": 2, "18": 2, "19": 2,
+    "90": 3, "91": 3,
+    "90.1": 4, "91.1": 4,
+    "94": 5,
+    "20": 6, "21": 6,
+    "40": 7,
+    "43": 8, "49": 8,
+    "97": 14,
+    "98": 10, "99": 10,
+    "54": 12, "55": 12, "56": 12, "57": 12, "58": 12, "59": 12,
+    "61": 13, "61.1": 13, "64": 13,
+}
+
+MOTION = {"0", "1", "2", "3", "5.2", "6.2"}
+"""Group-1 codes that move (G5.3 ends a G5.2 block)."""
+
+AXIS_USERS = {"28", "30", "92"}
+"""Non-modal codes that consume the block's axis words (cannot share a block with a motion code)."""
+
+
+def _refuse(keys: str, reason: str) -> dict[str, str]:
+    return {k: reason for k in keys.split()}
+
+
+G_REFUSED: dict[str, str] = {
+    **_refuse("5 5.1", "cubic/quadratic spline G5/G5.1 is not supported yet"),
+    **_refuse("7 8", "lathe diameter/radius mode G7/G8 is not supported yet"),
+    **_refuse("10", "G10 (setting offsets/tool tables from the program) is not supported yet"),
+    **_refuse("15 16", "Fanuc polar coordinates G15/G16 are not supported yet"),
+    **_refuse("17.1 18.1 19.1", "UVW planes G17.1/G18.1/G19.1 are not supported yet"),
+    **_refuse("28.1 30.1", "G28.1/G30.1 (storing home positions) are not supported yet"),
+    **_refuse("33 33.1 76", "threading G33/G33.1/G76 is not supported yet"),
+    **_refuse("38.2 38.3 38.4 38.5", "probing G38.x is not supported yet"),
+    **_refuse("41 42 41.1 42.1", "cutter radius compensation G41/G42 is not supported yet"),
+    **_refuse("43.1 43.2", "dynamic tool length offsets G43.1/G43.2 are not supported yet"),
+    **_refuse("52", "local coordinate systems G52 are not supported yet"),
+    **_refuse("59.1 59.2 59.3", "coordinate systems G59.1-G59.3 are not supported yet"),
+    **_refuse("73 74 81 82 83 84 85 86 87 88 89",
+              "canned cycles (G73, G74, G81-G89) are not supported yet"),
+    **_refuse("92.2 92.3", "G92.2/G92.3 (suspending/restoring G92 offsets) are not supported yet"),
+    **_refuse("93", "inverse-time feed G93 is not supported yet (use G94 units per minute)"),
+    **_refuse("95", "feed per revolution G95 is not supported yet (use G94 units per minute)"),
+    **_refuse("96", "constant surface speed G96 is not supported yet"),
+    **_refuse("70 71", "G70/G71 (MillMaster inch/metric, or Fanuc lathe cycles) are not supported yet; "
+                       "use G20/G21"),
+}
+
+# --- M codes: key -> modal group ------------------------------------------------------------------
+M_GROUPS: dict[str, int] = {
+    "0": 4, "1": 4, "2": 4, "30": 4,
+    "6": 6,
+    "3": 7, "4": 7, "5": 7,
+    "7": 8, "8": 8, "9": 8,
+}
+
+M_REFUSED: dict[str, str] = {
+    **_refuse("98 99", "M98/M99 subprogram calls are not supported yet"),
+    **_refuse("60", "pallet change M60 is not supported yet"),
+}
+
+STOPS = {"0": "M0", "1": "M1", "2": "M2", "30": "M30"}
+
+# --- letters ----------------------------------------------------------------------------------------
+LETTERS = set("FGHIJKLMNPQRSTXYZ")
+"""Word letters the interpreter understands."""
+
+LETTER_REFUSED: dict[str, str] = {
+    "A": "rotary axis words A/B/C are not supported yet (3 linear axes X, Y, Z)",
+    "B": "rotary axis words A/B/C are not supported yet (3 linear axes X, Y, Z)",
+    "C": "rotary axis words A/B/C are not supported yet (3 linear axes X, Y, Z)",
+    "U": "axis words U/V/W are not supported yet (3 linear axes X, Y, Z)",
+    "V": "axis words U/V/W are not supported yet (3 linear axes X, Y, Z)",
+    "W": "axis words U/V/W are not supported yet (3 linear axes X, Y, Z)",
+    "D": "D words (cutter compensation radius/number) are not supported yet",
+    "E": "E words are not supported yet (and exponent notation like 1e-3 is not G-code)",
+    "O": "O-word control flow and subroutines are not supported yet",
+}
+
+
+def code_key(number: str) -> str | None:
+    """Canonical key of a G/M number text: ``'01'`` -> ``'1'``, ``'90.10'`` -> ``'90.1'``; None if invalid.
+
+    Like LinuxCNC, a code has at most one decimal place that matters (``G1.0`` is ``G1``).
+    """
+    if number[:1] in "+-":
+        return None
+    value = float(number)
+    tenths = round(value * 10.0)
+    if abs(value * 10.0 - tenths) > 1e-6:
+        return None
+    whole, frac = divmod(tenths, 10)
+    return f"{whole}" if frac == 0 else f"{whole}.{frac}"

@@ -1,0 +1,13 @@
+"""Non-fatal output of the front end: warnings and ``(MSG, ...)`` messages, in source order."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Diagnostics:
+    """Collected while a program streams through :func:`cnc.gcode.iter_items`."""
+
+    warnings: list[str] = field(default_factory=list)
+    messages: list[str] = field(default_factory=list)

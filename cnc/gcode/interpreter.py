@@ -1,0 +1,549 @@
+"""The modal interpreter: lexed blocks -> Line / Arc / Nurbs segments and Dwell / Stop markers.
+
+This is the one stateful class of the front end. Positions are machine coordinates in mm::
+
+    machine = program * units + work offset (G54..G59) + G92 offset + (0, 0, tool length G43)
+
+``units`` is 25.4 under G20. G53 takes the block's axis words as machine coordinates. Feeds are stored in
+mm/s (F is per minute, inch/min under G20); rapids carry ``machine.motion.rapid_feed_mm_s``. The
+programmed feed is stored unclamped (the look-ahead clamps it to the machine limit).
+
+Within a block the execution order is LinuxCNC's: F, S, T, M6, M3-M5, M7-M9, G4, G17-G19, G20/G21,
+G40, G43/G49, G54-G59, G61/G64, G90/G91, G90.1/G91.1, G28/G30/G92, motion (with G53), M0/M1/M2/M30.
+So ``F`` is read in the units in force before the block's G20/G21, exactly as LinuxCNC does.
+"""
+
+from __future__ import annotations
+
+from cnc.config import Machine
+from cnc.errors import InputError
+from cnc.gcode.codes import (AXIS_USERS, G_GROUPS, G_REFUSED, LETTER_REFUSED, LETTERS, M_GROUPS,
+                             M_REFUSED, MOTION, STOPS, code_key)
+from cnc.gcode.diagnostics import Diagnostics
+from cnc.gcode.fault import Fault
+from cnc.gcode.lexer import TAPE, lex_line
+from cnc.gcode.motion_arcs import ArcMoves
+from cnc.gcode.motion_nurbs import NurbsMoves
+from cnc.gcode.nurbs_blocks import FanucCurve, LinuxCurve
+from cnc.gcode.words import AXES, IDX, column_of_nth, first_axis, whole
+from cnc.geometry import Blend, Dwell, Line, Stop
+
+_INCH = 25.4
+_WORK = ("G54", "G55", "G56", "G57", "G58", "G59")
+_ALWAYS_USED = {"F", "S", "T", "X", "Y", "Z"}
+_FAST_WORDS = {"X", "Y", "Z", "F"}
+_FAST_G = {"0": "0", "00": "0", "1": "1", "01": "1"}
+_GKEYS: dict[str, str] = {}
+_MKEYS: dict[str, str] = {}
+
+
+class Interpreter(ArcMoves, NurbsMoves):
+    """RS274/NGC modal state machine for one program; feed it lines with :meth:`feed_line`.
+
+    Arc and NURBS moves live in the :class:`ArcMoves` and :class:`NurbsMoves` mixins (same state).
+
+    ``lenient`` turns unknown M codes into warnings. ``block_delete`` (default True: the block-delete
+    switch is on) skips lines starting with ``/``.
+    """
+
+    def __init__(self, machine: Machine | None = None, *, file: str = "<input>", lenient: bool = False,
+                 diagnostics: Diagnostics | None = None, block_delete: bool = True) -> None:
+        self.machine = m = machine or Machine()
+        self.file = file
+        self.lenient = lenient
+        self.diagnostics = diagnostics if diagnostics is not None else Diagnostics()
+        self.block_delete = block_delete
+        self.pos = [float(v) for v in m.axes.start_mm]
+        self.start = list(self.pos)
+        self.lo, self.hi = list(m.axes.min_mm), list(m.axes.max_mm)
+        self.bbox_lo, self.bbox_hi = list(self.pos), list(self.pos)
+        self.rapid_feed = float(m.motion.rapid_feed_mm_s)
+        self.tol_abs = m.motion.arc_radius_tolerance_mm
+        self.tol_rel = m.motion.arc_radius_tolerance_rel
+        self.motion: str | None = None      # '0', '1', '2', '3', '5.2', '6.2' or None (start, G80, G5.3)
+        self.plane = 2
+        self.units = 1.0
+        self.absolute = True
+        self.arc_absolute = False           # G91.1 (incremental I/J/K) is the default
+        self.feed = 0.0                     # mm/s
+        self.blend = Blend()
+        self.work = "G54"
+        self.g92 = [0.0, 0.0, 0.0]
+        self.tool_length = 0.0
+        self.tool = 0
+        self.selected_tool: int | None = None
+        self.spindle, self.speed, self.coolant = "M5", 0.0, "M9"
+        self.feeds: set[float] = set()
+        self.ended = False
+        self.tape = 0                       # '%' markers seen
+        self.curve: FanucCurve | LinuxCurve | None = None
+        self.curve_feed = 0.0
+        self.pending_message = ""
+        self.lineno = 0
+        self.raw = ""
+        self._offset()
+
+    # ----------------------------------------------------------------------------------------------
+    def feed_line(self, raw: str, lineno: int) -> list | None:
+        """Interpret one source line; return the items it produces (or None)."""
+        if self.ended:
+            return None
+        words, messages, deleted = lex_line(raw, self.file, lineno)
+        if deleted and self.block_delete:
+            return None
+        if messages:
+            self.diagnostics.messages.extend(messages)
+            self.pending_message = messages[-1]
+        if words is TAPE:
+            self.tape += 1
+            if self.tape == 2:
+                self.ended = True          # the closing '%' ends the program
+            return None
+        if not words:
+            return None
+        self.lineno, self.raw = lineno, raw
+        try:
+            return self._block(words)
+        except Fault as f:
+            col = column_of_nth(raw, f.letter, f.nth) if f.letter else 1
+            raise InputError(f.message, file=self.file, line=lineno, col=col, text=raw.rstrip("\r\n"),
+                             rule=f.rule) from None
+
+    def finish(self) -> None:
+        """End of input: an unfinished NURBS curve is an error naming its first line."""
+        if self.curve is not None:
+            what = ("G06.2 curve" if isinstance(self.curve, FanucCurve) else "G5.2 curve (no G5.3)")
+            raise InputError(f"{what} starting here is not finished at the end of the program",
+                             file=self.file, line=self.curve.line, col=1,
+                             rule="NURBS curve must be closed")
+
+    # ----------------------------------------------------------------------------------------------
+    def _offset(self) -> None:
+        w = self.machine.offsets[self.work]
+        g = self.g92
+        self.off = [w[0] + g[0], w[1] + g[1], w[2] + g[2] + self.tool_length]
+
+    def _block(self, words: list[tuple[str, str]]) -> list | None:
+        vals = dict(words)
+        if len(vals) == len(words) and "M" not in vals:   # common case: distinct letters, at most one G
+            g = [vals.pop("G")] if "G" in vals else None
+            mw = None
+        else:
+            g, mw, vals = self._split_words(words)
+        if "N" in vals:
+            if words[0][0] != "N":
+                raise Fault("N (line number) must be the first word of the block", "N word first", "N")
+            if not vals.pop("N").isdigit():
+                raise Fault("N (line number) must be a whole number", "N word integer", "N")
+            if not vals and g is None and mw is None:
+                return None
+        if mw is None and self.curve is None and vals.keys() <= _FAST_WORDS:
+            mode = self.motion if g is None else _FAST_G.get(g[0]) if len(g) == 1 else None
+            if mode is not None and (mode == "1" or mode == "0"):
+                if g is not None:
+                    self.motion = mode
+                return self._fast_line(mode, vals)
+        gk = self._gcodes(g) if g else ()
+        mk = self._mcodes(mw) if mw else ()
+        if not vals.keys() <= LETTERS:        # after the codes: 'G41 D1' is refused for G41
+            self._letter_fault(words, vals)
+        if self.curve is not None:
+            return self._curve_block(gk, mk, vals)
+        return self._execute(gk, mk, vals)
+
+    def _split_words(self, words: list[tuple[str, str]]):
+        """G numbers, M numbers and the other words of a block; a letter given twice is an error."""
+        g: list[str] | None = None
+        mw: list[str] | None = None
+        vals: dict[str, str] = {}
+        for letter, num in words:
+            if letter == "G":
+                if g is None:
+                    g = [num]
+                else:
+                    g.append(num)
+            elif letter == "M":
+                if mw is None:
+                    mw = [num]
+                else:
+                    mw.append(num)
+            elif letter in vals:
+                raise Fault(f"{letter} word given twice in one block", "same word twice", letter, 2)
+            else:
+                vals[letter] = num
+        return g, mw, vals
+
+    def _fast_line(self, mode: str, vals: dict[str, str]) -> list | None:
+        """The hot path: a G0/G1 block with only X, Y, Z, F words (same rules as the general path)."""
+        f = vals.get("F")
+        if f is not None:
+            fv = float(f)
+            if fv < 0:
+                raise Fault(f"negative feed F{f}", "feed >= 0", "F")
+            self.feed = fv * self.units / 60.0
+        p = self.pos
+        u = self.units
+        vx, vy, vz = vals.get("X"), vals.get("Y"), vals.get("Z")
+        if self.absolute:
+            o = self.off
+            x = p[0] if vx is None else float(vx) * u + o[0]
+            y = p[1] if vy is None else float(vy) * u + o[1]
+            z = p[2] if vz is None else float(vz) * u + o[2]
+        else:
+            x = p[0] if vx is None else p[0] + float(vx) * u
+            y = p[1] if vy is None else p[1] + float(vy) * u
+            z = p[2] if vz is None else p[2] + float(vz) * u
+        if x == p[0] and y == p[1] and z == p[2]:
+            return None
+        if mode == "1" and self.feed <= 0.0:
+            self._no_feed("G1", vals)
+        lo, hi = self.lo, self.hi
+        if not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and lo[2] <= z <= hi[2]):
+            self._check_limits([x, y, z], [x, y, z], first_axis(vals))
+        bl, bh = self.bbox_lo, self.bbox_hi
+        if x < bl[0]:
+            bl[0] = x
+        elif x > bh[0]:
+            bh[0] = x
+        if y < bl[1]:
+            bl[1] = y
+        elif y > bh[1]:
+            bh[1] = y
+        if z < bl[2]:
+            bl[2] = z
+        elif z > bh[2]:
+            bh[2] = z
+        end = [x, y, z]
+        seg = self._make_line(p, end, mode == "0")
+        self.pos = end
+        return [seg]
+
+    def _make_line(self, start: list[float], end: list[float], rapid: bool):
+        """Build the Line segment (the one place segments of straight moves are made)."""
+        if rapid:
+            return Line(start, end, feed=self.rapid_feed, rapid=True, blend=self.blend, line=self.lineno)
+        self.feeds.add(self.feed)
+        return Line(start, end, feed=self.feed, blend=self.blend, line=self.lineno)
+
+    def _letter_fault(self, words, vals) -> None:
+        for letter, _ in words:
+            if letter not in LETTERS:
+                reason = LETTER_REFUSED.get(letter, f"{letter} words are not supported")
+                raise Fault(reason, f"{letter} words", letter)
+
+    def _gcodes(self, nums: list[str]) -> list[str]:
+        keys = []
+        for nth, n in enumerate(nums, 1):
+            k = _GKEYS.get(n)
+            if k is None:
+                k = code_key(n)
+                if k is None:
+                    raise Fault(f"G{n} is not a valid G code", "G code syntax", "G", nth)
+                if k not in G_GROUPS:
+                    if k in G_REFUSED:
+                        raise Fault(f"G{k}: {G_REFUSED[k]}", f"G{k} not supported", "G", nth)
+                    raise Fault(f"unknown G code G{k}", "unknown G code", "G", nth)
+                _GKEYS[n] = k
+            keys.append(k)
+        if len(keys) > 1:
+            seen: dict[int, str] = {}
+            for nth, k in enumerate(keys, 1):
+                grp = G_GROUPS[k]
+                if grp in seen:
+                    raise Fault(f"G{seen[grp]} and G{k} are in the same modal group ({grp}): only one "
+                                "per block", "two codes of one modal group", "G", nth)
+                seen[grp] = k
+        return keys
+
+    def _mcodes(self, nums: list[str]) -> list[str]:
+        keys = []
+        seen: dict[int, str] = {}
+        for nth, n in enumerate(nums, 1):
+            k = _MKEYS.get(n)
+            if k is None:
+                k = code_key(n)
+                if k is None or k not in M_GROUPS:
+                    shown = n if k is None else k
+                    if k in M_REFUSED:
+                        raise Fault(f"M{k}: {M_REFUSED[k]}", f"M{k} not supported", "M", nth)
+                    if self.lenient:
+                        self.diagnostics.warnings.append(
+                            f"{self.file}:{self.lineno}: unknown M code M{shown} ignored (--lenient)")
+                        continue
+                    raise Fault(f"unknown M code M{shown} (--lenient turns unknown M codes into warnings)",
+                                "unknown M code", "M", nth)
+                _MKEYS[n] = k
+            grp = M_GROUPS[k]
+            if grp in seen and {seen[grp], k} != {"7", "8"}:
+                raise Fault(f"M{seen[grp]} and M{k} are in the same modal group: only one per block",
+                            "two codes of one modal group", "M", nth)
+            seen[grp] = k
+            keys.append(k)
+        return keys
+
+    # ----------------------------------------------------------------------------------------------
+    def _execute(self, gk, mk, vals: dict[str, str]) -> list | None:
+        items: list | None = None
+        used: set[str] | None = None
+        motion_code = None
+        group0 = None
+        for k in gk:
+            grp = G_GROUPS[k]
+            if grp == 1:
+                motion_code = k
+            elif grp == 0:
+                group0 = k
+        if "F" in vals:                                   # F in the units before this block's G20/G21
+            f = float(vals["F"])
+            if f < 0:
+                raise Fault(f"negative feed F{vals['F']}", "feed >= 0", "F")
+            self.feed = f * self.units / 60.0
+        if "S" in vals:
+            s = float(vals["S"])
+            if s < 0:
+                raise Fault(f"negative spindle speed S{vals['S']}", "spindle speed >= 0", "S")
+            self.speed = s
+        if "T" in vals:
+            self.selected_tool = whole(vals["T"], "T", "tool number")
+        if mk:
+            items = self._mcodes_before(mk)
+        if gk and (len(gk) > 1 or motion_code is None):
+            used = self._modal_gcodes(gk, vals)
+            if group0 == "4":
+                items = (items or []) + [self._dwell(vals)]
+        axes = "X" in vals or "Y" in vals or "Z" in vals
+        if group0 in AXIS_USERS:
+            if motion_code is not None and axes:
+                raise Fault(f"G{group0} and G{motion_code} both use the axis words: put them in separate "
+                            "blocks", "one axis-word user per block", "G")
+            more = self._group0_move(group0, vals)
+            if more:
+                items = (items or []) + more
+        else:
+            if motion_code is not None:
+                if motion_code == "5.3":
+                    raise Fault("G5.3 without a G5.2 curve to end", "G5.3 ends a G5.2 curve", "G")
+                else:
+                    self.motion = motion_code
+            if axes or (motion_code is not None and motion_code in MOTION):
+                mode = self.motion
+                if mode is None:
+                    raise Fault("axis words without a motion mode (program G0/G1/G2/G3 first)", "motion mode needed", first_axis(vals))
+                more, used2 = self._motion(mode, vals, axes, group0 == "53")
+                if used2:
+                    used = used2 if used is None else used | used2
+                if more:
+                    items = (items or []) + more
+            elif group0 == "53":
+                pass
+        if mk:
+            items = self._mcodes_after(mk, items)
+        extra = vals.keys() - _ALWAYS_USED
+        if extra and (used is None or not extra <= used):
+            letter = sorted(extra - (used or set()))[0]
+            raise Fault(f"{letter} word not used by any code in this block", "unused word", letter)
+        return items
+
+    # ----------------------------------------------------------------------------------------------
+    def _mcodes_before(self, mk) -> list | None:
+        items = None
+        for k in mk:
+            if k == "6":
+                if self.selected_tool is not None:
+                    self.tool = self.selected_tool
+                items = [Stop("M6", self.lineno, f"tool change to T{self.tool}")]
+            elif k in ("3", "4", "5"):
+                self.spindle = "M" + k
+            elif k in ("7", "8", "9"):
+                self.coolant = "M" + k
+        return items
+
+    def _mcodes_after(self, mk, items):
+        for k in mk:
+            code = STOPS.get(k)
+            if code is not None:
+                items = (items or []) + [Stop(code, self.lineno, self.pending_message)]
+                self.pending_message = ""
+                if k in ("2", "30"):
+                    self.ended = True
+        return items
+
+    def _dwell(self, vals) -> Dwell:
+        if "P" not in vals:
+            raise Fault("G4 dwell needs P (seconds)", "G4 needs P", "G")
+        p = float(vals["P"])
+        if p < 0:
+            raise Fault(f"negative dwell time P{vals['P']}", "dwell >= 0", "P")
+        return Dwell(p, self.lineno)
+
+    def _modal_gcodes(self, gk, vals) -> set[str]:
+        """Non-motion G codes in execution order; returns the letters they consume."""
+        used: set[str] = set()
+        ks = set(gk)
+        if "4" in ks:
+            used.add("P")
+        for k in ("17", "18", "19"):
+            if k in ks:
+                self.plane = {"17": 2, "18": 1, "19": 0}[k]
+        if "20" in ks:
+            self.units = _INCH
+        if "21" in ks:
+            self.units = 1.0
+        if "43" in ks:
+            if "H" in vals:
+                h = whole(vals["H"], "H", "tool length offset number")
+                used.add("H")
+            else:
+                h = self.tool
+            self.tool_length = float(self.machine.tools.get(h, 0.0))
+            self._offset()
+        if "49" in ks:
+            self.tool_length = 0.0
+            self._offset()
+        for k in _WORK:
+            if k[1:] in ks:
+                self.work = k
+                self._offset()
+        if "61" in ks:
+            self.blend = Blend("G61")
+        if "61.1" in ks:
+            self.blend = Blend("G61.1")
+        if "64" in ks:
+            p = q = None
+            if "P" in vals:
+                p = self._tolerance(vals, "P")
+                used.add("P")
+            if "Q" in vals:
+                q = self._tolerance(vals, "Q")
+                used.add("Q")
+            self.blend = Blend("G64", p, q)
+        if "90" in ks:
+            self.absolute = True
+        if "91" in ks:
+            self.absolute = False
+        if "90.1" in ks:
+            self.arc_absolute = True
+        if "91.1" in ks:
+            self.arc_absolute = False
+        if "92.1" in ks:
+            self.g92 = [0.0, 0.0, 0.0]
+            self._offset()
+        if "53" in ks and not self.absolute:
+            raise Fault("G53 (machine coordinates) cannot be used in G91 incremental mode",
+                        "G53 needs G90", "G")
+        return used
+
+    def _tolerance(self, vals, letter: str) -> float:
+        v = float(vals[letter])
+        if v < 0:
+            raise Fault(f"G64 {letter}{vals[letter]} must be >= 0", "G64 tolerance >= 0", letter)
+        return v * self.units
+
+    # ----------------------------------------------------------------------------------------------
+    def _target(self, vals: dict[str, str], machine: bool = False) -> list[float]:
+        """End point (machine mm) of a move from the block's axis words."""
+        p, u = self.pos, self.units
+        t = list(p)
+        if machine:
+            for a, i in IDX.items():
+                if a in vals:
+                    t[i] = float(vals[a]) * u
+        elif self.absolute:
+            o = self.off
+            for a, i in IDX.items():
+                if a in vals:
+                    t[i] = float(vals[a]) * u + o[i]
+        else:
+            for a, i in IDX.items():
+                if a in vals:
+                    t[i] = p[i] + float(vals[a]) * u
+        return t
+
+    def _check_limits(self, lo, hi, letter: str | None = None) -> None:
+        for i in range(3):
+            if lo[i] < self.lo[i] or hi[i] > self.hi[i]:
+                a = AXES[i]
+                v, lim, side = (lo[i], self.lo[i], "min") if lo[i] < self.lo[i] else (hi[i], self.hi[i], "max")
+                raise Fault(f"move outside the travel limits: {a} reaches {v:.6g} mm, {side} is {lim:g} mm "
+                            "(machine coordinates)", "travel limits", letter or a)
+        bl, bh = self.bbox_lo, self.bbox_hi
+        for i in range(3):
+            if lo[i] < bl[i]:
+                bl[i] = lo[i]
+            if hi[i] > bh[i]:
+                bh[i] = hi[i]
+
+    def _line(self, end: list[float], rapid: bool, letter: str | None = None) -> Line | None:
+        p = self.pos
+        if end == p:
+            return None
+        lo = [min(a, b) for a, b in zip(p, end)]
+        hi = [max(a, b) for a, b in zip(p, end)]
+        self._check_limits(lo, hi, letter)
+        seg = self._make_line(p, end, rapid)
+        self.pos = end
+        return seg
+
+    def _need_feed(self, mode: str, vals) -> None:
+        if self.feed <= 0.0:
+            self._no_feed({"6.2": "G06.2", "5.2": "G5.2"}.get(mode, "G" + mode), vals)
+
+    def _no_feed(self, name: str, vals) -> None:
+        """A feed move before any F word: an error (as in LinuxCNC and grbl); --lenient warns and uses the
+        machine's max feed (the look-ahead limit) from here until an F word comes."""
+        if not self.lenient:
+            raise Fault(f"{name} with feed rate 0: program an F word first (--lenient uses the machine's "
+                        "max feed)", "feed > 0", first_axis(vals) or "G")
+        self.feed = float(self.machine.motion.max_feed_mm_s)
+        self.diagnostics.warnings.append(f"{self.file}:{self.lineno}: {name} before any F word: using the "
+                                         f"machine max feed {self.feed:g} mm/s (--lenient)")
+
+    def _motion(self, mode: str, vals, axes: bool, g53: bool) -> tuple[list | None, set[str] | None]:
+        if g53 and mode not in ("0", "1"):
+            raise Fault("G53 needs G0 or G1 motion", "G53 with G0/G1", "G")
+        if mode == "0" or mode == "1":
+            if not axes:
+                return None, None
+            if mode == "1" and self.feed <= 0.0:
+                self._no_feed("G1", vals)
+            seg = self._line(self._target(vals, g53), mode == "0", first_axis(vals))
+            return ([seg] if seg is not None else None), None
+        self._need_feed(mode, vals)
+        if mode == "2" or mode == "3":
+            return self._arc(mode == "2", vals)
+        if mode == "6.2":
+            return self._fanuc_start(vals)
+        return self._g52_start(vals)
+
+    # ----------------------------------------------------------------------------------------------
+    def _group0_move(self, code: str, vals) -> list | None:
+        axes = "X" in vals or "Y" in vals or "Z" in vals
+        if code == "92":
+            if not axes:
+                raise Fault("G92 needs at least one axis word", "G92 needs axes", "G")
+            u, w = self.units, self.machine.offsets[self.work]
+            for a, i in IDX.items():
+                if a in vals:
+                    self.g92[i] = self.pos[i] - w[i] - (self.tool_length if i == 2 else 0.0) - float(vals[a]) * u
+            self._offset()
+            return None
+        home = [float(v) for v in self.machine.offsets["G" + code]]
+        items = []
+        if axes:
+            mid = self._target(vals)
+            seg = self._line(mid, True, first_axis(vals))
+            if seg is not None:
+                items.append(seg)
+            end = [home[i] if a in vals else mid[i] for a, i in IDX.items()]
+        else:
+            end = home
+        seg = self._line(end, True, first_axis(vals) or "G")
+        if seg is not None:
+            items.append(seg)
+        return items or None
+
+    def _program(self, p: list[float]) -> list[float]:
+        """Machine mm -> program coordinates in the current units (for messages)."""
+        return [(v - o) / self.units for v, o in zip(p, self.off)]
+
+

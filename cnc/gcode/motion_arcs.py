@@ -1,0 +1,92 @@
+"""Arc moves (G2/G3) of the interpreter: centre from I/J/K or R, LinuxCNC radius rule, turns, limits.
+
+A mixin of :class:`cnc.gcode.interpreter.Interpreter` (it uses the interpreter's state: position, plane,
+units, offsets, feed, blend); kept apart so each file holds one concept.
+"""
+
+from __future__ import annotations
+
+import math
+
+from cnc.gcode.arcs import (CENTRE_WORDS, FORBIDDEN_CENTRE, PLANE_AXES, PLANE_NAMES, arc_extremes,
+                            centre_from_radius, radius_mismatch, sweep_angle)
+from cnc.gcode.fault import Fault
+from cnc.gcode.words import AXES, first_axis
+from cnc.geometry import Arc
+
+
+class ArcMoves:
+    """G2/G3 for the interpreter (mm; angles rad)."""
+
+    def _arc(self, clockwise: bool, vals) -> tuple[list | None, set[str]]:
+        plane = self.plane
+        i, j = PLANE_AXES[plane]
+        wi, wj = CENTRE_WORDS[plane]
+        used = {"I", "J", "K", "R", "P"} & vals.keys()
+        ijk = "I" in vals or "J" in vals or "K" in vals
+        name = "G2" if clockwise else "G3"
+        if "R" in vals and ijk:
+            raise Fault(f"{name} with both R and I/J/K: give one centre format", "R or IJK, not both", "R")
+        if "R" not in vals and not ijk:
+            raise Fault(f"{name} arc without a centre: I/J/K or R word missing (LinuxCNC: 'R, I, J, and K "
+                        "words all missing for arc')", "arc needs IJK or R", first_axis(vals) or "G")
+        turns = 1
+        if "P" in vals:
+            p = float(vals["P"])
+            if p != int(p) or p < 1:
+                raise Fault(f"{name} P{vals['P']}: the number of turns must be a whole number >= 1",
+                            "arc turns P >= 1", "P")
+            turns = int(p)
+        start = self.pos
+        end = self._target(vals)
+        u = self.units
+        centre = list(start)
+        if "R" in vals:
+            ai, aj = AXES[i], AXES[j]
+            if ai not in vals and aj not in vals:
+                raise Fault(f"R-format {name} in {PLANE_NAMES[plane]} needs an {ai} or {aj} end point "
+                            "(a full circle needs I/J/K)", "R arc needs an end point", "R")
+            try:
+                centre[i], centre[j] = centre_from_radius(start[i], start[j], end[i], end[j],
+                                                          float(vals["R"]) * u, clockwise, self.tol_abs)
+            except ValueError as exc:
+                raise Fault(f"{name}: {exc}", "R arc geometry", "R") from None
+        else:
+            bad = FORBIDDEN_CENTRE[plane]
+            if bad in vals:
+                raise Fault(f"{bad} word in a {PLANE_NAMES[plane]} arc (centre words there are {wi} and {wj})",
+                            "centre words of the plane", bad)
+            for w, axis in ((wi, i), (wj, j)):
+                if self.arc_absolute:
+                    if w not in vals:
+                        raise Fault(f"{w} word missing in an absolute-centre (G90.1) arc",
+                                    "absolute centre needs both words", wi if wi in vals else wj)
+                    centre[axis] = float(vals[w]) * u + self.off[axis]
+                elif w in vals:
+                    centre[axis] = start[axis] + float(vals[w]) * u
+            r0 = math.hypot(start[i] - centre[i], start[j] - centre[j])
+            r1 = math.hypot(end[i] - centre[i], end[j] - centre[j])
+            if r0 < 0.1 * self.tol_abs or r1 < 0.1 * self.tol_abs:
+                raise Fault(f"{name}: zero-radius arc (start radius {r0:.6g} mm, end radius {r1:.6g} mm)",
+                            "zero radius arc", wi if wi in vals else wj)
+            if radius_mismatch(r0, r1, self.tol_abs, self.tol_rel):
+                tol = min(self.tol_abs, self.tol_rel * max(r0, r1))
+                raise Fault(f"{name}: radius to end of arc differs from radius to start: start radius "
+                            f"{r0:.6f} mm, end radius {r1:.6f} mm (difference {abs(r1 - r0):.6f} mm > "
+                            f"tolerance {tol:.6f} mm)", "arc radius mismatch", wi if wi in vals else wj)
+        sweep = sweep_angle(start[i], start[j], end[i], end[j], centre[i], centre[j], clockwise, turns)
+        lo, hi = arc_extremes(start, end, centre, plane, sweep)
+        self._check_limits(lo, hi, first_axis(vals))
+        try:
+            seg = self._make_arc(start, end, centre, plane, clockwise, turns)
+        except ValueError as exc:
+            raise Fault(f"{name}: {exc}", "arc geometry", first_axis(vals) or "G") from None
+        self.feeds.add(self.feed)
+        self.pos = end
+        return [seg], used
+
+    def _make_arc(self, start, end, centre, plane: int, clockwise: bool, turns: int):
+        """Build the Arc segment (the one place arc segments are made)."""
+        return Arc(start, end, centre, plane=plane, clockwise=clockwise, turns=turns, feed=self.feed,
+                   blend=self.blend, line=self.lineno)
+

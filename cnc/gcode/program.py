@@ -1,0 +1,101 @@
+"""Reading programs: streaming :func:`iter_items` and the whole-program :class:`Program`."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from cnc.config import Machine
+from cnc.errors import InputError
+from cnc.gcode.diagnostics import Diagnostics
+from cnc.gcode.interpreter import Interpreter
+
+
+@dataclass
+class Program:
+    """A parsed program. Coordinates are machine mm, feeds mm/s.
+
+    ``items``: Line/Arc/Nurbs segments and Dwell/Stop markers in order; ``start``/``end``: (3,) machine
+    position before and after; ``feeds``: the distinct programmed (non-rapid) feeds used, mm/s, ascending;
+    ``bbox``: (2, 3) min and max corner over the whole path including the start point, mm.
+    """
+
+    file: str
+    items: list
+    warnings: list[str]
+    messages: list[str]
+    start: np.ndarray
+    end: np.ndarray
+    feeds: tuple[float, ...]
+    bbox: np.ndarray
+
+
+def _run(interp: Interpreter, lines: Iterable[str]) -> Iterator:
+    for lineno, raw in enumerate(lines, 1):
+        items = interp.feed_line(raw, lineno)
+        if items:
+            yield from items
+        if interp.ended:
+            break
+    interp.finish()
+
+
+def iter_items(lines: Iterable[str], machine: Machine | None = None, *, file: str = "<input>",
+               lenient: bool = False, diagnostics: Diagnostics | None = None,
+               block_delete: bool = True) -> Iterator:
+    """Stream items (Segment, Dwell, Stop) from source lines; memory stays bounded (nothing is kept).
+
+    Raises InputError (file, line, column, rule) for the first bad block; warnings and (MSG, ...) messages go
+    to ``diagnostics``.
+    """
+    interp = Interpreter(machine, file=file, lenient=lenient, diagnostics=diagnostics,
+                         block_delete=block_delete)
+    return _run(interp, lines)
+
+
+def _program(interp: Interpreter, lines: Iterable[str], file: str) -> Program:
+    items = list(_run(interp, lines))
+    d = interp.diagnostics
+    return Program(file=file, items=items, warnings=d.warnings, messages=d.messages,
+                   start=np.array(interp.start), end=np.array(interp.pos),
+                   feeds=tuple(sorted(interp.feeds)), bbox=np.array([interp.bbox_lo, interp.bbox_hi]))
+
+
+def parse_text(text: str, machine: Machine | None = None, *, file: str = "<input>", lenient: bool = False,
+               block_delete: bool = True) -> Program:
+    """Parse a whole program given as text."""
+    interp = Interpreter(machine, file=file, lenient=lenient, block_delete=block_delete)
+    return _program(interp, text.split("\n"), file)
+
+
+def read_lines(path: str | Path) -> Iterator[str]:
+    """Lines of a UTF-8 file, decoded one by one so a bad byte is reported at its line and column."""
+    name = str(path)
+    try:
+        fh = open(path, "rb")
+    except OSError as exc:
+        raise InputError(f"cannot read the program: {exc.strerror or exc}", file=name, rule="readable file") from None
+    with fh:
+        for lineno, raw in enumerate(fh, 1):
+            try:
+                text = raw.decode("utf-8")
+            except UnicodeDecodeError as exc:
+                raise InputError(f"not valid UTF-8 (byte 0x{raw[exc.start]:02x})", file=name, line=lineno,
+                                 col=len(raw[:exc.start].decode("utf-8", "replace")) + 1,
+                                 rule="UTF-8 text") from None
+            if lineno == 1 and text.startswith("\ufeff"):
+                text = text[1:]
+            yield text
+
+
+def parse_file(path: str | Path, machine: Machine | None = None, *, lenient: bool = False,
+               block_delete: bool = True) -> Program:
+    """Read and parse a program file (UTF-8)."""
+    name = str(path)
+    if Path(path).is_dir():
+        raise InputError("cannot read the program: it is a directory", file=name, rule="readable file")
+    interp = Interpreter(machine, file=name, lenient=lenient, block_delete=block_delete)
+    return _program(interp, read_lines(path), name)

@@ -1,0 +1,120 @@
+"""Every real program in ../shared/gcode_corpus either parses or is refused with a "not supported" error.
+
+The expected split is derived here from the MANIFEST's feature columns (not from the parser's output);
+the few files where the manifest alone does not decide are listed with the reason.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import pytest
+
+from cnc.config import machine_from_dict
+from cnc.errors import InputError
+from cnc.gcode import parse_file
+
+CORPUS = Path(__file__).resolve().parents[2] / "shared" / "gcode_corpus"
+EXTENSIONS = {".nc", ".ngc", ".gcode", ".tap"}
+
+# numeric manifest columns: any use refuses the program
+REFUSED_COLUMNS = ("O-words", "#params", "canned_G81-G89", "cutter_comp_G41/G42")
+# feature tags (features_summary / other_features) that refuse the program
+REFUSED_TAGS = {"O-words", "#params", "canned_G8x", "cutter_comp", "G5.1", "expressions", "named_params",
+                "indirect_##_params", "G93", "rotary_ABC", "UVW", "polar_@^", "M98/M99", "M98/M99 Fanuc subs",
+                "G33/G33.1", "G10", "G38_probe", "canned_L_repeat"}
+
+# Manifest subtleties, investigated one by one:
+REFUSED_DESPITE_MANIFEST = {
+    # Tagged only 'G6.2', but its curve is 'G6.2 ... P6 Q1': rank 6 (degree 5, a LinuxCNC 2.10 extension)
+    # and a Q word; Fanuc G06.2 rank is 2..4 (REFERENCE section 4), so it is refused as not supported.
+    "lcnc_g62_ruota_dentata.ngc",
+}
+INVALID = {
+    # Programs with supported features only that are nevertheless wrong under RS274/NGC; LinuxCNC rejects
+    # them too, so they raise an InputError that is NOT a "not supported" refusal: (line, rule).
+    # N55 'X.75' follows 'G2 I-1.1' without a G1: a modal G2 with no centre word (the manifest says so).
+    "cncjs_full_circle_no_xyz.gcode": (11, "arc needs IJK or R"),
+    # I/J/X/Y rounded to 0.05 mm: the first arc's radii differ by 5.7 um on r = 3.07 mm (> 2 um and > 0.1 %),
+    # up to 80 um on r = 0.1 mm later; LinuxCNC's default rule rejects it as well.
+    "pygcode_colt_vectric.tap": (14, "arc radius mismatch"),
+    # Fusion 360 grbl post: the first 'G1 X77.219 Y29.85' comes before any F word (grbl error 22 too).
+    "gsender_sheeptile_fusion360.nc": (14, "feed > 0"),
+}
+
+
+def _manifest() -> dict[str, dict[str, str]]:
+    if not (CORPUS / "MANIFEST.tsv").exists():
+        pytest.skip("../shared/gcode_corpus not present")
+    with open(CORPUS / "MANIFEST.tsv", newline="", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh, delimiter="\t"))
+    return {r["file"]: r for r in rows if r["status"] == "included"}
+
+
+def _refused_by_manifest(row: dict[str, str]) -> bool:
+    if any(int(row[c] or 0) > 0 for c in REFUSED_COLUMNS):
+        return True
+    tags = {t.strip() for col in ("features_summary", "other_features") for t in row[col].split(",")}
+    return bool(tags & REFUSED_TAGS)
+
+
+def expected_split() -> tuple[set[str], set[str]]:
+    rows = _manifest()
+    refused = {f for f, r in rows.items() if _refused_by_manifest(r)} | REFUSED_DESPITE_MANIFEST
+    supported = set(rows) - refused - set(INVALID)
+    return supported, refused
+
+
+def test_manifest_lists_every_corpus_program():
+    rows = _manifest()
+    on_disk = {p.name for p in CORPUS.iterdir() if p.suffix in EXTENSIONS}
+    assert on_disk == set(rows)
+
+
+def test_expected_split_is_the_documented_one():
+    supported, refused = expected_split()
+    # a guard against the manifest-derived rule silently changing: 9 programs parse, 18 are refused
+    assert len(supported) == 9 and len(refused) == 18, (sorted(supported), sorted(refused))
+
+
+def _outcome(path: Path, machine=None, lenient=False) -> str | InputError:
+    try:
+        program = parse_file(path, machine, lenient=lenient)
+    except InputError as exc:
+        return exc
+    assert program.items, path.name
+    return "ok"
+
+
+@pytest.mark.parametrize("name", sorted(f.name for f in CORPUS.glob("*") if f.suffix in EXTENSIONS)
+                         if CORPUS.exists() else ["<absent>"])
+def test_corpus_program(name):
+    supported, refused = expected_split()
+    result = _outcome(CORPUS / name)
+    if name in supported:
+        assert result == "ok", f"{name} should parse: {result}"
+    elif name in refused:
+        assert isinstance(result, InputError), f"{name} should be refused"
+        assert "not supported" in result.message, str(result)
+        assert result.file.endswith(name) and result.line > 0 and result.col > 0
+    else:
+        line, rule = INVALID[name]
+        assert isinstance(result, InputError), f"{name} should be rejected"
+        assert "not supported" not in result.message
+        assert (result.line, result.rule) == (line, rule), str(result)
+
+
+def test_invalid_programs_parse_once_their_one_problem_is_allowed():
+    if not CORPUS.exists():
+        pytest.skip("../shared/gcode_corpus not present")
+    # the feed problem: --lenient uses the machine max feed for G1 before any F word
+    # ... and then its small arcs (r = 0.19 mm off by 0.25 um = 0.13 %) break the 0.1 % relative rule, which
+    # LinuxCNC applies too (the well-known "radius to end of arc differs" error with Fusion 360 posts)
+    sheep = CORPUS / "gsender_sheeptile_fusion360.nc"
+    assert getattr(_outcome(sheep, lenient=True), "rule", None) == "arc radius mismatch"
+    loose_rel = machine_from_dict({"motion": {"arc_radius_tolerance_rel": 0.01}})
+    assert _outcome(sheep, loose_rel, lenient=True) == "ok"
+    # the rounding problem: looser arc radius tolerances (largest mismatch in the file: 0.080 mm on r = 0.1)
+    loose = machine_from_dict({"motion": {"arc_radius_tolerance_mm": 0.1, "arc_radius_tolerance_rel": 1.0}})
+    assert _outcome(CORPUS / "pygcode_colt_vectric.tap", loose) == "ok"
