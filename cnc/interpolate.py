@@ -1,0 +1,163 @@
+"""Interpolator: committed span profiles -> per-period setpoints (positions and encoder counts).
+
+For every period k the planned path length s_k comes from the span's profile (``Profile.sample``, exact
+piecewise cubic at t = k Ts), and the axis positions are the span's geometry evaluated exactly at s_k
+(lines and arcs in closed form, NURBS through the arc-length map, 1e-6 mm): the feedrate fluctuation is
+that of the profile itself. Counts are ``rint(position * counts_per_mm)`` of these exact positions, never
+accumulated rounded increments, so the increments always sum to the final position's counts.
+
+- Row k = 0 is the machine's start position; each span contributes rows k0+1 .. k0+n (its own k = 0 row
+  is the previous span's last row). The last row of a span is its end point exactly (geometry evaluated
+  at the span length when the profile ends within 1e-9 mm of it; s keeps the profile's own value).
+- A dwell holds the position for ceil(seconds / Ts) periods (rounded up: never shorter than programmed).
+- Stops M0/M1/M6 bring the motion to rest (v = 0) and the program continues; M2/M30 end it.
+- ``du2015``/``naive`` profiles do not travel exactly the span length: s carries the displacement actually
+  scheduled (the rounding error shows in s), positions are evaluated at the span's own arc length clipped
+  to [0, length], so the residual appears as a jump at the next span's start.
+
+Output is a stream of ``SetpointChunk`` s of at most ``CHUNK_ROWS`` rows. Units: mm, s.
+"""
+
+from __future__ import annotations
+
+from array import array
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from cnc.config import Machine
+from cnc.lookahead import Planned
+from cnc.setpoints import SetpointChunk, SetpointHeader
+from cnc.spans import Hold, Span
+
+CHUNK_ROWS = 65536
+END_SNAP_MM = 1e-9     # a profile ending this close to the span length ends exactly at the span's end point
+
+
+def counts_of(position: np.ndarray, counts_per_mm: np.ndarray) -> np.ndarray:
+    """Encoder counts (int64) of exact positions (mm): rint(position * counts_per_mm)."""
+    return np.rint(position * counts_per_mm).astype(np.int64)
+
+
+def chord_deviation(a: np.ndarray, b: np.ndarray, m: np.ndarray) -> np.ndarray:
+    """Distance (mm) of path points m from the chords a-b (all (n, 3)); the chord error estimate."""
+    d = b - a
+    w = m - a
+    dd = np.einsum("ij,ij->i", d, d)
+    t = np.where(dd > 0, np.einsum("ij,ij->i", w, d) / np.where(dd > 0, dd, 1.0), 0.0)
+    t = np.clip(t, 0.0, 1.0)
+    r = w - t[:, None] * d
+    return np.sqrt(np.einsum("ij,ij->i", r, r))
+
+
+class Interpolator:
+    """Turns ``Planned`` profiles and ``Hold`` s into setpoint chunks; keeps the running state.
+
+    After the run: ``span_end`` (period index of each span's end), ``span_length`` (mm),
+    ``max_chord_error_mm``, ``periods`` (N), ``final_position`` (mm).
+    """
+
+    def __init__(self, machine: Machine, *, chord_error: bool = True) -> None:
+        self.period = machine.motion.period_s
+        self.cpm = np.asarray(machine.axes.counts_per_mm, dtype=np.float64)
+        self.axes = tuple(machine.axes.names)
+        self.start = np.asarray(machine.axes.start_mm, dtype=np.float64)
+        self.chord = chord_error
+        self.k = 0                       # index of the last row produced
+        self.s = 0.0                     # planned path length at row k, mm
+        self.position = self.start.copy()
+        # per-span records, compact (8 bytes a span): the only state that grows with the program
+        self.span_end = array("q")            # period index of each span's end row
+        self.span_length = array("d")         # mm
+        self.span_s_end = array("d")          # s written at each span's end row, mm
+        self.max_chord_error_mm = 0.0
+        self._rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self._n = 0
+        self._k0 = 0
+
+    @property
+    def header(self) -> SetpointHeader:
+        return SetpointHeader(self.axes, self.period, tuple(float(c) for c in self.cpm),
+                              counts_of(self.start[None, :], self.cpm)[0])
+
+    @property
+    def periods(self) -> int:
+        return self.k
+
+    # -- buffering ---------------------------------------------------------------------------------------
+    def _add(self, k: np.ndarray, s: np.ndarray, pos: np.ndarray) -> Iterator[SetpointChunk]:
+        """Buffer rows; emit a chunk whenever CHUNK_ROWS rows are buffered (never more)."""
+        while k.size:
+            take = min(k.size, CHUNK_ROWS - self._n)
+            self._rows.append((k[:take], s[:take], pos[:take]))
+            self._n += take
+            k, s, pos = k[take:], s[take:], pos[take:]
+            if self._n >= CHUNK_ROWS:
+                yield self._flush()
+
+    def _flush(self) -> SetpointChunk:
+        k = np.concatenate([r[0] for r in self._rows])
+        s = np.concatenate([r[1] for r in self._rows])
+        pos = np.concatenate([r[2] for r in self._rows])
+        self._rows, self._n = [], 0
+        chunk = SetpointChunk(int(k[0]), k * self.period, s, pos, counts_of(pos, self.cpm))
+        return chunk
+
+    # -- items ---------------------------------------------------------------------------------------------
+    def _span(self, span: Span, prof) -> Iterator[SetpointChunk]:
+        n = prof.periods
+        length = span.length
+        chord = self.chord and not span.straight
+        s_prev, p_prev = 0.0, self.position
+        s_loc = np.empty(0)
+        for b0 in range(1, n + 1, CHUNK_ROWS):
+            kk = np.arange(b0, min(n, b0 + CHUNK_ROWS - 1) + 1)
+            s_loc = prof.sample(kk)[0]
+            s_geo = np.clip(s_loc, 0.0, length)
+            if kk[-1] == n and abs(s_loc[-1] - length) <= END_SNAP_MM:
+                s_geo[-1] = length          # the span's last setpoint is its end point exactly
+            pos = span.point(s_geo)
+            if chord:
+                sl = np.concatenate([[s_prev], s_loc])
+                pl = np.vstack([p_prev[None, :], pos])
+                mid = span.point(np.clip(0.5 * (sl[:-1] + sl[1:]), 0.0, length))
+                dev = chord_deviation(pl[:-1], pl[1:], mid)
+                if dev.size:
+                    self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
+            s_prev, p_prev = float(s_loc[-1]), pos[-1]
+            yield from self._add(self.k + kk, self.s + s_loc, pos)
+        self.k += n
+        if n:
+            self.s += float(s_loc[-1])
+            self.position = p_prev.copy()
+        self.span_end.append(self.k)
+        self.span_length.append(length)
+        self.span_s_end.append(self.s)
+
+    def _hold(self, hold: Hold) -> Iterator[SetpointChunk]:
+        n = hold.periods
+        for b0 in range(1, n + 1, CHUNK_ROWS):
+            kk = np.arange(b0, min(n, b0 + CHUNK_ROWS - 1) + 1)
+            yield from self._add(self.k + kk, np.full(kk.size, self.s),
+                                 np.broadcast_to(self.position, (kk.size, 3)).copy())
+        self.k += n
+
+    def run(self, planned: Iterable[Planned | Hold]) -> Iterator[SetpointChunk]:
+        """Setpoint chunks for rows k = 0..N (row 0: the start position)."""
+        yield from self._add(np.array([0]), np.array([0.0]), self.start[None, :].copy())
+        for item in planned:
+            if isinstance(item, Hold):
+                yield from self._hold(item)
+            else:
+                yield from self._span(item.span, item.profile)
+        if self._n:
+            yield self._flush()
+
+    @property
+    def final_position(self) -> np.ndarray:
+        return self.position.copy()
+
+
+def interpolate(planned: Iterable[Planned | Hold], machine: Machine) -> Iterator[SetpointChunk]:
+    """Setpoint chunks for committed profiles (see ``Interpolator``)."""
+    return Interpolator(machine).run(planned)

@@ -1,0 +1,351 @@
+"""Look-ahead: break-point velocities and the profiles of a window of spans (seed §4, Algorithm 1).
+
+For a window of spans (break points b_0 .. b_m, b_0 = the committed start with its actual velocity):
+
+1. Bidirectional scan of the look-ahead feedrate with reachability that matches the integer-period
+   scheduler (``cnc.plan.max_reachable_velocity``): backward from b_m (v = 0),
+   v_{i-1} = min(limit_{i-1}, reach(S_i from v_i)); the forward pass below carries the actual end
+   velocities, so both directions are honoured.
+2. Algorithm 1, forward scheduling with backtracking correction: span i is scheduled from the actual end
+   velocity of span i-1 (v'_e, which a pure ACC/DEC reduction may leave below the look-ahead value) to
+   the look-ahead value v_i. A deceleration (to rest in particular: the window's last span) is scheduled
+   backwards, as an acceleration from v_i, and time-reversed; it is used when it meets the forward
+   velocity exactly (equal velocity, zero acceleration at the split point).
+3. In-span curvature check: on spans with NURBS pieces the profile is compared at every period with the
+   curvature-limited velocity (cnc.spans.curvature_velocity) along the span; where it is exceeded the
+   span is split at the worst point with that point's limit as a new break point, and the window is
+   planned again.
+4. Repairs when no integer-period profile exists (``InfeasibleSpan``, e.g. a span lasting under one
+   period): merge the span with its successor (the break's limit becomes the merged span's v_max), else
+   lower the velocity at its start break point (backtracking), else keep the profile the previous
+   window planned for it.
+
+Bounded window: the look-ahead holds at most ``WINDOW_SPANS`` spans. The window's last break point is
+planned as a stop (v = 0), so every committed plan can always come to rest inside the window: safety never
+depends on spans not yet read. Only spans that end at least the braking distance from v_max
+(``stop_distance``) before the window's end are committed (at least one); the rest are planned again
+with the next spans. Memory is O(WINDOW_SPANS * MAX_PIECES), independent of program length.
+Units: mm, s, mm/s, mm/s^2, mm/s^3.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from cnc.config import Machine
+from cnc.plan import InfeasibleSpan, Limits, Profile, max_reachable_velocity, schedule
+from cnc.plan.continuous import reachable_end_velocity
+from cnc.spans import Hold, Span, curvature_velocity
+
+WINDOW_SPANS = 256          # spans held by the look-ahead at most
+MIN_WINDOW_SPANS = 8        # plan once the window holds this many spans and ...
+MAX_REPAIRS = 400           # repairs (merge / backtrack / split) per window before giving up
+V_MATCH = 1e-11             # mm/s, velocities this close meet at a split point (jerk error < 1e-5 mm/s^3)
+REL = 1e-9                  # relative tolerance of limit comparisons
+TURN_SLACK = 1.1            # slack of the per-period tangent-turn check (kinks inside NURBS)
+V_FLOOR = 1e-3              # mm/s, lowest span v_max the curvature check sets
+# The integer-period reach (one 0.2-0.5 ms scheduler call) is skipped where the continuous reach (4 us)
+# is at least REACH_FACTOR * limit + REACH_MARGIN: measured on 4000 random spans (Table 1, S 0.01-30 mm,
+# v 0.1-100 mm/s) the integer reach falls short of the continuous one by at most 21 % below 5 mm/s and
+# 10 % above, so it still exceeds the limit there. A miss would cost one repair, never safety.
+# `exact` plans with a_max (1 - 1e-7) and J_max (1 - 1e-5): the report's finite differences of the float64
+# s array carry round-off up to 4 ulp(s)/Ts^2 and 8 ulp(s)/Ts^3 (1.5e-8 relative jerk at s = 500 mm,
+# 4e-6 at s = 1e5 mm); with the margin they stay <= the machine's limits. Cost: 5e-6 relative time.
+PLAN_MARGIN_A = 1e-7
+PLAN_MARGIN_J = 1e-5
+REACH_FACTOR = 1.3
+REACH_MARGIN = 1.0          # mm/s
+
+
+class PlanError(RuntimeError):
+    """The look-ahead found no admissible plan (a bug or an impossible machine configuration)."""
+
+
+@dataclass(frozen=True)
+class Planned:
+    """A committed span and its profile."""
+
+    span: Span
+    profile: Profile
+
+
+def stop_distance(v: float, a: float, j: float) -> float:
+    """Braking distance (mm) of a continuous jerk-limited stop from v (mm/s) with a, j limits."""
+    if v <= 0:
+        return 0.0
+    t = v / a + a / j if v >= a * a / j else 2.0 * math.sqrt(v / j)
+    return 0.5 * v * t
+
+
+class Lookahead:
+    """Plans a stream of spans and holds into committed ``Planned`` profiles (see the module docstring)."""
+
+    def __init__(self, machine: Machine, method: str = "exact") -> None:
+        m = machine.motion
+        self.machine, self.method, self.period = machine, method, m.period_s
+        # `exact` gets every safety measure; the other methods reproduce the paper's pipeline as printed
+        # (bidirectional scan + Algorithm 1 only): no in-span curvature check, their profiles taken as
+        # they come (du2015/naive: the end velocity they reach is carried, capped at the next v_max).
+        self.safe = method == "exact"
+        self.a_max, self.j_max = m.tangential_acceleration_mm_s2, m.tangential_jerk_mm_s3
+        if self.safe:       # plan margin: the finite-difference figures stay <= the limits (see PLAN_MARGIN_*)
+            self.a_max *= 1.0 - PLAN_MARGIN_A
+            self.j_max *= 1.0 - PLAN_MARGIN_J
+        self.keep = 1.25 * stop_distance(max(m.max_feed_mm_s, m.rapid_feed_mm_s), self.a_max, self.j_max) \
+            + 1e-3
+        self.repairs = 0          # statistics: repairs made over the whole program
+        self.splits = 0           # spans split by the in-span curvature check
+        self.schedules = 0        # scheduler calls
+        # memo of reach / schedule results for the spans in the window (keys hold the Span itself)
+        self._reach_memo: dict[tuple[Span, float], float] = {}
+        self._sched_memo: dict[tuple[Span, float, float], Profile | None] = {}
+
+    # -- helpers ---------------------------------------------------------------------------------------
+    def limits(self, span: Span) -> Limits:
+        return Limits(v_max=span.v_max, a_max=self.a_max, j_max=self.j_max)
+
+    def _schedule(self, span: Span, vs: float, ve: float) -> Profile | None:
+        """Profile from vs (exactly) to at most ve, or None (memoized per window)."""
+        key = (span, vs, ve)
+        if key not in self._sched_memo:
+            self._sched_memo[key] = self._schedule_new(span, vs, ve)
+        return self._sched_memo[key]
+
+    def _schedule_new(self, span: Span, vs: float, ve: float) -> Profile | None:
+        """Profile from vs (exactly) to at most ve, or None. Decelerations are tried backwards first."""
+        lim, S = self.limits(span), span.length
+        ve = min(ve, span.v_max)
+        if not self.safe:
+            return self._schedule_baseline(span, vs, ve)
+        tries = ("back", "fwd") if ve < vs or ve == 0.0 else ("fwd", "back")
+        for how in tries:
+            self.schedules += 1
+            try:
+                if how == "fwd":
+                    p = schedule(S, vs, ve, lim, self.period, method=self.method)
+                    if p.periods >= 1 and abs(p.v_start - vs) <= V_MATCH and p.v_end <= ve + V_MATCH:
+                        return p
+                else:
+                    p = schedule(S, ve, vs, lim, self.period, method=self.method)
+                    if p.periods >= 1 and abs(p.v_end - vs) <= V_MATCH and abs(p.v_start - ve) <= V_MATCH:
+                        return p.reversed()
+            except InfeasibleSpan:
+                continue
+            except ValueError:
+                continue
+        return None
+
+    def _schedule_baseline(self, span: Span, vs: float, ve: float) -> Profile | None:
+        """The paper's pipeline for he2023/du2015/naive: forward, the final deceleration to rest backwards."""
+        lim, S = self.limits(span), span.length
+        vs = min(vs, span.v_max)
+        self.schedules += 1
+        try:
+            if ve == 0.0 and vs > 0.0:
+                p = schedule(S, 0.0, vs, lim, self.period, method=self.method)
+                if abs(p.v_end - vs) <= 1e-9 * max(vs, 1.0):
+                    return p.reversed()
+            return schedule(S, vs, ve, lim, self.period, method=self.method)
+        except ValueError:
+            return None
+
+    def _reach(self, span: Span, v_from: float) -> float:
+        key = (span, v_from)
+        if key not in self._reach_memo:
+            self._reach_memo[key] = self._reach_new(span, v_from)
+        return self._reach_memo[key]
+
+    def _reach_new(self, span: Span, v_from: float) -> float:
+        self.schedules += 1
+        try:
+            return float(max_reachable_velocity(span.length, min(v_from, span.v_max), self.limits(span),
+                                                self.period))
+        except (InfeasibleSpan, ValueError):
+            return 0.0
+
+    def _curvature_violation(self, span: Span, p: Profile) -> tuple[float, float] | None:
+        """(s, limit) of the worst point where the profile exceeds the curvature limit, or None.
+
+        Two checks per period: the curvature-limited velocity at s_k, and the turn of the tangent between
+        consecutive setpoints against the junction model (v_k |t_{k+1} - t_k| <= A_n Ts, with 10 %
+        slack so smooth curves, already bounded by the normal-acceleration limit, never trip it): the
+        second one catches kinks inside a NURBS (a zero derivative), where the curvature is singular at a
+        single point between samples."""
+        if not span.curved or not self.safe:
+            return None
+        motion = self.machine.motion
+        s, v, _, _ = p.sample()
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vc = curvature_velocity(span.curvature(s), motion)
+            tan = span.tangent(s)
+            turn = np.linalg.norm(np.diff(tan, axis=0), axis=1)
+            vt = np.where(turn > 0, TURN_SLACK * motion.normal_acceleration_mm_s2 * motion.period_s / turn,
+                          np.inf)
+            vt = np.where(np.isnan(vt), 0.0, vt)
+            vlim = vc.copy()
+            vlim[:-1] = np.minimum(vlim[:-1], vt)
+            vlim[1:] = np.minimum(vlim[1:], vt)
+            ratio = np.where(v > 0, v / vlim, 0.0)
+        i = int(np.argmax(ratio))
+        if ratio[i] <= 1.0 + REL:
+            return None
+        return float(s[i]), float(min(vc[i], vlim[i] / TURN_SLACK if vlim[i] < vc[i] else vc[i]))
+
+    # -- one window --------------------------------------------------------------------------------------
+    def plan_window(self, spans: list[Span], v0: float, old: dict[int, Profile]) -> tuple[list[Span], list[Profile]]:
+        """Profiles for ``spans`` from the committed velocity v0 to rest at the window's end."""
+        spans = list(spans)
+        caps: dict[int, float] = {}
+        lim = self._break_limits(spans, v0, caps)
+        for _ in range(MAX_REPAIRS):
+            v = self._scan(spans, lim)
+            out, fail = self._forward(spans, v, v0, old)
+            if fail is None:
+                return spans, out
+            kind, i, data = fail
+            self.repairs += 1
+            if kind == "split":
+                s_at, vlim = data
+                a, b = spans[i].split(s_at, vlim)
+                if a.length <= 0 or b.length <= 0:          # at an end: lower the span (or its end) instead
+                    at_end = b.length <= 0
+                    spans[i] = Span(spans[i].pieces, max(min(spans[i].v_max, vlim), V_FLOOR),
+                                    min(spans[i].end_limit, vlim) if at_end else spans[i].end_limit,
+                                    spans[i].rapid, spans[i].line)
+                else:
+                    spans[i:i + 1] = [a, b]
+                    self.splits += 1
+            elif kind == "merge":
+                spans[i:i + 2] = [spans[i].merged(spans[i + 1])]
+            elif kind == "lower":
+                caps[id(spans[i])] = 0.0 if min(lim[i], data) < 1e-3 else 0.5 * min(lim[i], data)
+            lim = self._break_limits(spans, v0, caps)
+        raise PlanError(f"no admissible plan near source line {spans[0].line} after {MAX_REPAIRS} repairs")
+
+    @staticmethod
+    def _break_limits(spans: list[Span], v0: float, caps: dict[int, float]) -> list[float]:
+        """lim[0] = v0 (committed), lim[i] = limit at the start of spans[i], lim[m] = 0 (planned stop)."""
+        lim = [v0]
+        for i, sp in enumerate(spans):
+            if i + 1 < len(spans):
+                nxt = spans[i + 1]
+                lim.append(min(sp.end_limit, sp.v_max, nxt.v_max, caps.get(id(nxt), math.inf)))
+        lim.append(0.0)
+        return lim
+
+    def _scan(self, spans: list[Span], lim: list[float]) -> list[float]:
+        """Backward scan: look-ahead velocities at the break points (v[0] is the committed start)."""
+        m = len(spans)
+        v = list(lim)
+        v[m] = 0.0
+        for i in range(m - 1, 0, -1):
+            # reach(S, v) >= v except for spans too short to hold v: the forward pass repairs those
+            if lim[i] <= v[i + 1] or REACH_FACTOR * lim[i] + REACH_MARGIN <= self._reach_continuous(spans[i], v[i + 1]):
+                v[i] = lim[i]
+            else:
+                v[i] = min(lim[i], self._reach(spans[i], v[i + 1]))
+        return v
+
+    def _reach_continuous(self, span: Span, v_from: float) -> float:
+        try:
+            return min(span.v_max, reachable_end_velocity(span.length, min(v_from, span.v_max), span.v_max,
+                                                          self.limits(span)))
+        except ValueError:
+            return 0.0
+
+    def _forward(self, spans, v, v0, old):
+        """Algorithm 1, forward part. Returns (profiles, None) or (partial, (kind, index, data))."""
+        out: list[Profile] = []
+        vs = v0
+        for i, span in enumerate(spans):
+            ve = v[i + 1]               # forward reachability: the scheduler lowers ve itself (pure ACC)
+            p = self._schedule(span, vs, ve)
+            if p is None and ve > 0 and vs == 0.0:
+                p = self._schedule(span, 0.0, 0.0)     # rest to rest exists for every length > 0
+            if p is None:
+                if i == 0:
+                    q = old.get(id(span))
+                    if q is not None and abs(q.v_start - vs) <= V_MATCH:
+                        out.append(q)
+                        vs = q.v_end
+                        continue
+                    if i + 1 < len(spans) and spans[i].end_limit > 0 \
+                            and min(span.v_max, spans[i + 1].v_max, span.end_limit) >= vs:
+                        return out, ("merge", i, None)
+                    raise PlanError(f"no admissible profile for the span at source line {span.line} "
+                                    f"(length {span.length:.6g} mm, from {vs:.6g} mm/s)")
+                if i + 1 < len(spans) and span.end_limit > 0 \
+                        and min(span.v_max, spans[i + 1].v_max, span.end_limit) >= vs:
+                    return out, ("merge", i, None)
+                return out, ("lower", i, vs)
+            bad = self._curvature_violation(span, p)
+            if bad is not None:
+                return out, ("split", i, bad)
+            out.append(p)
+            vs = p.v_end
+        return out, None
+
+    # -- the stream ----------------------------------------------------------------------------------------
+    def _commit_count(self, spans: list[Span]) -> int:
+        tail, n = 0.0, len(spans)
+        for i in range(len(spans) - 1, -1, -1):
+            if tail >= self.keep:
+                return i + 1
+            tail += spans[i].length
+        return max(1, n // 2) if n >= WINDOW_SPANS else 0
+
+    def _forget(self, window: list[Span]) -> None:
+        """Drop memo entries of spans no longer in the window."""
+        live = set(map(id, window))
+        self._reach_memo = {k: v for k, v in self._reach_memo.items() if id(k[0]) in live}
+        self._sched_memo = {k: v for k, v in self._sched_memo.items() if id(k[0]) in live}
+
+    def _full(self, spans: list[Span], length: float) -> bool:
+        return len(spans) >= WINDOW_SPANS or (len(spans) >= MIN_WINDOW_SPANS and length >= 4 * self.keep)
+
+    def run(self, stream: Iterable[Span | Hold]) -> Iterator[Planned | Hold]:
+        """Committed profiles and holds, in program order; the stream ends at rest."""
+        it = iter(stream)
+        window: list[Span] = []
+        length, v0 = 0.0, 0.0
+        old: dict[int, Profile] = {}
+        while True:
+            stop: Hold | str | None = None
+            while not self._full(window, length):
+                x = next(it, None)
+                if x is None:
+                    stop = "end"
+                    break
+                if isinstance(x, Hold):
+                    stop = x
+                    break
+                window.append(x)
+                length += x.length
+            if window:
+                window, profiles = self.plan_window(window, v0, old)
+                n = len(window) if stop is not None else self._commit_count(window)
+                if n == 0:
+                    n = 1
+                for sp, pr in zip(window[:n], profiles[:n]):
+                    yield Planned(sp, pr)
+                v0 = profiles[n - 1].v_end
+                old = {id(sp): pr for sp, pr in zip(window[n:], profiles[n:])}
+                window = window[n:]
+                self._forget(window)
+                length = float(sum(sp.length for sp in window))
+            if stop == "end" and not window:
+                return
+            if isinstance(stop, Hold):
+                if window:      # cannot happen: a stop commits the whole window
+                    raise PlanError("internal: window not empty at a stop")
+                yield stop
+                v0 = 0.0
+
+
+def plan(stream: Iterable[Span | Hold], machine: Machine, method: str = "exact") -> Iterator[Planned | Hold]:
+    """Committed ``Planned`` profiles and ``Hold`` s for a stream of spans (see ``Lookahead``)."""
+    return Lookahead(machine, method).run(stream)

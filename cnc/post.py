@@ -1,0 +1,286 @@
+"""The post: G-code program -> setpoint stream -> files (setpoints.npz, report.json, csv, plots).
+
+Pipeline, streaming end to end (memory independent of program length)::
+
+    lines -> cnc.gcode.iter_items -> cnc.spans.iter_spans -> cnc.lookahead.plan -> cnc.interpolate
+
+``iter_setpoints`` gives the header and the chunk iterator (for the bus); ``post_program`` writes the
+output directory atomically: everything is built in a temporary sibling directory, renamed at the end.
+``setpoints.npz`` is written from chunks: each array goes to a raw temporary file, then into the zip
+(ZIP_STORED) behind its .npy header, so no array is ever held whole in memory.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import sys
+import time
+import zipfile
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from cnc.config import Machine
+from cnc.errors import InputError
+from cnc.gcode import iter_items
+from cnc.interpolate import Interpolator
+from cnc.lookahead import Lookahead
+from cnc.report import Report, StreamStats, build
+from cnc.setpoints import SetpointChunk, SetpointHeader
+from cnc.spans import Hold, iter_spans
+
+try:
+    from cnc.gcode.diagnostics import Diagnostics
+except ImportError:   # pragma: no cover - parser helper's module layout
+    Diagnostics = None
+
+METHODS = ("exact", "he2023", "du2015", "naive")
+PROGRESS_LINES = 20000       # show a progress bar for programs longer than this (on a tty)
+
+
+class Pipeline:
+    """One post run: its stages, running state and collected warnings."""
+
+    def __init__(self, source: str | os.PathLike | Iterable[str], machine: Machine, method: str = "exact",
+                 lenient: bool = False, *, chord_error: bool = True, progress: bool = False) -> None:
+        if method not in METHODS:
+            raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
+        self.machine, self.method, self.lenient = machine, method, lenient
+        self.diagnostics = Diagnostics() if Diagnostics is not None else None
+        self.warnings: list[str] = []
+        self.lookahead = Lookahead(machine, method)
+        self.interpolator = Interpolator(machine, chord_error=chord_error)
+        self.holds = 0
+        self._progress = progress
+        if isinstance(source, (str, os.PathLike)):
+            self.file = str(source)
+            self._lines = None
+        else:
+            self.file = "<input>"
+            self._lines = source
+
+    @property
+    def header(self) -> SetpointHeader:
+        return self.interpolator.header
+
+    def _source_lines(self) -> Iterator[str]:
+        if self._lines is not None:
+            yield from self._lines
+            return
+        with open(self.file, "r", encoding="utf-8", errors="replace", newline=None) as fh:
+            bar = self._bar()
+            if bar is None:
+                yield from fh
+                return
+            try:
+                for i, line in enumerate(fh, 1):
+                    if i % 5000 == 0:
+                        bar.update(5000)
+                    yield line
+            finally:
+                bar.close()
+
+    def _bar(self):
+        if not self._progress or not sys.stderr.isatty():
+            return None
+        with open(self.file, "rb") as fh:
+            n = sum(block.count(b"\n") for block in iter(lambda: fh.read(1 << 20), b""))
+        if n < PROGRESS_LINES:
+            return None
+        from tqdm import tqdm
+        return tqdm(total=n, unit="lines", file=sys.stderr, desc="cnc post", leave=False)
+
+    def _count_holds(self, planned):
+        for item in planned:
+            if isinstance(item, Hold):
+                self.holds += 1
+            yield item
+
+    def chunks(self) -> Iterator[SetpointChunk]:
+        """The setpoint stream (parse, cut, plan and interpolate lazily)."""
+        kw = {"file": self.file, "lenient": self.lenient}
+        if self.diagnostics is not None:
+            kw["diagnostics"] = self.diagnostics
+        items = iter_items(self._source_lines(), self.machine, **kw)
+        spans = iter_spans(items, self.machine, self.warnings)
+        planned = self._count_holds(self.lookahead.run(spans))
+        yield from self.interpolator.run(planned)
+        if self.diagnostics is not None:
+            self.warnings.extend(str(w) for w in self.diagnostics.warnings)
+
+
+def iter_setpoints(path_or_lines: str | os.PathLike | Iterable[str], machine: Machine, method: str = "exact",
+                   lenient: bool = False) -> tuple[SetpointHeader, Iterator[SetpointChunk]]:
+    """(header, chunk iterator) of a program: rows k = 0..N, t = k Ts, s mm, positions mm, counts.
+
+    Bad input raises ``cnc.errors.InputError`` while the iterator runs (the stream is lazy).
+    """
+    pipe = Pipeline(path_or_lines, machine, method, lenient, chord_error=False)
+    return pipe.header, pipe.chunks()
+
+
+# -- npz from chunks ---------------------------------------------------------------------------------------
+
+class NpzStream:
+    """Appends chunk arrays to raw files in ``tmpdir``; ``close`` writes them into an .npz (ZIP_STORED)."""
+
+    STREAMED = (("t", np.float64), ("s", np.float64), ("position", np.float64), ("counts", np.int64))
+
+    def __init__(self, tmpdir: Path, n_axes: int) -> None:
+        self.dir, self.n_axes, self.rows = tmpdir, n_axes, 0
+        self.fh = {name: open(tmpdir / f"{name}.raw", "wb") for name, _ in self.STREAMED}
+
+    def append(self, chunk: SetpointChunk) -> None:
+        for name, dtype in self.STREAMED:
+            np.ascontiguousarray(getattr(chunk, name), dtype=dtype).tofile(self.fh[name])
+        self.rows += len(chunk)
+
+    def flush(self) -> None:
+        for fh in self.fh.values():
+            fh.flush()
+
+    def memmap(self, name: str) -> np.ndarray:
+        """Read-only view of a streamed array (for plots)."""
+        self.flush()
+        dtype = dict(self.STREAMED)[name]
+        shape = (self.rows, self.n_axes) if name in ("position", "counts") else (self.rows,)
+        if self.rows == 0:
+            return np.empty(shape, dtype)
+        return np.memmap(self.dir / f"{name}.raw", dtype=dtype, mode="r", shape=shape)
+
+    def close(self, path: Path, extra: dict[str, np.ndarray]) -> None:
+        for fh in self.fh.values():
+            fh.close()
+        with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED, allowZip64=True) as zf:
+            for name, dtype in self.STREAMED:
+                shape = (self.rows, self.n_axes) if name in ("position", "counts") else (self.rows,)
+                raw = self.dir / f"{name}.raw"
+                with zf.open(f"{name}.npy", "w", force_zip64=True) as out:
+                    np.lib.format.write_array_header_2_0(out, {
+                        "descr": np.lib.format.dtype_to_descr(np.dtype(dtype)),
+                        "fortran_order": False, "shape": shape})
+                    with open(raw, "rb") as src:
+                        shutil.copyfileobj(src, out, 1 << 20)
+                raw.unlink()
+            for name, arr in extra.items():
+                buf = io.BytesIO()
+                np.lib.format.write_array(buf, np.asarray(arr), allow_pickle=False)
+                zf.writestr(f"{name}.npy", buf.getvalue())
+
+
+class CsvStream:
+    """setpoints.csv: k, t (s), s (mm), one column per axis (mm)."""
+
+    def __init__(self, path: Path, axes: tuple[str, ...]) -> None:
+        self.fh = open(path, "w")
+        self.fh.write("k,t_s,s_mm," + ",".join(f"{a}_mm" for a in axes) + "\n")
+        self.fmt = "%d,%.6f,%.9f," + ",".join(["%.9f"] * len(axes))
+
+    def append(self, chunk: SetpointChunk) -> None:
+        k = np.arange(chunk.k0, chunk.k0 + len(chunk))
+        data = np.column_stack([k, chunk.t, chunk.s, chunk.position])
+        np.savetxt(self.fh, data, fmt=self.fmt)
+
+    def close(self) -> None:
+        self.fh.close()
+
+
+@contextmanager
+def atomic_dir(outdir: Path):
+    """Yield a temporary sibling directory; rename it to ``outdir`` on success, remove it on error."""
+    outdir = Path(outdir)
+    outdir.parent.mkdir(parents=True, exist_ok=True)
+    tmp = outdir.parent / f".{outdir.name}.tmp-{os.getpid()}"
+    if tmp.exists():
+        shutil.rmtree(tmp)
+    tmp.mkdir()
+    try:
+        yield tmp
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    if outdir.exists():
+        old = outdir.parent / f".{outdir.name}.old-{os.getpid()}"
+        outdir.rename(old)
+        tmp.rename(outdir)
+        shutil.rmtree(old, ignore_errors=True)
+    else:
+        tmp.rename(outdir)
+
+
+def default_outdir(program: str | os.PathLike) -> Path:
+    """``<program>.post/`` beside the program."""
+    p = Path(program)
+    return p.with_name(p.name + ".post")
+
+
+def run_stream(pipe: Pipeline, sinks: list) -> tuple[StreamStats, float]:
+    """Drive the pipeline into ``sinks`` (objects with ``append(chunk)``); returns stats and wall time."""
+    t0 = time.perf_counter()
+    stats = StreamStats(pipe.machine.motion.period_s, len(pipe.machine.axes.names))
+    for chunk in pipe.chunks():
+        stats.update(chunk)
+        for sink in sinks:
+            sink.append(chunk)
+    return stats, time.perf_counter() - t0
+
+
+def _report(pipe: Pipeline, stats: StreamStats, elapsed: float) -> Report:
+    ip = pipe.interpolator
+    return build(program=pipe.file, method=pipe.method, machine=pipe.machine, stats=stats,
+                 span_s_end=np.asarray(ip.span_s_end), span_length=np.asarray(ip.span_length),
+                 holds=pipe.holds, max_chord_error=ip.max_chord_error_mm, elapsed=elapsed,
+                 warnings=pipe.warnings, repairs=pipe.lookahead.repairs)
+
+
+def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, machine: Machine,
+                 method: str = "exact", plot: bool = False, csv: bool = False, lenient: bool = False,
+                 progress: bool = False) -> Report:
+    """Post ``path`` into ``outdir`` (default ``<program>.post/``): setpoints.npz, report.json and,
+    on request, setpoints.csv, profile.png and path.png. Raises InputError for bad input (no output)."""
+    if not Path(path).is_file():
+        raise InputError("program file not found", file=str(path), line=0, col=0, rule="input file")
+    outdir = Path(outdir) if outdir is not None else default_outdir(path)
+    if plot:
+        from cnc import plots
+        plots.require()
+    pipe = Pipeline(path, machine, method, lenient, progress=progress)
+    with atomic_dir(outdir) as tmp:
+        npz = NpzStream(tmp, len(machine.axes.names))
+        sinks: list = [npz]
+        csvs = CsvStream(tmp / "setpoints.csv", tuple(machine.axes.names)) if csv else None
+        if csvs is not None:
+            sinks.append(csvs)
+        try:
+            stats, elapsed = run_stream(pipe, sinks)
+        finally:
+            if csvs is not None:
+                csvs.close()
+        report = _report(pipe, stats, elapsed)
+        ip = pipe.interpolator
+        files = ["setpoints.npz", "report.json"] + (["setpoints.csv"] if csv else [])
+        if plot:
+            from cnc import plots
+            plots.profile_png(tmp / "profile.png", npz.memmap("t"), npz.memmap("s"),
+                              np.asarray(ip.span_end, dtype=np.int64), machine, title=f"{Path(path).name} ({method})")
+            plots.path_png(tmp / "path.png", npz.memmap("position"), npz.memmap("s"), machine.motion.period_s,
+                           title=f"{Path(path).name} ({method})")
+            files += ["profile.png", "path.png"]
+        npz.close(tmp / "setpoints.npz", {
+            "axes": np.array(machine.axes.names, dtype=str),
+            "span_end": np.asarray(ip.span_end, dtype=np.int64),
+            "span_length": np.asarray(ip.span_length, dtype=np.float64)})
+        report.write(tmp / "report.json")
+    report.outdir, report.files = outdir, files
+    return report
+
+
+def post_stats(path_or_lines, machine: Machine, method: str = "exact", lenient: bool = False) -> Report:
+    """Post without writing files (figures only): what the benchmark and tests use."""
+    pipe = Pipeline(path_or_lines, machine, method, lenient)
+    stats, elapsed = run_stream(pipe, [])
+    return _report(pipe, stats, elapsed)

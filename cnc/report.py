@@ -1,0 +1,200 @@
+"""report.json: the posted program's figures, computed on the setpoint stream chunk by chunk.
+
+Tangential figures come from finite differences of the planned path length s (mm) at t_k = k Ts:
+
+    v_k = (s[k+1] - s[k]) / Ts,   a_k = (v[k+1] - v[k]) / Ts,   j_k = (a[k+1] - a[k]) / Ts
+
+and the per-axis figures from the same differences of ``position``. The differences run across chunk
+boundaries (the last three rows of a chunk are kept). For ``exact`` they never exceed the continuous limits:
+s is a C^2 piecewise cubic with |s'''| <= J_max, and a k-th difference of exact samples is the average of
+s^(k) against a B-spline kernel of unit mass, so |j_k| <= J_max, |a_k| <= A_max, v_k <= V_max, up to
+the float64 round-off of the differences themselves (``fd_noise``: 8 ulp(s)/Ts^3 for the jerk, e.g.
+0.12 mm/s^3 at s = 1e5 mm, 1e-3 mm/s^3 at s = 1000 mm); ``limits_held`` allows exactly that.
+Units: mm, s, mm/s, mm/s^2, mm/s^3.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from cnc.setpoints import SetpointChunk
+
+#: Keys of report.json and their units (README).
+KEYS = {
+    "program": "path of the G-code program",
+    "method": "scheduler method",
+    "period_s": "s",
+    "axes": "axis names, column order",
+    "counts_per_mm": "counts/mm per axis",
+    "periods": "N, number of interpolation periods",
+    "cycle_time_s": "s, N * period",
+    "path_length_mm": "mm, sum of span lengths",
+    "spans": "number of spans",
+    "holds": "dwells and stops (rest points between spans)",
+    "rounding_error_mm": "mm, max |s[span_end] - cumulative span length| incl. the program end",
+    "max_feedrate_mm_s": "mm/s, max of (s[k+1]-s[k])/Ts",
+    "min_feedrate_mm_s": "mm/s, min of the same (negative: the path runs backwards)",
+    "max_acceleration_mm_s2": "mm/s^2, max |2nd difference of s| / Ts^2",
+    "max_jerk_mm_s3": "mm/s^3, max |3rd difference of s| / Ts^3",
+    "axis_max_velocity_mm_s": "mm/s per axis, from position",
+    "axis_max_acceleration_mm_s2": "mm/s^2 per axis, from position",
+    "axis_max_jerk_mm_s3": "mm/s^3 per axis, from position",
+    "max_chord_error_mm": "mm, max distance of the path at mid arc length from the chord between setpoints",
+    "limits": "limits used (mm/s, mm/s^2, mm/s^3, mm)",
+    "limits_held": "true if the tangential figures are within the limits (relative 1e-9 + fd_noise)",
+    "fd_noise": "float64 round-off bound of the finite differences of s (mm/s, mm/s^2, mm/s^3)",
+    "final_position_mm": "mm per axis",
+    "final_counts": "counts per axis",
+    "elapsed_s": "s, wall time of the post",
+    "real_time_factor": "cycle_time_s / elapsed_s",
+    "setpoints_per_s": "rows per second of wall time",
+    "warnings": "messages (clamped feeds, parser warnings)",
+    "repairs": "look-ahead repairs (merges, backtracks, curvature splits)",
+}
+
+
+class StreamStats:
+    """Running maxima of finite-difference feedrate, acceleration and jerk (tangential and per axis)."""
+
+    def __init__(self, period: float, n_axes: int) -> None:
+        self.period = period
+        self.tail_s = np.empty(0)
+        self.tail_p = np.empty((0, n_axes))
+        self.v_max = 0.0
+        self.v_min = 0.0
+        self.a_max = 0.0
+        self.j_max = 0.0
+        self.axis_v = np.zeros(n_axes)
+        self.axis_a = np.zeros(n_axes)
+        self.axis_j = np.zeros(n_axes)
+        self.rows = 0
+        self.last_s = 0.0
+        self.last_position = None
+        self.last_counts = None
+
+    def update(self, chunk: SetpointChunk) -> None:
+        ts = self.period
+        s = np.concatenate([self.tail_s, chunk.s])
+        p = np.vstack([self.tail_p, chunk.position])
+        if s.size >= 2:
+            v = np.diff(s) / ts
+            self.v_max = max(self.v_max, float(v.max()))
+            self.v_min = min(self.v_min, float(v.min()))
+            pv = np.diff(p, axis=0) / ts
+            self.axis_v = np.maximum(self.axis_v, np.abs(pv).max(axis=0))
+            if v.size >= 2:
+                a = np.diff(v) / ts
+                pa = np.diff(pv, axis=0) / ts
+                self.a_max = max(self.a_max, float(np.abs(a).max()))
+                self.axis_a = np.maximum(self.axis_a, np.abs(pa).max(axis=0))
+                if a.size >= 2:
+                    self.j_max = max(self.j_max, float(np.abs(np.diff(a)).max() / ts))
+                    self.axis_j = np.maximum(self.axis_j, (np.abs(np.diff(pa, axis=0)) / ts).max(axis=0))
+        self.tail_s, self.tail_p = s[-3:].copy(), p[-3:].copy()
+        self.rows += len(chunk)
+        self.last_s = float(chunk.s[-1])
+        self.last_position = chunk.position[-1].copy()
+        self.last_counts = chunk.counts[-1].copy()
+
+
+@dataclass
+class Report:
+    """The figures of one post (``data`` is what report.json holds) and where the files went."""
+
+    data: dict[str, Any]
+    outdir: Path | None = None
+    files: list[str] = field(default_factory=list)
+
+    def __getitem__(self, key: str) -> Any:
+        return self.data[key]
+
+    def write(self, path: Path) -> None:
+        path.write_text(json.dumps(self.data, indent=2) + "\n")
+
+    def summary(self) -> str:
+        """One screen of the main figures, with units."""
+        d = self.data
+        lim = d["limits"]
+        ax = d["axes"]
+        fmt = lambda xs: " ".join(f"{a}={x:.4f}" for a, x in zip(ax, xs))
+        lines = [
+            f"program        {d['program']}",
+            f"method         {d['method']}   period {d['period_s'] * 1e3:g} ms",
+            f"path           {d['path_length_mm']:.4f} mm in {d['spans']} spans, {d['holds']} holds",
+            f"cycle time     {d['cycle_time_s']:.4f} s ({d['periods']} periods)",
+            f"rounding error {d['rounding_error_mm']:.3e} mm",
+            f"max feedrate   {d['max_feedrate_mm_s']:.3f} mm/s      (limit {lim['max_feed_mm_s']:g})",
+            f"max accel.     {d['max_acceleration_mm_s2']:.3f} mm/s^2    (limit {lim['tangential_acceleration_mm_s2']:g})",
+            f"max jerk       {d['max_jerk_mm_s3']:.3f} mm/s^3   (limit {lim['tangential_jerk_mm_s3']:g})",
+            f"limits held    {'yes' if d['limits_held'] else 'NO'}",
+            f"chord error    {d['max_chord_error_mm'] * 1e3:.4f} um   (tolerance {lim['chord_tolerance_mm'] * 1e3:g})",
+            f"final position {fmt(d['final_position_mm'])} mm",
+            f"elapsed        {d['elapsed_s']:.3f} s  ({d['real_time_factor']:.0f}x real time, "
+            f"{d['setpoints_per_s']:.3g} setpoints/s)",
+        ]
+        for w in d["warnings"][:5]:
+            lines.append(f"warning        {w}")
+        if len(d["warnings"]) > 5:
+            lines.append(f"warning        ... {len(d['warnings']) - 5} more in report.json")
+        if self.outdir is not None:
+            lines.append(f"output         {self.outdir}/ ({', '.join(self.files)})")
+        return "\n".join(lines)
+
+
+def fd_noise(s_max: float, period: float) -> tuple[float, float, float]:
+    """Float64 round-off bound of the 1st, 2nd, 3rd differences of s (|s| <= s_max mm), in mm/s, mm/s^2,
+    mm/s^3: the k-th difference sums 2^k terms, each with round-off <= ulp(s_max)."""
+    u = float(np.spacing(max(abs(s_max), 1.0)))
+    return 2 * u / period, 4 * u / period ** 2, 8 * u / period ** 3
+
+
+def rounding_error(span_s_end: np.ndarray, span_length: np.ndarray, s_final: float) -> float:
+    """max |s at a span's end - cumulative span length| over spans and at the program end (mm)."""
+    if span_length.size == 0:
+        return abs(s_final)
+    cum = np.cumsum(span_length)
+    return float(max(np.abs(span_s_end - cum).max(), abs(s_final - cum[-1])))
+
+
+def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end: np.ndarray,
+          span_length: np.ndarray, holds: int, max_chord_error: float, elapsed: float,
+          warnings: list[str], repairs: int) -> Report:
+    """Assemble report.json's figures (see ``KEYS``)."""
+    m, axes = machine.motion, machine.axes
+    periods = stats.rows - 1
+    cycle = periods * m.period_s
+    limits = {"max_feed_mm_s": m.max_feed_mm_s, "rapid_feed_mm_s": m.rapid_feed_mm_s,
+              "tangential_acceleration_mm_s2": m.tangential_acceleration_mm_s2,
+              "tangential_jerk_mm_s3": m.tangential_jerk_mm_s3,
+              "normal_acceleration_mm_s2": m.normal_acceleration_mm_s2,
+              "normal_jerk_mm_s3": m.normal_jerk_mm_s3, "chord_tolerance_mm": m.chord_tolerance_mm,
+              "arc_length_tolerance_mm": m.arc_length_tolerance_mm}
+    vmax = max(m.max_feed_mm_s, m.rapid_feed_mm_s)
+    noise = fd_noise(stats.last_s, m.period_s)
+    tol = 1.0 + 1e-9
+    held = (stats.v_max <= vmax * tol + noise[0] and stats.v_min >= -noise[0]
+            and stats.a_max <= m.tangential_acceleration_mm_s2 * tol + noise[1]
+            and stats.j_max <= m.tangential_jerk_mm_s3 * tol + noise[2])
+    data = {
+        "program": program, "method": method, "period_s": m.period_s, "axes": list(axes.names),
+        "counts_per_mm": list(axes.counts_per_mm), "periods": int(periods), "cycle_time_s": cycle,
+        "path_length_mm": float(np.sum(span_length)), "spans": int(span_length.size), "holds": int(holds),
+        "rounding_error_mm": rounding_error(span_s_end, span_length, stats.last_s),
+        "max_feedrate_mm_s": stats.v_max, "min_feedrate_mm_s": stats.v_min,
+        "max_acceleration_mm_s2": stats.a_max, "max_jerk_mm_s3": stats.j_max,
+        "axis_max_velocity_mm_s": dict(zip(axes.names, stats.axis_v.tolist())),
+        "axis_max_acceleration_mm_s2": dict(zip(axes.names, stats.axis_a.tolist())),
+        "axis_max_jerk_mm_s3": dict(zip(axes.names, stats.axis_j.tolist())),
+        "max_chord_error_mm": float(max_chord_error), "limits": limits, "limits_held": bool(held),
+        "fd_noise": {"feedrate_mm_s": noise[0], "acceleration_mm_s2": noise[1], "jerk_mm_s3": noise[2]},
+        "final_position_mm": stats.last_position.tolist(), "final_counts": stats.last_counts.tolist(),
+        "elapsed_s": elapsed, "real_time_factor": cycle / elapsed if elapsed > 0 else float("inf"),
+        "setpoints_per_s": stats.rows / elapsed if elapsed > 0 else float("inf"),
+        "warnings": list(warnings), "repairs": int(repairs),
+    }
+    return Report(data)

@@ -1,0 +1,115 @@
+"""Benchmark `cnc post`: periods, wall time, setpoints/s, real-time factor, peak memory.
+
+    python tools/bench_post.py                 # butterfly, largest supported corpus programs, 1M-line program
+    python tools/bench_post.py --quick         # without the 1,000,000-line program
+
+Each post runs in its own subprocess (`python -m cnc post ... -o TMP`, files written as a user would get
+them) and its peak memory is that child's ru_maxrss. Wall time is the child's whole run (interpreter
+start, import, parse, plan, interpolate, write). The reference run in the same process is an empty
+`python -c "import cnc.post"` (startup + import), reported beside it.
+Targets (issue 4 §6): >= 300x real time on programs with >= 60 s of machine time; < 1 GiB peak for the
+1,000,000-line program.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+CORPUS = ROOT.parent / "shared" / "gcode_corpus"
+LARGEST = ("camotics_cameo.nc", "ugs_gates_cambam.nc", "fabex_waterline_internal.gcode",
+           "lcnc_tp_LHchips4_edgecam.ngc", "lcnc_tort.ngc")
+
+
+def generate_million(path: Path, rows: int = 2000, per_row: int = 499) -> int:
+    """A 3D surfacing raster: rows of 0.2 mm G1 steps over z = 2 sin(x/10) sin(y/10), a 0.5 mm Y step
+    between rows; about 1,000,000 lines, ~2,000 s of machine time at F6000."""
+    n = 0
+    with open(path, "w") as fh:
+        fh.write("G21 G90 G94\nG0 X0 Y0 Z5\nG1 Z0 F6000\n")
+        n += 3
+        for r in range(rows):
+            y = 0.5 * r
+            xs = range(per_row + 1) if r % 2 == 0 else range(per_row, -1, -1)
+            for i in xs:
+                x = 0.2 * i
+                z = 2.0 * math.sin(x / 10) * math.sin(y / 10)
+                fh.write(f"X{x:.4f} Y{y:.4f} Z{z:.4f}\n")
+                n += 1
+        fh.write("G0 Z5\nM2\n")
+        n += 2
+    return n
+
+
+def run_child(args: list[str]) -> tuple[float, int, subprocess.CompletedProcess]:
+    """(wall s, peak RSS bytes, result) of one child process (its own ru_maxrss via wait4)."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(args, stdout=out, stderr=err, text=True, cwd=ROOT)
+        _, status, usage = os.wait4(proc.pid, 0)
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        res = subprocess.CompletedProcess(args, proc.returncode, out.read(), err.read())
+    return wall, usage.ru_maxrss * 1024, res
+
+
+def bench(program: Path, outdir: Path) -> dict:
+    wall, rss, res = run_child([sys.executable, "-m", "cnc", "post", str(program), "-o", str(outdir)])
+    if res.returncode != 0:
+        return {"program": program.name, "error": res.stderr.strip()[-300:]}
+    rep = json.loads((outdir / "report.json").read_text())
+    size = (outdir / "setpoints.npz").stat().st_size
+    shutil.rmtree(outdir)
+    return {"program": program.name, "lines": sum(1 for _ in open(program, errors="replace")),
+            "periods": rep["periods"], "machine_s": rep["cycle_time_s"], "wall_s": wall,
+            "post_s": rep["elapsed_s"], "setpoints_per_s": (rep["periods"] + 1) / wall,
+            "rtf": rep["cycle_time_s"] / wall, "rtf_post": rep["real_time_factor"], "peak_mib": rss / 2 ** 20,
+            "npz_mib": size / 2 ** 20, "spans": rep["spans"], "rounding_error_mm": rep["rounding_error_mm"],
+            "limits_held": rep["limits_held"]}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="skip the generated 1,000,000-line program")
+    args = ap.parse_args(argv)
+    tmp = Path(tempfile.mkdtemp(prefix="bench_post_"))
+    try:
+        programs = [ROOT / "gcode_samples" / "butterfly.nc"]
+        programs += [CORPUS / name for name in LARGEST if (CORPUS / name).exists()]
+        if not args.quick:
+            big = tmp / "million.nc"
+            n = generate_million(big)
+            print(f"generated {big.name}: {n} lines", file=sys.stderr)
+            programs.append(big)
+        ref_wall, ref_rss, _ = run_child([sys.executable, "-c", "import cnc.post"])
+        print(f"reference: python -c 'import cnc.post': {ref_wall:.3f} s wall, {ref_rss / 2 ** 20:.0f} MiB peak\n")
+        print("| program | lines | periods | machine time (s) | wall (s) | post (s) | setpoints/s | real-time factor "
+              "(wall / post only) | peak memory (MiB) | npz (MiB) | spans | rounding error (mm) | limits held |")
+        print("|" + "---|" * 13)
+        for program in programs:
+            r = bench(program, tmp / (program.name + ".post"))
+            if "error" in r:
+                print(f"| {r['program']} | error: {r['error']} |")
+                continue
+            print(f"| {r['program']} | {r['lines']} | {r['periods']} | {r['machine_s']:.1f} | {r['wall_s']:.2f} | "
+                  f"{r['post_s']:.2f} | {r['setpoints_per_s']:.3g} | {r['rtf']:.0f}x / {r['rtf_post']:.0f}x | "
+                  f"{r['peak_mib']:.0f} | {r['npz_mib']:.0f} | {r['spans']} | {r['rounding_error_mm']:.2g} | "
+                  f"{'yes' if r['limits_held'] else 'NO'} |", flush=True)
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
