@@ -12,6 +12,13 @@ from cnc.geometry.base import Blend
 
 def as_point(p, name: str) -> np.ndarray:
     """A (3,) float64 copy of a machine point (mm); ValueError if not three finite numbers."""
+    if type(p) is list and len(p) == 3:       # fast path: the interpreter passes lists of floats
+        try:
+            x, y, z = float(p[0]), float(p[1]), float(p[2])
+        except (TypeError, ValueError):
+            x = y = z = math.nan
+        if math.isfinite(x + y + z):
+            return np.array((x, y, z))
     try:
         a = np.array(p, dtype=np.float64)
     except (TypeError, ValueError):
@@ -25,6 +32,7 @@ class Line:
     """Straight move from ``start`` to ``end`` (mm) at ``feed`` (mm/s); a zero-length line is allowed."""
 
     kind = "line"
+    __slots__ = ("start", "end", "feed", "rapid", "blend", "line", "_length")
 
     def __init__(self, start, end, *, feed: float, rapid: bool = False, blend: Blend = Blend(),
                  line: int = 0) -> None:
@@ -34,9 +42,7 @@ class Line:
         self.rapid = bool(rapid)
         self.blend = blend
         self.line = int(line)
-        x0, y0, z0 = self.start.tolist()
-        x1, y1, z1 = self.end.tolist()
-        self._length = math.sqrt((x1 - x0) ** 2 + (y1 - y0) ** 2 + (z1 - z0) ** 2)
+        self._length = math.dist(self.start.tolist(), self.end.tolist())
 
     @property
     def length(self) -> float:

@@ -1,0 +1,145 @@
+"""``[bus]`` and ``[servo]`` tables of the machine TOML (passed through in ``Machine.extra``).
+
+Defaults (every key optional; unknown keys are errors)::
+
+    [bus]
+    bitrate = 1000000          # bit/s, classic CAN nominal bit rate (also the FD arbitration rate)
+    data_bitrate = 2000000     # bit/s, CAN FD data phase (used with --fd)
+    fd = false                 # use the 32-byte CAN FD setpoint frame (int32 increments, up to 7 axes)
+    node_ids = [1, 2, 3]       # CANopen node id per axis (1..127), axis order of [axes] names
+    status_every = 8           # drives send STATUS every N periods (and at once on a state change/fault)
+    window = 64                # flow control: periods the controller may run ahead of the slowest ack
+    ack_timeout_s = 1.0        # s, no feedback for this long -> "drive not responding"
+    enable_timeout_s = 2.0     # s, time allowed for the CiA 402 enable sequence
+    settle_periods = 2000      # zero-increment periods allowed for the loop to settle at the end
+    prefill_periods = 500      # setpoint periods buffered before the drives are enabled
+    low_water_periods = 200    # fewer buffered (planner still running): pace at real time
+    flow_watchdog_s = 0.5      # s, SYNC watchdog the controller sets when not --realtime (no time base)
+    realtime_priority = 10     # --realtime: SCHED_FIFO priority of the streaming (and drive) thread, 0 = off
+
+    [servo]
+    natural_frequency_hz = 40.0      # Hz, position loop natural frequency f_n (omega_n = 2 pi f_n)
+    damping = 1.0                    # zeta of the second-order loop (1 = critically damped)
+    velocity_feedforward = 1.0       # 0..1, fraction of the commanded velocity fed forward
+    following_error_limit_mm = 1.0   # mm, |commanded - actual| above this -> FOLLOWING_ERROR fault
+    watchdog_periods = 3             # SYNC timeout after this many periods without SYNC (--realtime)
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, fields
+from typing import Any
+
+from ..config import Machine
+from ..errors import InputError
+from .codec import FERR16_MAX
+
+
+@dataclass(frozen=True)
+class BusConfig:
+    """Bus-side settings (see module docstring for units and defaults)."""
+
+    bitrate: int = 1_000_000
+    data_bitrate: int = 2_000_000
+    fd: bool = False
+    node_ids: tuple[int, ...] = (1, 2, 3)
+    status_every: int = 8
+    window: int = 64
+    ack_timeout_s: float = 1.0
+    enable_timeout_s: float = 2.0
+    settle_periods: int = 2000
+    prefill_periods: int = 500
+    low_water_periods: int = 200
+    flow_watchdog_s: float = 0.5
+    realtime_priority: int = 10
+
+
+@dataclass(frozen=True)
+class ServoConfig:
+    """Simulated drive settings (see module docstring for units and defaults)."""
+
+    natural_frequency_hz: float = 40.0
+    damping: float = 1.0
+    velocity_feedforward: float = 1.0
+    following_error_limit_mm: float = 1.0
+    watchdog_periods: int = 3
+
+
+def _err(source: str, msg: str) -> InputError:
+    return InputError(msg, file=source, line=0, col=0, rule="machine config")
+
+
+def _number(source: str, where: str, value: Any, kind: type) -> Any:
+    ok = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if kind is int:
+        ok = isinstance(value, int) and not isinstance(value, bool)
+    if kind is bool:
+        ok = isinstance(value, bool)
+    if not ok:
+        raise _err(source, f"{where} must be {kind.__name__}, got {value!r}")
+    return kind(value)
+
+
+def _table(source: str, name: str, table: Any, cls: type) -> dict[str, Any]:
+    if not isinstance(table, dict):
+        raise _err(source, f"[{name}] must be a table")
+    known = {f.name: f for f in fields(cls)}
+    unknown = sorted(set(table) - set(known))
+    if unknown:
+        raise _err(source, f"unknown key(s) in [{name}]: {', '.join(unknown)} "
+                           f"(allowed: {', '.join(sorted(known))})")
+    values: dict[str, Any] = {}
+    for key, value in table.items():
+        default = getattr(cls(), key)
+        where = f"[{name}] {key}"
+        if isinstance(default, tuple):
+            if not isinstance(value, list) or not value:
+                raise _err(source, f"{where} must be a non-empty list, got {value!r}")
+            values[key] = tuple(_number(source, where, v, int) for v in value)
+        else:
+            values[key] = _number(source, where, value, type(default))
+    return values
+
+
+def bus_config(machine: Machine) -> BusConfig:
+    """Parse and validate ``[bus]`` (InputError naming the machine file on a bad value)."""
+    src = machine.source
+    cfg = BusConfig(**_table(src, "bus", machine.extra.get("bus", {}), BusConfig))
+    n = len(machine.axes.names)
+    if "node_ids" not in machine.extra.get("bus", {}):
+        cfg = BusConfig(**{**cfg.__dict__, "node_ids": tuple(range(1, n + 1))})
+    if len(cfg.node_ids) != n:
+        raise _err(src, f"[bus] node_ids needs one id per axis ({n}), got {list(cfg.node_ids)}")
+    if len(set(cfg.node_ids)) != n or any(not 1 <= i <= 127 for i in cfg.node_ids):
+        raise _err(src, f"[bus] node_ids must be distinct CANopen node ids 1..127, got {list(cfg.node_ids)}")
+    for key in ("bitrate", "data_bitrate", "status_every", "ack_timeout_s", "enable_timeout_s",
+                "flow_watchdog_s"):
+        if not getattr(cfg, key) > 0:
+            raise _err(src, f"[bus] {key} must be positive")
+    if not 0 <= cfg.realtime_priority <= 99:
+        raise _err(src, "[bus] realtime_priority must lie in 0..99 (0 = no SCHED_FIFO)")
+    for key in ("settle_periods", "prefill_periods", "low_water_periods"):
+        if getattr(cfg, key) < 0:
+            raise _err(src, f"[bus] {key} must not be negative")
+    if not 2 * cfg.status_every <= cfg.window <= 127:
+        raise _err(src, f"[bus] window must lie in 2 x status_every .. 127 periods (8-bit sequence "
+                        f"counter), got window={cfg.window}, status_every={cfg.status_every}")
+    return cfg
+
+
+def servo_config(machine: Machine) -> ServoConfig:
+    """Parse and validate ``[servo]``; the following-error limit must fit the int16 STATUS field."""
+    src = machine.source
+    cfg = ServoConfig(**_table(src, "servo", machine.extra.get("servo", {}), ServoConfig))
+    if not cfg.natural_frequency_hz > 0 or not cfg.damping > 0:
+        raise _err(src, "[servo] natural_frequency_hz and damping must be positive")
+    if not 0.0 <= cfg.velocity_feedforward <= 1.0:
+        raise _err(src, "[servo] velocity_feedforward must lie in 0..1")
+    if cfg.watchdog_periods < 1:
+        raise _err(src, "[servo] watchdog_periods must be at least 1")
+    limit = cfg.following_error_limit_mm * max(machine.axes.counts_per_mm)
+    if not 0 < limit <= FERR16_MAX:
+        raise _err(src, f"[servo] following_error_limit_mm = {cfg.following_error_limit_mm} is "
+                        f"{limit:.0f} counts; it must be positive and fit the int16 following-error "
+                        f"field (<= {FERR16_MAX} counts)")
+    return cfg

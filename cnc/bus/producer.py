@@ -1,0 +1,111 @@
+"""Setpoint chunks -> packed setpoint frames, in a thread ahead of the streamer.
+
+Row k of the stream is the commanded position at period k (k = 0 the start); the increment of period k >= 1 is
+counts[k] - counts[k-1]. Each chunk is checked (continuity, start counts, field width: ``FieldOverflow`` names
+the period and axis) and packed whole by ``codec.encode_setpoints`` into one bytes object per axis group.
+Errors (including the planner's own ``InputError``) are handed to the streamer, which raises them.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..setpoints import SetpointChunk, SetpointHeader
+from .codec import check_increments, encode_setpoints
+
+
+class StreamError(RuntimeError):
+    """The stream could not be carried out (drive not responding, not at start, bad setpoint stream)."""
+
+
+@dataclass
+class Block:
+    """Packed setpoint frames of consecutive periods k0 .. k0 + n - 1."""
+
+    k0: int                   # first period in the block
+    n: int
+    payloads: list[bytes]     # per group, n x DLC bytes
+    inc_sum: np.ndarray       # (A,) int64
+
+
+DONE = object()
+
+
+class Producer(threading.Thread):
+    """Chunks -> packed frame blocks, ahead of the streamer (a bounded queue)."""
+
+    def __init__(self, header: SetpointHeader, chunks: Iterable[SetpointChunk],
+                 group_axes: list[tuple[int, ...]], fd: bool) -> None:
+        super().__init__(name="setpoint-producer", daemon=True)
+        self.header, self.chunks, self.group_axes, self.fd = header, chunks, group_axes, fd
+        self.out: queue.Queue[Any] = queue.Queue(maxsize=64)
+        self.produced = 0                    # last period packed
+        self.final: np.ndarray | None = None
+        self.done = False
+        self.error: BaseException | None = None
+        self._stop = threading.Event()
+
+    def run(self) -> None:
+        try:
+            self._run()
+        except BaseException as exc:        # forwarded to the streamer
+            self.error = exc
+        finally:
+            self.done = True
+            self._put(DONE)
+
+    def _put(self, item: Any) -> None:
+        while not self._stop.is_set():
+            try:
+                self.out.put(item, timeout=0.1)
+                return
+            except queue.Full:
+                continue
+
+    def stop(self) -> None:
+        self._stop.set()
+
+    def blocks(self) -> Iterator[Block]:
+        """The packed blocks in order; raises the producer's error at the point where it occurred."""
+        while True:
+            item = self.out.get(timeout=600.0)
+            if item is DONE:
+                if self.error is not None:
+                    raise self.error
+                return
+            yield item
+
+    def _run(self) -> None:
+        prev = np.asarray(self.header.start_counts, dtype=np.int64)
+        expected = 0
+        for chunk in self.chunks:
+            if self._stop.is_set():
+                return
+            counts = np.asarray(chunk.counts, dtype=np.int64)
+            if chunk.k0 != expected or counts.ndim != 2 or counts.shape[1] != prev.shape[0]:
+                raise StreamError(f"setpoint chunk at k0={chunk.k0} does not continue the stream "
+                                  f"(expected k0={expected}, {prev.shape[0]} axes)")
+            if expected == 0:
+                if not np.array_equal(counts[0], prev):
+                    raise StreamError(f"setpoint row k=0 {counts[0].tolist()} differs from the header's "
+                                      f"start counts {prev.tolist()}")
+                k_first, rows = 1, counts[1:]
+                inc = np.diff(counts, axis=0)
+            else:
+                k_first, rows = chunk.k0, counts
+                inc = np.diff(np.vstack([prev[None, :], counts]), axis=0)
+            expected = chunk.k0 + len(counts)
+            if len(rows) == 0:
+                continue
+            check_increments(inc, self.fd, k_first, self.header.axes)
+            payloads = [encode_setpoints(inc[:, list(g)], k_first, self.fd) for g in self.group_axes]
+            prev = rows[-1]
+            self._put(Block(k_first, len(rows), payloads, inc.sum(axis=0)))
+            self.produced = k_first + len(rows) - 1
+        self.final = prev

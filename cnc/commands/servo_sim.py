@@ -1,0 +1,68 @@
+"""``cnc servo-sim``: the simulated servo drives as their own process on any python-can bus.
+
+Prints every state change and, at exit (idle timeout or Ctrl-C), each drive's final position.
+Exit status 0, or 3 when a drive ends in FAULT.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import sys
+
+from cnc.config import load_machine
+
+HELP = "run simulated CiA 402 servo drives on a CAN bus; print state changes and final positions"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--interface", default="virtual", help="python-can interface (default: virtual)")
+    parser.add_argument("--channel", default="vcan0", help="python-can channel (default: vcan0)")
+    parser.add_argument("--axes", default=None, help="axes to simulate, e.g. X,Y,Z (default: all machine axes)")
+    parser.add_argument("--machine", default=None, help="machine TOML ([bus], [servo], axes, start position)")
+    parser.add_argument("--fd", action="store_true", help="expect CAN FD setpoint frames")
+    parser.add_argument("--timeout", type=float, default=None, metavar="S",
+                        help="exit after S seconds without any frame (default: run until Ctrl-C)")
+
+
+def run(args: argparse.Namespace) -> int:
+    from cnc.bus import Fault, ServoNode, State
+    from cnc.commands.stream import open_bus
+
+    machine = load_machine(args.machine)
+    if args.fd:
+        machine = dataclasses.replace(machine, extra={**machine.extra,
+                                                      "bus": {**machine.extra.get("bus", {}), "fd": True}})
+    axes = tuple(a.strip().upper() for a in args.axes.split(",")) if args.axes else None
+    bad = [a for a in axes or () if a not in machine.axes.names]
+    if bad or (axes is not None and len(set(axes)) != len(axes)):
+        print(f"cnc servo-sim: error: --axes must be distinct machine axes {','.join(machine.axes.names)}, "
+              f"got {args.axes!r}", file=sys.stderr)
+        return 2
+    if args.timeout is not None and not args.timeout > 0:
+        print("cnc servo-sim: error: --timeout must be positive", file=sys.stderr)
+        return 2
+
+    def event(axis: str, drive, old: State, old_fault: Fault) -> None:
+        fault = f" ({drive.fault.name}, last seq {drive.last_seq})" if drive.state is State.FAULT else ""
+        print(f"{axis} node {drive.node_id}: {old.name} -> {drive.state.name}{fault}", flush=True)
+
+    bus = open_bus(args.interface, args.channel, None, args.fd)
+    try:
+        node = ServoNode(bus, machine, axes, on_event=event)
+        names = ", ".join(f"{a} (node {d.node_id})" for a, d in node.drives.items())
+        print(f"servo-sim: drives {names} on {args.interface}:{args.channel}", flush=True)
+        try:
+            node.run(idle_timeout=args.timeout)
+        except KeyboardInterrupt:
+            pass
+    finally:
+        bus.shutdown()
+    faulted = False
+    for a, d in node.drives.items():
+        i = machine.axes.names.index(a)
+        mm = d.actual / machine.axes.counts_per_mm[i]
+        faulted |= d.state is State.FAULT
+        print(f"{a} node {d.node_id}: final position {d.actual} counts ({mm:.4f} mm), following error "
+              f"{d.following_error}, state {d.state.name}, fault {d.fault.name}, periods {d.periods}", flush=True)
+    return 3 if faulted else 0
