@@ -57,7 +57,10 @@ class Interpolator:
     ``max_chord_error_mm``, ``periods`` (N), ``final_position`` (mm).
     """
 
-    def __init__(self, machine: Machine, *, chord_error: bool = True) -> None:
+    def __init__(self, machine: Machine, *, chord_error: bool = True, chunk_rows: int = CHUNK_ROWS) -> None:
+        if chunk_rows < 1:
+            raise ValueError("chunk_rows must be >= 1")
+        self.chunk_rows = int(chunk_rows)
         self.period = machine.motion.period_s
         self.cpm = np.asarray(machine.axes.counts_per_mm, dtype=np.float64)
         self.axes = tuple(machine.axes.names)
@@ -86,13 +89,13 @@ class Interpolator:
 
     # -- buffering ---------------------------------------------------------------------------------------
     def _add(self, k: np.ndarray, s: np.ndarray, pos: np.ndarray) -> Iterator[SetpointChunk]:
-        """Buffer rows; emit a chunk whenever CHUNK_ROWS rows are buffered (never more)."""
+        """Buffer rows; emit a chunk whenever ``chunk_rows`` rows are buffered (never more)."""
         while k.size:
-            take = min(k.size, CHUNK_ROWS - self._n)
+            take = min(k.size, self.chunk_rows - self._n)
             self._rows.append((k[:take], s[:take], pos[:take]))
             self._n += take
             k, s, pos = k[take:], s[take:], pos[take:]
-            if self._n >= CHUNK_ROWS:
+            if self._n >= self.chunk_rows:
                 yield self._flush()
 
     def _flush(self) -> SetpointChunk:
@@ -110,8 +113,8 @@ class Interpolator:
         chord = self.chord and not span.straight
         s_prev, p_prev = 0.0, self.position
         s_loc = np.empty(0)
-        for b0 in range(1, n + 1, CHUNK_ROWS):
-            kk = np.arange(b0, min(n, b0 + CHUNK_ROWS - 1) + 1)
+        for b0 in range(1, n + 1, self.chunk_rows):
+            kk = np.arange(b0, min(n, b0 + self.chunk_rows - 1) + 1)
             s_loc = prof.sample(kk)[0]
             s_geo = np.clip(s_loc, 0.0, length)
             if kk[-1] == n and abs(s_loc[-1] - length) <= END_SNAP_MM:
@@ -136,8 +139,8 @@ class Interpolator:
 
     def _hold(self, hold: Hold) -> Iterator[SetpointChunk]:
         n = hold.periods
-        for b0 in range(1, n + 1, CHUNK_ROWS):
-            kk = np.arange(b0, min(n, b0 + CHUNK_ROWS - 1) + 1)
+        for b0 in range(1, n + 1, self.chunk_rows):
+            kk = np.arange(b0, min(n, b0 + self.chunk_rows - 1) + 1)
             yield from self._add(self.k + kk, np.full(kk.size, self.s),
                                  np.broadcast_to(self.position, (kk.size, 3)).copy())
         self.k += n

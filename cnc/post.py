@@ -26,34 +26,32 @@ import numpy as np
 
 from cnc.config import Machine
 from cnc.errors import InputError
-from cnc.gcode import iter_items
-from cnc.interpolate import Interpolator
+from cnc.gcode import Diagnostics, iter_items, read_lines
+from cnc.interpolate import CHUNK_ROWS, Interpolator
 from cnc.lookahead import Lookahead
 from cnc.report import Report, StreamStats, build
 from cnc.setpoints import SetpointChunk, SetpointHeader
 from cnc.spans import Hold, iter_spans
 
-try:
-    from cnc.gcode.diagnostics import Diagnostics
-except ImportError:   # pragma: no cover - parser helper's module layout
-    Diagnostics = None
 
 METHODS = ("exact", "he2023", "du2015", "naive")
 PROGRESS_LINES = 20000       # show a progress bar for programs longer than this (on a tty)
+STREAM_CHUNK_ROWS = 1000     # rows per chunk for the bus: streaming starts after ~1 s of motion is interpolated
 
 
 class Pipeline:
     """One post run: its stages, running state and collected warnings."""
 
     def __init__(self, source: str | os.PathLike | Iterable[str], machine: Machine, method: str = "exact",
-                 lenient: bool = False, *, chord_error: bool = True, progress: bool = False) -> None:
+                 lenient: bool = False, *, chord_error: bool = True, progress: bool = False,
+                 chunk_rows: int = CHUNK_ROWS) -> None:
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
         self.machine, self.method, self.lenient = machine, method, lenient
-        self.diagnostics = Diagnostics() if Diagnostics is not None else None
+        self.diagnostics = Diagnostics()
         self.warnings: list[str] = []
         self.lookahead = Lookahead(machine, method)
-        self.interpolator = Interpolator(machine, chord_error=chord_error)
+        self.interpolator = Interpolator(machine, chord_error=chord_error, chunk_rows=chunk_rows)
         self.holds = 0
         self._progress = progress
         if isinstance(source, (str, os.PathLike)):
@@ -71,18 +69,19 @@ class Pipeline:
         if self._lines is not None:
             yield from self._lines
             return
-        with open(self.file, "r", encoding="utf-8", errors="replace", newline=None) as fh:
-            bar = self._bar()
-            if bar is None:
-                yield from fh
-                return
-            try:
-                for i, line in enumerate(fh, 1):
-                    if i % 5000 == 0:
-                        bar.update(5000)
-                    yield line
-            finally:
-                bar.close()
+        if Path(self.file).is_dir():
+            raise InputError("cannot read the program: it is a directory", file=self.file, rule="readable file")
+        bar = self._bar()
+        if bar is None:
+            yield from read_lines(self.file)
+            return
+        try:
+            for i, line in enumerate(read_lines(self.file), 1):
+                if i % 5000 == 0:
+                    bar.update(5000)
+                yield line
+        finally:
+            bar.close()
 
     def _bar(self):
         if not self._progress or not sys.stderr.isatty():
@@ -102,24 +101,23 @@ class Pipeline:
 
     def chunks(self) -> Iterator[SetpointChunk]:
         """The setpoint stream (parse, cut, plan and interpolate lazily)."""
-        kw = {"file": self.file, "lenient": self.lenient}
-        if self.diagnostics is not None:
-            kw["diagnostics"] = self.diagnostics
-        items = iter_items(self._source_lines(), self.machine, **kw)
+        items = iter_items(self._source_lines(), self.machine, file=self.file, lenient=self.lenient,
+                           diagnostics=self.diagnostics)
         spans = iter_spans(items, self.machine, self.warnings)
         planned = self._count_holds(self.lookahead.run(spans))
         yield from self.interpolator.run(planned)
-        if self.diagnostics is not None:
-            self.warnings.extend(str(w) for w in self.diagnostics.warnings)
+        self.warnings.extend(str(w) for w in self.diagnostics.warnings)
 
 
 def iter_setpoints(path_or_lines: str | os.PathLike | Iterable[str], machine: Machine, method: str = "exact",
-                   lenient: bool = False) -> tuple[SetpointHeader, Iterator[SetpointChunk]]:
+                   lenient: bool = False, chunk_rows: int = STREAM_CHUNK_ROWS,
+                   ) -> tuple[SetpointHeader, Iterator[SetpointChunk]]:
     """(header, chunk iterator) of a program: rows k = 0..N, t = k Ts, s mm, positions mm, counts.
 
+    Chunks hold at most ``chunk_rows`` rows (default ~1 s of motion, so a consumer starts early).
     Bad input raises ``cnc.errors.InputError`` while the iterator runs (the stream is lazy).
     """
-    pipe = Pipeline(path_or_lines, machine, method, lenient, chord_error=False)
+    pipe = Pipeline(path_or_lines, machine, method, lenient, chord_error=False, chunk_rows=chunk_rows)
     return pipe.header, pipe.chunks()
 
 
