@@ -1,0 +1,403 @@
+"""THE method: integer-period S-curve with zero rounding error and no limit ever exceeded.
+
+This is where "rounding is eliminated" (issue 3). Every phase lasts a whole number of periods Ts,
+the displacement is exactly S, v and a are continuous, and 0 <= v <= v_max, |a| <= a_max,
+|j| <= j_max hold at every instant (relative tolerance 1e-9).
+
+Why a search is cheap. With integer counts fixed, the profile is linear in the unknowns
+(REFERENCE §1.1, the corrected Eq. 12 in compact form): with Da = (2 n1 + n2) Ts, Dd = (2 n7 + n6) Ts,
+T4 = n4 Ts,
+
+    vc = (2 S - vs Da - ve Dd) / (Da + 2 T4 + Dd)               (constant displacement, Eqs. 10-11)
+    J1 = (vc - vs) / (T1 (T1 + T2)),  J2 = (vc - ve) / (T7 (T7 + T6))   (velocity continuity, Eqs. 7-9)
+
+so vc depends only on the part lengths (Da, Dd, n4). A part of D periods can change the velocity by
+at most its *capacity* C(D) = max over n1 of min(j_max n1 (D - n1) Ts^2, a_max (D - n1) Ts), and the
+velocity is monotone inside each part, so every limit reduces to an interval for vc:
+
+    max(vs - C(Da), ve - C(Dd), 0) <= vc <= min(vs + C(Da), ve + C(Dd), v_max).
+
+For each candidate (Da, Dd) — windows around the continuous part lengths, swapped, merged with a
+short bump/dip, all evaluated at once with numpy — the fewest cruise periods n4 meeting the upper bound
+follow in closed form; the feasible pair with the fewest periods wins (tie: longest ramps, least jerk).
+A second, wider pass runs when no pair fits or the best is far above the continuous duration. Inside a
+part the split n1/n2 is the one with the least jerk that keeps |a| <= a_max. Shape changes fall out
+naturally: n2 = 0 / n6 = 0 (no constant-acceleration phase), n4 = 0 (no cruise), J1 < 0 or J2 < 0 (a
+part runs the other way, e.g. a dip below vs). The candidate set is mirror-symmetric, so a span and its
+time reversal get mirrored answers (the look-ahead's backward pass relies on it).
+
+Cheap, rigorous bounds refuse hopeless spans before the search (shorter than any 2-period motion from
+vs; too short to slow to <= ve; between whole numbers of periods) — tests check them against the search.
+
+When no two-sided profile reaches v_end, a one-sided profile ends at the best reachable
+v_end' <= v_end ("pure ACC": ramp then cruise at v_end'; "pure DEC": cruise at vs then ramp to
+v_end'), returned in ``Profile.v_end``. The end velocity is never negative and never above the request:
+a deceleration to rest that cannot end exactly at 0 raises InfeasibleSpan (Algorithm 1 schedules the last
+span as an acceleration from rest and reverses it instead). No solution at all -> InfeasibleSpan.
+Units: mm, s, mm/s, mm/s^2, mm/s^3.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .continuous import ramp_distance, ramp_duration, shape_velocities
+from .errors import InfeasibleSpan
+from .limits import LIMIT_RTOL, Limits
+from .profile import Profile
+
+SLACK = 1e-10          # relative slack of the search; the result is verified at LIMIT_RTOL = 1e-9
+SNAP = 1e-13           # |v_end' - v_end| <= SNAP * v_max counts as reaching v_end (float noise)
+HALF = 4               # a window is floor(D) - HALF + 1 .. floor(D) + HALF periods (2*HALF values)
+SMALL = np.arange(2, 6)  # short parts: a small bump or dip absorbs the rounding
+LADDER = np.array([2, 3, 4, 6, 8, 11, 16, 22, 32, 45, 64, 90, 128])  # dips/bumps when the continuous
+#   profile has (almost) no ramps, e.g. vs = ve = v_max: both parts need a capacity the centres miss
+
+
+def capacity(d: np.ndarray, lim: Limits, ts: float) -> np.ndarray:
+    """Largest |velocity change| (mm/s) a ramp of d periods (n1 up, n2 flat, n1 down) can make within
+    j_max and a_max; 0 for d < 2. The optimum n1 is floor/ceil of a_max / (j_max Ts), clipped."""
+    d = np.asarray(d)
+    half = np.maximum(d // 2, 1)
+    n_star = math.floor(lim.a_max / (lim.j_max * ts))
+    best = np.zeros(d.shape)
+    for n in (n_star, n_star + 1):
+        n1 = np.clip(n, 1, half)
+        cap = np.minimum(lim.j_max * n1 * (d - n1) * ts * ts, lim.a_max * (d - n1) * ts)
+        best = np.maximum(best, cap)
+    return np.where(d >= 2, best, 0.0)
+
+
+_CAP_CACHE: dict[tuple[float, float, float], np.ndarray] = {}
+
+
+def capacity_table(size: int, lim: Limits, ts: float) -> np.ndarray:
+    """capacity(0 .. size-1) with SLACK, cached per (a_max, j_max, Ts)."""
+    key = (lim.a_max, lim.j_max, ts)
+    tab = _CAP_CACHE.get(key)
+    if tab is None or tab.size < size:
+        n = max(size, 2 * (tab.size if tab is not None else 1024))
+        tab = capacity(np.arange(n), lim, ts) * (1.0 + SLACK)
+        if len(_CAP_CACHE) > 64:
+            _CAP_CACHE.clear()
+        _CAP_CACHE[key] = tab
+    return tab
+
+
+def split(d: int, dv: float, lim: Limits, ts: float) -> int:
+    """n1 of a d-period ramp changing the velocity by dv with the least jerk and |a| <= a_max.
+
+    |a| = |dv| / ((d - n1) Ts) rises and |j| = |dv| / (n1 (d - n1) Ts^2) falls with n1 <= d/2: take the
+    largest n1 meeting the acceleration bound (checked exactly for floor-1 .. floor+1, slack 2*SLACK)."""
+    if d == 0:
+        return 0
+    dv, half, tol = abs(dv), d // 2, 1.0 + 2.0 * SLACK
+    guess = math.floor(d - dv / (lim.a_max * ts))
+    best = None
+    for n1 in range(max(1, guess - 1), min(half, guess + 1) + 1):
+        if dv <= lim.a_max * (d - n1) * ts * tol and dv <= lim.j_max * n1 * (d - n1) * ts * ts * tol:
+            best = n1
+    if best is None:                                   # acceleration bound slack: least jerk within it
+        best = max(1, min(half, guess))
+    return best
+
+
+def _block_offsets():
+    """Fixed (Da, Dd) offsets and block index of the four candidate blocks (see _pairs)."""
+    w, m = np.arange(2 * HALF), np.arange(SMALL.size)
+    grid = lambda x, y: (np.repeat(x, y.size), np.tile(y, x.size))
+    blocks = [grid(w, w), grid(w, w), grid(w, m), grid(m, w)]
+    index = np.concatenate([np.full(b[0].size, k) for k, b in enumerate(blocks)])
+    return np.concatenate([b[0] for b in blocks]), np.concatenate([b[1] for b in blocks]), index
+
+
+_OFF_A, _OFF_D, _BLOCK = _block_offsets()
+_LADDER_A, _LADDER_D = (x.ravel() for x in np.meshgrid(LADDER, LADDER, indexing="ij"))
+_LADDER_TOP = int(LADDER[-1]) + 1
+_ONE_OFF = np.concatenate([np.arange(SMALL.size), SMALL.size + np.arange(2 * HALF)])
+_ONE_BLOCK = np.repeat([0, 1], [SMALL.size, 2 * HALF])
+
+
+def _start(center: float) -> int:
+    """First part length (periods, >= 2) of the 2*HALF-wide window around `center` periods."""
+    return max(2, int(center) - HALF + 1)
+
+
+def _pairs(centers, ladder: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """Candidate (Da, Dd) pairs (int arrays of whole periods) for each continuous centre (da, dd):
+    both parts near the continuous ones, the parts swapped (the velocity change made by the other part),
+    and one part merged (the whole change in one part, plus a short bump or dip of SMALL periods).
+    The set of one centre is mirror-symmetric, so with the centres of the span and of its reversal
+    schedule(S, a, b) and schedule(S, b, a) search mirrored candidates (time-reversal symmetry).
+    ``ladder`` adds LADDER x LADDER (dips/bumps the centres miss, e.g. vs = ve = v_max)."""
+    s, out_a, out_d = int(SMALL[0]), [], []
+    for da_c, dd_c in centers:
+        a, d, m = _start(da_c), _start(dd_c), _start(da_c + dd_c)
+        out_a.append(_OFF_A + np.array([a, d, m, s])[_BLOCK])
+        out_d.append(_OFF_D + np.array([d, a, s, m])[_BLOCK])
+    if ladder:
+        out_a.append(_LADDER_A)
+        out_d.append(_LADDER_D)
+    if len(out_a) == 1:
+        return out_a[0], out_d[0]
+    return np.concatenate(out_a), np.concatenate(out_d)
+
+
+def _wide_pairs(centers, total: float) -> tuple[np.ndarray, np.ndarray]:
+    """Second-pass pairs for spans whose first-pass optimum is far above the continuous duration: one
+    part of total-8 .. total+16 periods (it makes nearly the whole velocity change) against a short or
+    window-sized other part (LADDER, 2..9, the part windows), both orders, plus LADDER x LADDER."""
+    short = set(LADDER.tolist()) | set(range(2, 10))
+    for da_c, dd_c in centers:
+        short |= set(range(_start(da_c), _start(da_c) + 2 * HALF))
+        short |= set(range(_start(dd_c), _start(dd_c) + 2 * HALF))
+    short = np.array(sorted(short))
+    big = np.arange(max(2, int(total) - 8), int(total) + 17)
+    a = np.concatenate([np.repeat(big, short.size), np.tile(short, big.size), _LADDER_A])
+    d = np.concatenate([np.tile(short, big.size), np.repeat(big, short.size), _LADDER_D])
+    return a, d
+
+
+def _singles(centers) -> np.ndarray:
+    """Part lengths for a one-sided profile: SMALL and a window around each centre (float array)."""
+    parts = [_ONE_OFF + np.array([int(SMALL[0]), _start(c) - SMALL.size])[_ONE_BLOCK] for c in centers]
+    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+
+
+def _min_cruise(q: np.ndarray, base: np.ndarray, hi: np.ndarray):
+    """Fewest n4 >= 0 with vc = q / (base + 2 n4) <= hi (hi > 0; q = 2S/Ts - vs Da - ve Dd, mm/s periods).
+
+    Returns (n4, vc). Float noise at the bound can leave vc a hair above hi; the caller rejects it."""
+    n4 = np.maximum(np.ceil((q / hi - base) * 0.5 - 1e-9), 0.0)
+    return n4, q / (base + (n4 + n4))
+
+
+def _two_sided(S, vs, ve, lim, ts, pairs, top):
+    """Best (Da, Dd, n4, vc) reaching ve exactly (fewest periods; tie: longest ramps, least jerk), or None.
+
+    Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (REFERENCE §1.1)."""
+    DA, DD = pairs
+    cap = capacity_table(top, lim, ts)
+    c1, c2 = cap[DA], cap[DD]
+    lo = np.maximum(np.maximum(vs - c1, ve - c2) - SLACK * lim.v_max, 0.0)
+    hi = np.minimum(np.minimum(vs + c1, ve + c2), lim.v_max * (1 + SLACK))
+    q = (2.0 * S / ts) - (vs * DA + ve * DD)
+    base = DA + DD
+    n4, vc = _min_cruise(q, base, hi)
+    key = np.where((vc >= lo) & (vc <= hi), n4 + (1.0 - 1e-7) * base, np.inf)   # periods, tie: long ramps
+    i = int(key.argmin())
+    if key[i] == np.inf:
+        return None
+    return int(DA[i]), int(DD[i]), int(n4[i]), float(vc[i])
+
+
+def _free_end(S, vs, ve, lim, ts, centers, top):
+    """Both parts, no cruise, end velocity w <= ve free: best (w, Da, Dd, 0, vc) or None.
+
+    For fixed counts, 2S/Ts = vs Da + vc M + w Dd (M = Da + Dd) is linear: w falls as vc rises, so the
+    largest w takes the smallest vc in the interval allowed by every limit (closed form). A cruise would
+    only lower w (a span too short to reach ve gains nothing from cruising)."""
+    DA, DD = _pairs(centers, ladder=False)
+    cap = capacity_table(top, lim, ts)
+    c1, c2 = cap[DA], cap[DD]
+    q = (2.0 * S / ts) - vs * DA
+    m = DA + DD
+    lo = np.maximum(np.maximum(vs - c1, 0.0), np.maximum((q - c2 * DD) / (DD + m), (q - ve * DD) / m))
+    hi = np.minimum(np.minimum(vs + c1, lim.v_max * (1 + SLACK)), (q + c2 * DD) / (DD + m))
+    w = (q - lo * m) / DD
+    key = np.where((lo <= hi * (1 + SLACK)) & (lo * m <= q), w - 1e-12 * lim.v_max * m, -np.inf)
+    i = int(key.argmax())
+    if key[i] == -np.inf:
+        return None
+    return float(min(w[i], ve)), int(DA[i]), int(DD[i]), 0, float(lo[i])
+
+
+def _one_sided(S, vs, ve, lim, ts, centers, top):
+    """Best pure-ACC and pure-DEC profiles with v_end' <= ve, each (v_end', D, n4) or None.
+
+    ACC: ramp vs -> vc over D periods, then n4 periods of cruise at vc = v_end' (compact form, Dd = 0).
+    DEC: n4 periods of cruise at vs, then a ramp to v_end' = 2 (S - vs T4) / Dd - vs (Da = 0)."""
+    d = _singles(centers)
+    c = capacity_table(top, lim, ts)[d]
+    hi_v = ve + SNAP * lim.v_max
+    acc = dec = None
+    if vs > 0.0 or ve > 0.0:
+        lo = np.maximum(vs - c - SLACK * lim.v_max, 0.0)
+        hi = np.minimum(np.minimum(vs + c, lim.v_max * (1 + SLACK)), hi_v)
+        n4, vc = _min_cruise((2.0 * S / ts) - vs * d, d, hi)
+        key = np.where((vc >= lo) & (vc <= hi), vc - 1e-12 * lim.v_max * (d + n4), -np.inf)
+        i = int(key.argmax())
+        if key[i] != -np.inf:
+            acc = (float(vc[i]), int(d[i]), int(n4[i]))
+    if vs * ts * 1e12 > S:                     # vs > 0 and a cruise at vs lasts < 1e12 periods
+        lo = np.maximum(vs - c - SLACK * lim.v_max, -SNAP * lim.v_max)
+        hi = np.minimum(vs + c, hi_v)
+        n4 = np.maximum(np.ceil((2.0 * S - (hi + vs) * d * ts) / (2.0 * vs * ts) - 1e-9), 0.0)
+        w = 2.0 * (S - vs * ts * n4) / (d * ts) - vs
+        key = np.where((w >= lo) & (w <= hi), w - 1e-12 * lim.v_max * (d + n4), -np.inf)
+        i = int(key.argmax())
+        if key[i] != -np.inf:
+            dec = (float(w[i]), int(d[i]), int(n4[i]))
+    return acc, dec
+
+
+def min_distance(vs: float, t: float, lim: Limits) -> float:
+    """Least distance (mm) any jerk-limited motion starting at vs with a = 0 covers in t seconds:
+    v(t) >= max(0, vs - j_max t^2 / 2), integrated. Every profile but a pure cruise lasts >= 2 periods,
+    so S below min_distance(vs, 2 Ts) has no integer-period solution (quick rejection)."""
+    t0 = math.sqrt(2.0 * vs / lim.j_max)
+    t = min(t, t0)
+    return vs * t - lim.j_max * t ** 3 / 6.0
+
+
+def _ramp_distances(vs: float, u: np.ndarray, lim: Limits) -> np.ndarray:
+    """Vectorized continuous ramp distance (mm) from vs down to u (mm/s): (vs + u)/2 * duration."""
+    d = vs - u
+    knee = lim.a_max * lim.a_max / lim.j_max
+    dur = np.where(d < knee, 2.0 * np.sqrt(np.maximum(d, 0.0) / lim.j_max), d / lim.a_max + lim.a_max / lim.j_max)
+    return 0.5 * (vs + u) * dur
+
+
+def _off_the_grid(S: float, vs: float, lim: Limits, ts: float) -> bool:
+    """True when no profile of any period count N >= 2 can cover S (a rigorous quick rejection).
+
+    With both parts inside N periods, |v - vs| <= 2 C(N) everywhere (C the ramp capacity), so the lowest
+    velocity u >= u_N = max(0, vs - 2C(N)) and S <= N Ts min(v_max, vs + 2C(N)), S >= N Ts u. Reaching u costs
+    at least the continuous ramp distance vs -> u (also when reached through two ramps), which is unimodal
+    in u, so over u in [u_N, min(vs, S / (N Ts))] its minimum sits at an end. For N >= N0 (2 C(N0) >= vs) the
+    same holds with u in [0, S / (N0 Ts)]."""
+    slack = S * (1 + 1e-12)
+    if vs <= 0.0 or ramp_distance(vs, 0.0, lim) <= slack:
+        return False                                   # long enough to stop: some large N may work
+    cap = capacity_table(4096, lim, ts)
+    n0 = int(np.searchsorted(cap, 0.5 * vs))
+    if n0 >= cap.size or ramp_distance(vs, min(vs, S / (n0 * ts)), lim) <= slack:
+        return False                                   # some N >= n0 may work
+    n = np.arange(2, n0 + 1)
+    c2 = 2.0 * cap[2:n0 + 1]
+    u_lo = np.maximum(vs - c2, 0.0)
+    u_hi = np.minimum(vs, S / (n * ts))
+    reach = np.minimum(_ramp_distances(vs, u_lo, lim), _ramp_distances(vs, u_hi, lim)) <= slack
+    ok = (n * ts * u_lo <= slack) & (S <= n * ts * np.minimum(lim.v_max, vs + c2) * (1 + 1e-12)) & reach
+    return not bool(ok.any())
+
+
+def _part_lengths(S: float, vs: float, ve: float, lim: Limits, ts: float):
+    """(shape, (Da, Dd), total) of the continuous profile in periods (real numbers)."""
+    shape, vp, v_end, t4 = shape_velocities(S, vs, ve, lim)
+    da, dd = ramp_duration(vp - vs, lim) / ts, ramp_duration(vp - v_end, lim) / ts
+    return shape, (da, dd), da + dd + t4 / ts
+
+
+def _counts(da: int, n1: int, n4: int, dd: int, n7: int) -> tuple[int, ...]:
+    return (n1, da - 2 * n1, n1, n4, n7, dd - 2 * n7, n7)
+
+
+def _jerk(dv: float, n1: int, d: int, ts: float) -> float:
+    return dv / (n1 * ts * (d - n1) * ts) if n1 else 0.0       # J = dv / (T1 (T1 + T2)), Eqs. 7-8
+
+
+def _cruise_only(S: float, v: float, ts: float) -> int | None:
+    """n4 when S is an exact whole number of periods at constant v (no ramps needed)."""
+    if v * ts * 1e12 <= S:
+        return None
+    n4 = round(S / (v * ts))
+    return n4 if n4 > 0 and abs(n4 * v * ts - S) <= 1e-15 * S else None
+
+
+def schedule_exact(S: float, vs: float, ve: float, lim: Limits, ts: float) -> Profile:
+    """Integer-period profile for one span (inputs already validated); raises InfeasibleSpan.
+
+    Rigorous quick rejections first (a span shorter than any 2-period motion from vs, too short to slow
+    to <= ve, or falling between whole numbers of periods), then the candidate search."""
+    build = _builder(S, vs, ve, lim, ts)
+    if S == 0.0:
+        if vs == 0.0 and ve == 0.0:
+            return build((0,) * 7, 0.0, 0.0, 0.0, 0.0)
+        raise InfeasibleSpan(f"zero-length span with non-zero velocity (v_start={vs}, v_end={ve} mm/s)")
+    cruise = _cruise_only(S, vs, ts) if vs == ve else None
+    if cruise is not None and cruise <= 2:
+        return build((0, 0, 0, cruise, 0, 0, 0), 0.0, 0.0, vs, ve)
+    if S < min_distance(vs, 2 * ts, lim) * (1 - 1e-12):
+        raise InfeasibleSpan(f"S={S!r} mm is shorter than 2 periods can cover starting at {vs!r} mm/s")
+    if ve < vs and S < min(ramp_distance(vs, 0.0, lim), ramp_distance(vs, ve, lim)) * (1 - 1e-12):
+        raise InfeasibleSpan(f"S={S!r} mm is too short to slow from {vs!r} to <= {ve!r} mm/s")
+    if _off_the_grid(S, vs, lim, ts):
+        raise InfeasibleSpan(f"S={S!r} mm at about {vs!r} mm/s falls between whole numbers of periods")
+    return search(S, vs, ve, lim, ts, cruise)
+
+
+def _builder(S, vs, ve, lim, ts):
+    def build(counts, j1, j2, vc, v_end):
+        prof = Profile.on_grid(counts, j1, j2, vs, vc, v_end, S, ts, lim, "exact", S, ve)
+        _verify(prof)
+        return prof
+    return build
+
+
+def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int | None = None) -> Profile:
+    """The candidate search alone (no quick rejection): two-sided first, then the best reduced v_end.
+
+    ``cruise``: periods of an exact pure cruise at vs == ve, if one exists. Raises InfeasibleSpan."""
+    build = _builder(S, vs, ve, lim, ts)
+    shape, centers, total = _part_lengths(S, vs, ve, lim, ts)
+    centers = [centers]
+    if shape in ("accel", "decel"):                # else the reversed span is the mirror image
+        centers.append(_part_lengths(S, ve, vs, lim, ts)[1][::-1])
+        if abs(centers[1][0] - centers[0][0]) + abs(centers[1][1] - centers[0][1]) < 0.5:
+            centers.pop()
+    top = max(int(max(a + d for a, d in centers)) + 2 * HALF + 8, _LADDER_TOP)
+    best = _two_sided(S, vs, ve, lim, ts, _pairs(centers, ladder=False), top)
+    if shape in ("cruise", "peak"):
+        if best is None:                                   # dips the centres miss (vs ~ ve ~ v_max)
+            best = _two_sided(S, vs, ve, lim, ts, (_LADDER_A, _LADDER_D), top)
+        elif sum(best[:3]) > 1.02 * total + 3:             # far above the continuous duration: look wider
+            wide = _two_sided(S, vs, ve, lim, ts, _wide_pairs(centers, total), top + int(total) + 17)
+            if wide is not None and sum(wide[:3]) < sum(best[:3]):
+                best = wide
+    if cruise is not None and (best is None or cruise <= best[0] + best[1] + best[2]):
+        return build((0, 0, 0, cruise, 0, 0, 0), 0.0, 0.0, vs, ve)   # S is whole periods at vs
+    if best is not None:
+        da, dd, n4, vc = best
+        n1, n7 = split(da, vc - vs, lim, ts), split(dd, vc - ve, lim, ts)
+        return build(_counts(da, n1, n4, dd, n7), _jerk(vc - vs, n1, da, ts),
+                     _jerk(vc - ve, n7, dd, ts), vc, ve)
+    # v_end cannot be reached exactly: the best reachable v_end' <= v_end (never negative)
+    options = []
+    acc, dec = _one_sided(S, vs, ve, lim, ts, sorted({a + d for a, d in centers}), top)
+    if acc is not None:
+        vc, da, n4 = acc
+        options.append((vc, -(da + n4), (da, n4, 0, vc)))
+    if dec is not None:
+        w, dd, n4 = dec
+        options.append((w, -(dd + n4), (0, n4, dd, vs)))
+    reached = any(o[0] >= ve - SNAP * lim.v_max for o in options)     # nothing can beat v_end itself
+    if not reached and (free := _free_end(S, vs, ve, lim, ts, centers, top)) is not None:
+        w, da, dd, n4, vc = free
+        options.append((w, -(da + dd + n4), (da, n4, dd, vc)))
+    if options:
+        w, _, (da, n4, dd, vc) = max(options, key=lambda o: (o[0], o[1]))
+        w = ve if abs(w - ve) <= SNAP * lim.v_max else min(w, ve)
+        w = max(w, 0.0)                              # only float noise (<= SNAP * v_max) is clipped
+        if dd == 0:
+            vc = w                                   # pure ACC: the cruise velocity is the end velocity
+        n1, n7 = split(da, vc - vs, lim, ts), split(dd, vc - w, lim, ts)
+        return build(_counts(da, n1, n4, dd, n7), _jerk(vc - vs, n1, da, ts), _jerk(vc - w, n7, dd, ts),
+                     vc, w)
+    raise InfeasibleSpan(
+        f"no integer-period profile for S={S!r} mm from {vs!r} to <= {ve!r} mm/s at Ts={ts!r} s")
+
+
+def _verify(prof: Profile) -> None:
+    """Analytic limit check (velocity is monotone inside each ramp): a failure here is a bug."""
+    lim, (j1, j2), c = prof.limits, prof.jerks, prof.counts
+    tol = 1.0 + LIMIT_RTOL
+    ok = (abs(j1) <= lim.j_max * tol and abs(j2) <= lim.j_max * tol
+          and abs(j1) * c[0] * prof.period <= lim.a_max * tol
+          and abs(j2) * c[6] * prof.period <= lim.a_max * tol
+          and max(prof.v_start, prof.v_peak, prof.v_end) <= lim.v_max * tol
+          and min(prof.v_peak, prof.v_end) >= -LIMIT_RTOL * lim.v_max)
+    if not ok:
+        raise AssertionError(f"exact scheduler produced a profile outside the limits: {prof}")

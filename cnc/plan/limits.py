@@ -1,0 +1,33 @@
+"""Kinematic limits of one span: the bounds every scheduled profile must respect.
+
+Units: v_max mm/s, a_max mm/s^2, j_max mm/s^3 (tangential limits, Table 1 of the seed paper:
+100 mm/s, 1000 mm/s^2, 30000 mm/s^3).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+#: Relative tolerance of every limit check (REFERENCE/issue 3: "relative tolerance 1e-9").
+LIMIT_RTOL = 1e-9
+
+
+@dataclass(frozen=True)
+class Limits:
+    """Velocity, acceleration and jerk bounds (mm/s, mm/s^2, mm/s^3), all finite and > 0."""
+
+    v_max: float
+    a_max: float
+    j_max: float
+
+    def __post_init__(self) -> None:
+        for name in ("v_max", "a_max", "j_max"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"Limits.{name} must be a finite number > 0, got {value!r}")
+
+    @property
+    def ramp_knee(self) -> float:
+        """Velocity change a_max^2 / j_max (mm/s) above which a ramp has a constant-acceleration phase."""
+        return self.a_max * self.a_max / self.j_max

@@ -1,0 +1,198 @@
+"""Profile: one scheduled span as plain data, with an exact vectorized sampler and a limit check.
+
+A profile is the 7-phase S-curve of the seed paper (Eqs. 1-3). Phase i lasts ``durations[i]`` seconds and
+has the constant jerk ``phase_jerks[i]`` (mm/s^3); with the paper's signs (Eqs. 7-8) these are
+
+    (+J1, 0, -J1, 0, -J2, 0, +J2)
+
+so the acceleration part (phases 1-3) takes the velocity from v_start to v_peak and the deceleration part
+(phases 5-7) from v_peak to v_end; a negative J1 or J2 means that part runs the other way.
+
+For the integer-period methods every duration is ``counts[i] * period`` and the sampler locates phases by
+integer arithmetic, so phase boundaries sit exactly on the period grid. Each sample is a closed-form cubic
+of its phase, never an accumulation of increments: phases 1-4 are evaluated forward from the start state
+(0, v_start, a_start), phases 5-7 backward from the end state (length, v_end, a_end), and the first and
+last samples are those states, so both ends are exact (s = length and v = v_end at the last period, to
+the bit); the float noise (~1e-15) sits in the middle of the profile.
+Units: s mm, v mm/s, a mm/s^2, j mm/s^3, t s.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from .limits import LIMIT_RTOL, Limits
+
+PHASES = 7
+ANCHOR_END = 4      # phases with index >= 4 (phases 5-7) are evaluated backward from the end state
+
+
+def paper_phase_jerks(j1: float, j2: float) -> tuple[float, ...]:
+    """Per-phase jerks (mm/s^3) of the paper's 7-phase profile with recalculated jerks J1, J2 (Eqs. 7-8)."""
+    return (j1, 0.0, -j1, 0.0, -j2, 0.0, j2)
+
+
+@dataclass(frozen=True)
+class Profile:
+    """One span's feedrate profile. Build with :meth:`on_grid` (integer-period methods) or directly."""
+
+    counts: tuple[int, ...]          # periods of phases 1..7 (n3 == n1, n5 == n7 for the paper's shape)
+    durations: tuple[float, ...]     # s, phase durations; == counts * period for integer-period methods
+    phase_jerks: tuple[float, ...]   # mm/s^3, constant jerk of each phase
+    v_start: float                   # mm/s
+    v_peak: float                    # mm/s, cruise/junction velocity v3 = v4
+    v_end: float                     # mm/s, velocity actually reached (may be below the request)
+    length: float                    # mm, displacement actually scheduled
+    period: float                    # s, interpolation period Ts
+    limits: Limits
+    method: str
+    requested_length: float          # mm, the span length asked for (length - requested_length = rounding error)
+    requested_v_end: float           # mm/s
+    a_start: float = 0.0             # mm/s^2 (non-zero only for a reversed, truncated `naive` profile)
+    grid: bool = field(default=True) # True: phase boundaries on the period grid (durations == counts*period)
+    a_end: float = 0.0               # mm/s^2 (non-zero only for a truncated `naive` profile)
+
+    # ---- construction -------------------------------------------------------------------------------
+    @classmethod
+    def on_grid(cls, counts, j1: float, j2: float, v_start: float, v_peak: float, v_end: float,
+                length: float, period: float, limits: Limits, method: str,
+                requested_length: float, requested_v_end: float) -> "Profile":
+        """Integer-period profile from counts n1..n7 and the paper's jerks (J1, J2)."""
+        counts = tuple(map(int, counts))
+        return cls(counts, tuple([n * period for n in counts]), paper_phase_jerks(j1, j2), float(v_start),
+                   float(v_peak), float(v_end), float(length), float(period), limits, method,
+                   float(requested_length), float(requested_v_end))
+
+    # ---- derived data -------------------------------------------------------------------------------
+    @property
+    def jerks(self) -> tuple[float, float]:
+        """(J1, J2) with the paper's signs: phase 1 has jerk +J1, phase 7 has jerk +J2 (mm/s^3)."""
+        return (self.phase_jerks[0], self.phase_jerks[6])
+
+    @property
+    def periods(self) -> int:
+        """Number of interpolation periods (sum of counts)."""
+        return int(sum(self.counts))
+
+    @property
+    def duration(self) -> float:
+        """Duration in s (= periods * period)."""
+        return self.periods * self.period
+
+    @property
+    def rounding_error(self) -> float:
+        """mm, displacement scheduled minus displacement requested (0 for `exact` and `he2023`)."""
+        return self.length - self.requested_length
+
+    def forward_end(self) -> tuple[float, float, float]:
+        """(s, v, a) at t = duration integrated forward from the start state through all 7 phases
+        (Eqs. 1-3); used to define the end state of the methods that do not fix it (du2015, naive)."""
+        s, v, a = 0.0, self.v_start, self.a_start
+        for T, j in zip(self.durations, self.phase_jerks):
+            s, v, a = s + T * (v + T * (a / 2.0 + T * j / 6.0)), v + T * (a + T * j / 2.0), a + T * j
+        return s, v, a
+
+    @cached_property
+    def phase_states(self) -> tuple[np.ndarray, np.ndarray]:
+        """(start, end): (s, v, a) at the start and at the end of each phase, arrays of shape (7, 3).
+
+        Phases 1-4 forward from (0, v_start, a_start), phases 5-7 backward from (length, v_end, a_end)."""
+        start, end = np.empty((PHASES, 3)), np.empty((PHASES, 3))
+        s, v, a = 0.0, self.v_start, self.a_start
+        for i in range(ANCHOR_END):
+            T, j = self.durations[i], self.phase_jerks[i]
+            start[i] = s, v, a
+            s, v, a = s + T * (v + T * (a / 2.0 + T * j / 6.0)), v + T * (a + T * j / 2.0), a + T * j
+            end[i] = s, v, a
+        s, v, a = self.length, self.v_end, self.a_end
+        for i in range(PHASES - 1, ANCHOR_END - 1, -1):
+            T, j = self.durations[i], self.phase_jerks[i]
+            end[i] = s, v, a
+            s, v, a = s - T * (v - T * (a / 2.0 - T * j / 6.0)), v - T * (a - T * j / 2.0), a - T * j
+            start[i] = s, v, a
+        return start, end
+
+    @property
+    def end_state(self) -> tuple[float, float, float]:
+        """(s, v, a) at t = duration (mm, mm/s, mm/s^2)."""
+        return self.length, self.v_end, self.a_end
+
+    # ---- sampling -----------------------------------------------------------------------------------
+    def sample(self, k=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Exact (s, v, a, j) at t = k*period; k=None gives k = 0..periods. k: int array in [0, periods]."""
+        k = np.arange(self.periods + 1) if k is None else np.asarray(k)
+        if k.size and (k.min() < 0 or k.max() > self.periods):
+            raise ValueError(f"sample index outside [0, {self.periods}]")
+        start, end = self.phase_states
+        if self.grid:
+            ends = np.cumsum(self.counts)
+            idx = np.minimum(np.searchsorted(ends, k, side="right"), PHASES - 1)
+            tau = (k - (ends - np.asarray(self.counts))[idx]) * self.period   # integer offset * Ts
+            sig = (ends[idx] - k) * self.period                               # time left in the phase
+        else:
+            t = k * self.period
+            ends = np.cumsum(self.durations)
+            idx = np.minimum(np.searchsorted(ends, t, side="right"), PHASES - 1)
+            tau = t - (ends - np.asarray(self.durations))[idx]
+            sig = np.asarray(self.durations)[idx] - tau
+        j = np.asarray(self.phase_jerks)[idx]
+        back = idx >= ANCHOR_END
+        tau, sig = np.where(back, 0.0, tau), np.where(back, sig, 0.0)
+        s0, v0, a0 = start[idx, 0], start[idx, 1], start[idx, 2]
+        s1, v1, a1 = end[idx, 0], end[idx, 1], end[idx, 2]
+        # forward (Eqs. 1-3) from the phase start, or backward from the phase end
+        a = np.where(back, a1 - sig * j, a0 + tau * j)
+        v = np.where(back, v1 - sig * (a1 - sig * j / 2.0), v0 + tau * (a0 + tau * j / 2.0))
+        s = np.where(back, s1 - sig * (v1 - sig * (a1 / 2.0 - sig * j / 6.0)),
+                     s0 + tau * (v0 + tau * (a0 / 2.0 + tau * j / 6.0)))
+        first, last = k == 0, k == self.periods              # the known end states, to the bit
+        s = np.where(first, 0.0, np.where(last, self.length, s))
+        v = np.where(first, self.v_start, np.where(last, self.v_end, v))
+        a = np.where(first, self.a_start, np.where(last, self.a_end, a))
+        return s, v, a, j
+
+    # ---- limit check on the piecewise polynomials ---------------------------------------------------
+    def extremes(self) -> dict[str, float]:
+        """Worst values over all t of the piecewise polynomials, incl. interior velocity extrema:
+        max v, min v (mm/s), max |a| (mm/s^2), max |j| (mm/s^3)."""
+        start, end = self.phase_states
+        v_hi = v_lo = self.v_start
+        a_abs = abs(self.a_start)
+        j_abs = 0.0
+        for i, (T, j) in enumerate(zip(self.durations, self.phase_jerks)):
+            if T <= 0.0:
+                continue
+            (_, v0, a0), (_, v1, a1) = start[i], end[i]
+            cand = [v0, v1]
+            if j != 0.0 and 0.0 < -a0 / j < T:                    # a(tau) = 0 inside: v has an extremum
+                tau = -a0 / j
+                cand.append(v0 + tau * (a0 + tau * j / 2.0))
+            v_hi, v_lo = max(v_hi, *cand), min(v_lo, *cand)
+            a_abs = max(a_abs, abs(a0), abs(a1))
+            j_abs = max(j_abs, abs(j))
+        return {"v": float(v_hi), "v_min": float(v_lo), "a": float(a_abs), "j": float(j_abs)}
+
+    @property
+    def violations(self) -> dict[str, float]:
+        """Limits broken (relative tolerance 1e-9), worst values: 'v', 'a', 'j' as ratios over the limit,
+        'v_neg' as the most negative velocity (mm/s). Empty when every limit holds."""
+        ex, lim, out = self.extremes(), self.limits, {}
+        for key, bound in (("v", lim.v_max), ("a", lim.a_max), ("j", lim.j_max)):
+            if ex[key] > bound * (1.0 + LIMIT_RTOL):
+                out[key] = ex[key] / bound
+        if ex["v_min"] < -LIMIT_RTOL * lim.v_max:
+            out["v_neg"] = ex["v_min"]
+        return out
+
+    # ---- time reversal ------------------------------------------------------------------------------
+    def reversed(self) -> "Profile":
+        """Time reversal: s_r(t) = length - s(T-t), v_r(t) = v(T-t), a_r(t) = -a(T-t), j_r(t) = j(T-t).
+
+        A deceleration to rest is scheduled as an acceleration from rest and reversed (Algorithm 1)."""
+        return Profile(self.counts[::-1], self.durations[::-1], self.phase_jerks[::-1], self.v_end,
+                       self.v_peak, self.v_start, self.length, self.period, self.limits, self.method,
+                       self.requested_length, self.v_start, a_start=-self.a_end, grid=self.grid,
+                       a_end=-self.a_start)

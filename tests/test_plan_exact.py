@@ -1,0 +1,344 @@
+"""Method `exact`: zero rounding error and every limit held, checked against independent evaluations.
+
+Independent truths used here:
+* the piecewise polynomials re-integrated from the jerk with numpy.polynomial (not the Profile's code),
+  evaluated densely inside every phase (so interior extrema are seen, not only the samples);
+* a brute-force search over raw period counts (n1, n2, n4, n6, n7) with the limits checked directly on
+  J1, J2, J*T1, vc — no capacity argument — for the fewest periods;
+* REFERENCE §1.2 / §3 figures (0 -> 50 mm in 634 periods; 80 -> 70 mm/s over 0.05 mm has no solution).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, assume, event, given, settings
+from hypothesis import strategies as st
+from numpy.polynomial import Polynomial as P
+
+from cnc.plan import InfeasibleSpan, Limits, Profile, max_reachable_velocity, schedule
+from cnc.plan.continuous import continuous_profile
+
+TABLE1 = Limits(v_max=100.0, a_max=1000.0, j_max=30000.0)
+RTOL = 1e-9
+
+
+# ---- independent evaluation of a profile ---------------------------------------------------------------
+def phase_polys(prof: Profile) -> list[tuple[float, P, P, P]]:
+    """(t_start, s(tau), v(tau), a(tau)) per phase, integrated from the jerk with numpy.polynomial."""
+    out, t, s0, v0, a0 = [], 0.0, 0.0, prof.v_start, prof.a_start
+    for T, j in zip(prof.durations, prof.phase_jerks):
+        a = P([a0, j])
+        v = a.integ(k=[v0])
+        s = v.integ(k=[s0])
+        out.append((t, s, v, a))
+        t, s0, v0, a0 = t + T, s(T), v(T), a(T)
+    return out
+
+
+def dense_extremes(prof: Profile, per_phase: int = 64) -> dict[str, float]:
+    """max v, min v, max |a|, max |j| over a dense grid inside every phase (independent of Profile)."""
+    v_hi, v_lo, a_abs, j_abs = prof.v_start, prof.v_start, 0.0, 0.0
+    for (t0, s, v, a), T, j in zip(phase_polys(prof), prof.durations, prof.phase_jerks):
+        if T <= 0:
+            continue
+        tau = np.linspace(0.0, T, per_phase)
+        roots = [r.real for r in a.roots() if abs(r.imag) < 1e-300 and 0 < r.real < T] if j else []
+        tau = np.concatenate([tau, roots])
+        v_hi, v_lo = max(v_hi, v(tau).max()), min(v_lo, v(tau).min())
+        a_abs, j_abs = max(a_abs, np.abs(a(tau)).max()), max(j_abs, abs(j))
+    return {"v": v_hi, "v_min": v_lo, "a": a_abs, "j": j_abs}
+
+
+def independent_sample(prof: Profile, k: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """s, v, a at t = k*Ts from the re-integrated polynomials (phases found from integer counts)."""
+    polys, ends = phase_polys(prof), np.cumsum(prof.counts)
+    s, v, a = (np.empty(k.size) for _ in range(3))
+    for n, kk in enumerate(k):
+        i = min(int(np.searchsorted(ends, kk, side="right")), 6)
+        t0, ps, pv, pa = polys[i]
+        tau = (kk - (ends[i] - prof.counts[i])) * prof.period
+        s[n], v[n], a[n] = ps(tau), pv(tau), pa(tau)
+    return s, v, a
+
+
+def assert_within_limits(prof: Profile, lim: Limits) -> None:
+    ex = dense_extremes(prof)
+    assert ex["v"] <= lim.v_max * (1 + RTOL), ex
+    assert ex["v_min"] >= -RTOL * lim.v_max, ex
+    assert ex["a"] <= lim.a_max * (1 + RTOL), ex
+    assert ex["j"] <= lim.j_max * (1 + RTOL), ex
+    assert prof.violations == {}
+
+
+# ---- strategies ----------------------------------------------------------------------------------------
+limits_st = st.builds(Limits, v_max=st.floats(5.0, 500.0), a_max=st.floats(50.0, 20000.0),
+                      j_max=st.floats(500.0, 2e6))
+fraction_st = st.one_of(st.just(0.0), st.just(1.0), st.floats(0.0, 1.0))
+length_st = st.one_of(st.floats(-6.0, -2.0), st.floats(-2.0, 3.0)).map(lambda x: 10.0 ** x)
+period_st = st.sampled_from([1e-4, 5e-4, 1e-3, 2e-3])
+
+
+@settings(max_examples=250, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(lim=limits_st, fs=fraction_st, fe=fraction_st, S=length_st, ts=period_st)
+def test_exact_properties(lim, fs, fe, S, ts):
+    vs, ve = fs * lim.v_max, fe * lim.v_max
+    assume(S / (min(lim.v_max, 1.0) * ts) < 5e6)          # keep sample() arrays small
+    try:
+        prof = schedule(S, vs, ve, lim, ts)
+    except InfeasibleSpan:
+        event("infeasible")
+        return
+    c = prof.counts
+    assert len(c) == 7 and all(isinstance(n, int) and n >= 0 for n in c)
+    assert c[2] == c[0] and c[4] == c[6] and prof.periods == sum(c)
+    assert prof.durations == tuple(n * ts for n in c) and prof.duration == prof.periods * ts
+    # zero rounding error: the sampled end position is S
+    s, v, a, j = prof.sample()
+    assert s.size == prof.periods + 1
+    assert abs(s[-1] - S) <= 1e-9 * S + 1e-15
+    assert prof.length == S
+    assert (s[0], v[0], s[-1], v[-1], a[-1]) == (0.0, vs, S, prof.v_end, 0.0)   # both ends to the bit
+    s_fwd, v_fwd, a_fwd = prof.forward_end()          # all 7 phases integrated from the start
+    assert abs(s_fwd - S) <= 1e-9 * S + 1e-15 and abs(v_fwd - prof.v_end) <= 1e-9 * lim.v_max
+    # velocities: never negative, never above the request, exact unless reduced
+    assert 0.0 <= prof.v_end <= ve and abs(v[-1] - prof.v_end) <= 1e-9 * lim.v_max
+    assert abs(v[0] - vs) == 0.0 and a[0] == 0.0 and abs(a[-1]) <= 1e-9 * lim.a_max
+    # limits on the piecewise polynomials (dense + interior extrema) and at the samples
+    assert_within_limits(prof, lim)
+    assert v.max() <= lim.v_max * (1 + RTOL) and v.min() >= -RTOL * lim.v_max
+    # continuity of v and a at phase boundaries: independent integration reaches v_peak / 0 there
+    polys = phase_polys(prof)
+    T = prof.durations
+    v3, a3 = polys[2][2](T[2]), polys[2][3](T[2])
+    assert abs(v3 - prof.v_peak) <= 1e-9 * lim.v_max and abs(a3) <= 1e-9 * lim.a_max
+    # the sampler agrees with the independently integrated phase polynomials
+    k = np.unique(np.r_[0, prof.periods, np.cumsum(c), np.linspace(0, prof.periods, 9).astype(int)])
+    s_ref, v_ref, a_ref = independent_sample(prof, k)
+    s_k, v_k, a_k, _ = prof.sample(k)
+    assert np.allclose(s_k, s_ref, rtol=0, atol=1e-12 * max(S, 1.0))
+    assert np.allclose(v_k, v_ref, rtol=0, atol=1e-10 * lim.v_max)
+    assert np.allclose(a_k, a_ref, rtol=0, atol=1e-9 * lim.a_max)
+
+
+@settings(max_examples=80, deadline=None)
+@given(lim=limits_st, fs=fraction_st, fe=fraction_st, S=length_st, ts=period_st)
+def test_reversed_invariants(lim, fs, fe, S, ts):
+    try:
+        prof = schedule(S, fs * lim.v_max, fe * lim.v_max, lim, ts)
+    except InfeasibleSpan:
+        event("infeasible")
+        return
+    assume(prof.periods <= 200_000)
+    r = prof.reversed()
+    assert r.counts == prof.counts[::-1] and r.jerks == prof.jerks[::-1]
+    assert (r.v_start, r.v_end, r.v_peak, r.length) == (prof.v_end, prof.v_start, prof.v_peak, prof.length)
+    n = prof.periods
+    k = np.unique(np.linspace(0, n, 11).astype(int))
+    s, v, a, _ = prof.sample(n - k)
+    sr, vr, ar, _ = r.sample(k)
+    assert np.allclose(sr, prof.length - s, rtol=0, atol=1e-9 * max(S, 1e-3))
+    assert np.allclose(vr, v, rtol=0, atol=1e-9 * lim.v_max)
+    assert np.allclose(ar, -a, rtol=0, atol=1e-9 * lim.a_max)
+    assert r.violations == prof.violations == {}
+    end = r.sample([n])
+    assert (end[0][0], end[1][0]) == (prof.length, prof.v_start)       # e.g. a stop ends at exactly 0
+    back = r.reversed()
+    assert back.counts == prof.counts and back.jerks == prof.jerks
+
+
+# ---- regression cases ----------------------------------------------------------------------------------
+def test_reference_rest_to_rest_50mm():
+    """REFERENCE §3: 0 -> 50 mm from rest, Table 1: 0.633333 s continuous; the lower bound is 634 periods."""
+    prof = schedule(50.0, 0.0, 0.0, TABLE1, 0.001)
+    assert prof.periods == math.ceil(0.633333333 / 0.001) == 634
+    assert prof.v_peak <= 100.0 and prof.v_end == 0.0
+    assert abs(prof.sample([634])[0][0] - 50.0) <= 1e-12
+    assert_within_limits(prof, TABLE1)
+
+
+def test_reference_infeasible_span():
+    """REFERENCE §1.2: 80 -> 70 mm/s over 0.05 mm has no integer-period solution."""
+    with pytest.raises(InfeasibleSpan):
+        schedule(0.05, 80.0, 70.0, TABLE1, 0.001)
+    assert issubclass(InfeasibleSpan, ValueError)
+
+
+def test_cruise_at_vmax_exact_periods():
+    """vs = ve = v_max and S a whole number of periods at v_max: pure cruise, no ramps."""
+    prof = schedule(5.0, 100.0, 100.0, TABLE1, 0.001)
+    assert prof.counts == (0, 0, 0, 50, 0, 0, 0) and prof.jerks == (0.0, 0.0)
+
+
+def test_cruise_at_vmax_off_grid_dips():
+    """vs = ve = v_max, S not on the grid: the integer profile must dip below v_max (never above)."""
+    prof = schedule(5.00037, 100.0, 100.0, TABLE1, 0.001)
+    assert prof.periods == math.ceil(5.00037 / (100.0 * 0.001))
+    assert prof.v_peak < 100.0 and prof.v_end == 100.0
+    assert_within_limits(prof, TABLE1)
+
+
+def test_small_velocity_change_below_knee():
+    """a_max^2 / j_max = 33.3 mm/s exceeds the change 10 -> 12 mm/s: no constant-acceleration phase needed."""
+    prof = schedule(30.0, 10.0, 12.0, TABLE1, 0.001)
+    assert prof.v_end == 12.0
+    assert_within_limits(prof, TABLE1)
+
+
+@pytest.mark.parametrize("S", [1e-9, 1e-6, 1e-3])
+def test_tiny_span_from_rest(S):
+    prof = schedule(S, 0.0, 0.0, TABLE1, 0.001)
+    assert prof.v_end == 0.0 and abs(prof.sample([prof.periods])[0][0] - S) <= 1e-9 * S
+    assert_within_limits(prof, TABLE1)
+
+
+def test_very_long_span():
+    prof = schedule(1e5, 0.0, 0.0, TABLE1, 0.001)
+    assert prof.periods == math.ceil(continuous_profile(1e5, 0.0, 0.0, TABLE1).duration / 0.001 - 1e-9)
+    assert abs(prof.sample([prof.periods])[0][0] - 1e5) <= 1e-9 * 1e5
+
+
+def test_too_short_to_reach_end_velocity_is_reduced():
+    """Pure ACC: 1 mm cannot take 0 -> 100 mm/s; the end velocity is reduced and reached exactly."""
+    prof = schedule(1.0, 0.0, 100.0, TABLE1, 0.001)
+    reach = continuous_profile(1.0, 0.0, 100.0, TABLE1).v_end          # continuous upper bound
+    assert 0.9 * reach < prof.v_end < reach
+    assert abs(prof.sample([prof.periods])[1][0] - prof.v_end) <= 1e-9
+
+
+def test_deceleration_to_rest_never_negative():
+    """Stopping spans end at exactly 0 (or are refused), never below — the paper's pure-DEC problem."""
+    rng = np.random.default_rng(3)
+    done = 0
+    for _ in range(200):
+        vs, S = rng.uniform(1, 100), 10 ** rng.uniform(-1, 1.5)
+        try:
+            prof = schedule(S, vs, 0.0, TABLE1, 0.001)
+        except InfeasibleSpan:
+            continue
+        done += 1
+        assert prof.v_end == 0.0
+        assert dense_extremes(prof)["v_min"] >= -1e-12      # float noise of the polynomial evaluation
+    assert done > 50
+
+
+def test_zero_length():
+    prof = schedule(0.0, 0.0, 0.0, TABLE1, 0.001)
+    assert prof.periods == 0 and prof.sample()[0].tolist() == [0.0]
+    with pytest.raises(InfeasibleSpan):
+        schedule(0.0, 10.0, 10.0, TABLE1, 0.001)
+
+
+@pytest.mark.parametrize("args", [
+    (-1.0, 0.0, 0.0), (1.0, -1.0, 0.0), (1.0, 0.0, -1.0), (float("nan"), 0.0, 0.0), (1.0, 100.1, 0.0),
+    (1.0, 0.0, 100.1), (float("inf"), 0.0, 0.0)])
+def test_invalid_input(args):
+    with pytest.raises(ValueError):
+        schedule(*args, TABLE1, 0.001)
+
+
+def test_invalid_limits_period_method():
+    for bad in (0.0, -1.0, float("nan")):
+        with pytest.raises(ValueError):
+            Limits(v_max=bad, a_max=1.0, j_max=1.0)
+        with pytest.raises(ValueError):
+            schedule(1.0, 0.0, 0.0, TABLE1, bad)
+    with pytest.raises(ValueError, match="unknown method"):
+        schedule(1.0, 0.0, 0.0, TABLE1, 0.001, method="magic")
+
+
+# ---- max_reachable_velocity ----------------------------------------------------------------------------
+def test_max_reachable_velocity_is_reached_both_ways():
+    rng = np.random.default_rng(11)
+    checked = 0
+    for _ in range(150):
+        S, v = 10 ** rng.uniform(-2, 2.5), rng.choice([0.0, rng.uniform(0, 100)])
+        try:
+            m = max_reachable_velocity(S, v, TABLE1, 0.001)
+        except InfeasibleSpan:
+            continue
+        checked += 1
+        assert v <= m <= 100.0 or m < v            # may also be a reachable lower speed (short spans)
+        assert schedule(S, v, m, TABLE1, 0.001).v_end == m
+        assert schedule(S, m, v, TABLE1, 0.001).v_end == v       # the reverse decelerates exactly
+        cont = continuous_profile(S, v, 100.0, TABLE1).v_end       # no integer profile beats continuous
+        assert m <= cont * (1 + 1e-9)
+    assert checked > 80
+
+
+# ---- fewest periods: brute force over raw counts -------------------------------------------------------
+def brute_force_min_periods(S, vs, ve, lim, ts, k1=10, k2=24, k4=40):
+    """Fewest periods over all (n1, n2, n4, n6, n7) with n1, n7 >= 1 reaching ve exactly (limits checked
+    directly on J1, J2, accelerations and vc), or None."""
+    n1 = np.arange(1, k1 + 1)[:, None, None, None, None]
+    n2 = np.arange(0, k2 + 1)[None, :, None, None, None]
+    n4 = np.arange(0, k4 + 1)[None, None, :, None, None]
+    n6 = np.arange(0, k2 + 1)[None, None, None, :, None]
+    n7 = np.arange(1, k1 + 1)[None, None, None, None, :]
+    T1, T2, T4, T6, T7 = n1 * ts, n2 * ts, n4 * ts, n6 * ts, n7 * ts
+    da, dd = 2 * T1 + T2, 2 * T7 + T6
+    vc = (2 * S - vs * da - ve * dd) / (da + 2 * T4 + dd)
+    j1, j2 = (vc - vs) / (T1 * (T1 + T2)), (vc - ve) / (T7 * (T7 + T6))
+    tol = 1 + RTOL
+    ok = ((np.abs(j1) <= lim.j_max * tol) & (np.abs(j2) <= lim.j_max * tol)
+          & (np.abs(j1) * T1 <= lim.a_max * tol) & (np.abs(j2) * T7 <= lim.a_max * tol)
+          & (vc <= lim.v_max * tol) & (vc >= 0))
+    n = (2 * n1 + n2 + n4 + n6 + 2 * n7) + 0 * vc
+    return int(n[ok].min()) if ok.any() else None
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_fewest_periods_against_brute_force(seed):
+    rng = np.random.default_rng(100 + seed)
+    ts = 0.005                                 # coarse period: every count stays small
+    S, vs, ve = rng.uniform(0.1, 3.0), rng.uniform(0, 60), rng.uniform(0, 60)
+    best = brute_force_min_periods(S, vs, ve, TABLE1, ts)
+    try:
+        prof = schedule(S, vs, ve, TABLE1, ts)
+    except InfeasibleSpan:
+        assert best is None
+        return
+    if prof.v_end == ve and best is not None:
+        c = prof.counts
+        assert c[0] <= 10 and c[1] <= 24 and c[3] <= 40 and c[5] <= 24 and c[6] <= 10
+        assert prof.periods == best
+    else:
+        assert best is None          # reduced end velocity only when ve cannot be reached exactly
+
+
+def test_quick_rejections_agree_with_the_full_search():
+    """Every span refused by a quick bound is also refused by the candidate search run without it."""
+    from cnc.plan.exact import search
+    rng = np.random.default_rng(21)
+    refused = 0
+    for _ in range(400):
+        S, vs, ve = 10 ** rng.uniform(-2, 0.5), rng.uniform(0, 100), rng.uniform(0, 100)
+        try:
+            schedule(S, vs, ve, TABLE1, 0.001)
+            continue
+        except InfeasibleSpan as exc:
+            if "no integer-period profile" in str(exc):
+                continue                                   # refused by the search itself
+        refused += 1
+        with pytest.raises(InfeasibleSpan):
+            search(S, vs, ve, TABLE1, 0.001)
+    assert refused > 100
+
+
+def test_readme_examples():
+    """The calls shown in the README section, checked against hand-derived values / invariants."""
+    prof = schedule(50.0, 0.0, 0.0, TABLE1, 0.001)
+    assert prof.periods == 634 and sum(prof.counts) == 634
+    n1, n2 = prof.counts[0], prof.counts[1]
+    assert prof.v_peak == 100.0                                     # cruise at v_max ...
+    assert prof.jerks[0] == pytest.approx(100.0 / (n1 * 1e-3 * (n1 + n2) * 1e-3), rel=1e-12)  # ... Eq. 7
+    reach = continuous_profile(0.3, 20.0, 30.0, TABLE1).v_end      # 21.56 mm/s continuous upper bound
+    v_end = schedule(0.3, 20.0, 30.0, TABLE1, 0.001).v_end
+    assert 20.0 < v_end < reach
+    m = max_reachable_velocity(1.0, 0.0, TABLE1, 0.001)
+    assert 0.95 * continuous_profile(1.0, 0.0, 100.0, TABLE1).v_end < m <= continuous_profile(
+        1.0, 0.0, 100.0, TABLE1).v_end
+    with pytest.raises(InfeasibleSpan):
+        schedule(0.05, 80.0, 70.0, TABLE1, 0.001)
