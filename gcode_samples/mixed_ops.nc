@@ -1,0 +1,43 @@
+(mixed operations: T M6 tool changes, G43 H tool lengths from mixed_ops.machine.toml, M3/M5 spindle, G4 dwells, M0 pause, rapids, feed changes, a G61 exact-stop and a G64 section)
+G21 G90 G17 G94 G54
+T1 M6
+G43 H1
+S12000 M3
+G4 P0.5
+G0 X10 Y10 Z5
+G1 Z-1 F300
+G64 P0.01
+G1 X30 F1200
+G1 Y20 F2400
+G3 X20 Y30 I-10 J0
+G1 X10 F1800
+G2 X0 Y20 R10 F1200
+G1 Y10
+G1 X10
+G0 Z5
+G61
+G0 X40 Y10
+G1 Z-0.5 F300
+G1 X50 F1500
+G1 Y20
+G1 X40
+G1 Y10
+G64
+G0 Z20
+M5
+(MSG, change to tool 2)
+M0
+T2 M6
+G43 H2
+M3 S8000
+G4 P1
+G0 X25 Y-5 Z2
+G1 Z-0.5 F300
+G1 X45 F3000
+G4 P0.25
+G1 X25 F900
+G0 Z20
+M5
+G49
+G0 X0 Y0 Z0
+M30
