@@ -14,11 +14,14 @@ For a window of spans (break points b_0 .. b_m, b_0 = the committed start with i
 3. In-span curvature check: on spans with NURBS pieces the profile is compared at every period with the
    curvature-limited velocity (cnc.spans.curvature_velocity) along the span; where it is exceeded the
    span is split at the worst point with that point's limit as a new break point, and the window is
-   planned again.
+   planned again. Near a span end (within CAP_PERIODS periods) a piece of that length at the end is cut
+   off and capped at the lowest curvature-limited velocity on it instead: a split there would leave a
+   piece too short for an integer-period profile.
 4. Repairs when no integer-period profile exists (``InfeasibleSpan``, e.g. a span lasting under one
-   period): merge the span with its successor (the break's limit becomes the merged span's v_max), else
-   lower the velocity at its start break point (backtracking), else keep the profile the previous
-   window planned for it.
+   period): merge the span with its successor (the break's limit caps the merged span, which takes only
+   the first CAP_PERIODS periods of a long successor: the cost of a repair stays local), else lower the
+   velocity at its start break point (backtracking), else keep the profile the previous window planned
+   for it.
 
 Bounded window: the look-ahead holds at most ``WINDOW_SPANS`` spans. The window's last break point is
 planned as a stop (v = 0), so every committed plan can always come to rest inside the window: safety never
@@ -39,7 +42,7 @@ import numpy as np
 from cnc.config import Machine
 from cnc.plan import InfeasibleSpan, Limits, Profile, max_reachable_velocity, schedule
 from cnc.plan.continuous import reachable_end_velocity
-from cnc.spans import Hold, Span, curvature_velocity
+from cnc.spans import CAP_PERIODS, Hold, Span, curvature_velocity
 
 WINDOW_SPANS = 256          # spans held by the look-ahead at most
 MIN_WINDOW_SPANS = 8        # plan once the window holds this many spans and ...
@@ -48,6 +51,7 @@ V_MATCH = 1e-11             # mm/s, velocities this close meet at a split point 
 REL = 1e-9                  # relative tolerance of limit comparisons
 TURN_SLACK = 1.1            # slack of the per-period tangent-turn check (kinks inside NURBS)
 V_FLOOR = 1e-3              # mm/s, lowest span v_max the curvature check sets
+SPLIT_NEAR_FACTOR = 1.25    # the capped piece reaches this many times the violation's distance from its end
 # The integer-period reach (one 0.2-0.5 ms scheduler call) is skipped where the continuous reach (4 us)
 # is at least REACH_FACTOR * limit + REACH_MARGIN: measured on 4000 random spans (Table 1, S 0.01-30 mm,
 # v 0.1-100 mm/s) the integer reach falls short of the continuous one by at most 21 % below 5 mm/s and
@@ -209,22 +213,74 @@ class Lookahead:
             kind, i, data = fail
             self.repairs += 1
             if kind == "split":
-                s_at, vlim = data
-                a, b = spans[i].split(s_at, vlim)
-                if a.length <= 0 or b.length <= 0:          # at an end: lower the span (or its end) instead
-                    at_end = b.length <= 0
-                    spans[i] = Span(spans[i].pieces, max(min(spans[i].v_max, vlim), V_FLOOR),
-                                    min(spans[i].end_limit, vlim) if at_end else spans[i].end_limit,
-                                    spans[i].rapid, spans[i].line)
-                else:
-                    spans[i:i + 1] = [a, b]
-                    self.splits += 1
+                self._split_repair(spans, i, *data)
             elif kind == "merge":
-                spans[i:i + 2] = [spans[i].merged(spans[i + 1])]
+                spans[i:i + 2] = self._merge_repair(spans[i], spans[i + 1])
             elif kind == "lower":
                 caps[id(spans[i])] = 0.0 if min(lim[i], data) < 1e-3 else 0.5 * min(lim[i], data)
             lim = self._break_limits(spans, v0, caps)
         raise PlanError(f"no admissible plan near source line {spans[0].line} after {MAX_REPAIRS} repairs")
+
+    def _split_repair(self, spans: list[Span], i: int, s_at: float, vlim: float) -> None:
+        """Repair a curvature violation at s_at (mm) of spans[i], where the limit is vlim (mm/s).
+
+        Far from the span's ends: split there with vlim as the new break point's limit. Within
+        ``CAP_PERIODS`` periods (at vlim) of an end, such a split would leave a piece too short for an
+        integer-period profile (whose merge repair then capped the whole span at vlim): a piece of
+        max(CAP_PERIODS periods, SPLIT_NEAR_FACTOR x the distance) at the near end is cut off instead and
+        only it is capped, at the lowest curvature-limited velocity on it (so the check cannot trip on it
+        again). A span shorter than 3 such pieces is split at s_at as before (lowered, at an end).
+        """
+        sp = spans[i]
+        length = sp.length
+        edge = CAP_PERIODS * self.period * max(vlim, V_FLOOR)
+        near = min(s_at, length - s_at)
+        if near >= edge:
+            spans[i:i + 1] = list(sp.split(s_at, vlim))
+            self.splits += 1
+            return
+        if length < 3.0 * edge:                        # a short span: split it (or lower it at an end)
+            a, b = sp.split(s_at, vlim)
+            if a.length > 0 and b.length > 0:
+                spans[i:i + 1] = [a, b]
+                self.splits += 1
+                return
+            cap = max(min(sp.v_max, vlim), V_FLOOR)
+            spans[i] = Span(sp.pieces, cap, min(sp.end_limit, vlim) if b.length <= 0 else sp.end_limit,
+                            sp.rapid, sp.line)
+            return
+        at_start = s_at < length - s_at
+        cut = max(SPLIT_NEAR_FACTOR * near, edge)
+        s_cut = cut if at_start else length - cut
+        lo, hi = (0.0, s_cut) if at_start else (s_cut, length)
+        cap = max(min(sp.v_max, vlim, self._lowest_curvature_velocity(sp, lo, hi)), V_FLOOR)
+        a, b = sp.split(s_cut, sp.limit_at(s_cut, self.machine.motion))
+        if at_start:
+            a = Span(a.pieces, cap, min(a.end_limit, cap), a.rapid, a.line)
+        else:
+            b = Span(b.pieces, cap, min(b.end_limit, cap), b.rapid, b.line)
+        spans[i:i + 1] = [a, b]
+        self.splits += 1
+
+    def _merge_repair(self, short: Span, nxt: Span) -> list[Span]:
+        """``short`` (no integer-period profile) merged with its successor ``nxt``.
+
+        The removed break point's limit caps the merged span; so that the cap stays local, a long successor
+        gives only its first max(short's length, CAP_PERIODS periods at the cap) to it (``Span.merged_near``;
+        a merge that fails again takes twice as much).
+        """
+        cap = min(short.v_max, nxt.v_max, short.end_limit)
+        keep = max(short.length, CAP_PERIODS * self.period * cap)
+        parts = short.merged_near(nxt, math.inf, keep, self.machine.motion)
+        self.splits += len(parts) - 1
+        return parts
+
+    def _lowest_curvature_velocity(self, span: Span, lo: float, hi: float) -> float:
+        """Lowest curvature-limited velocity (mm/s) on [lo, hi] mm of a span, sampled every 1/16 mm."""
+        n = max(2, int(math.ceil((hi - lo) * 16.0)) + 1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vc = curvature_velocity(span.curvature(np.linspace(lo, hi, n)), self.machine.motion)
+        return float(np.min(vc))
 
     @staticmethod
     def _break_limits(spans: list[Span], v0: float, caps: dict[int, float]) -> list[float]:

@@ -43,6 +43,10 @@ from cnc.geometry.base import Dwell, Stop
 
 ZERO_LENGTH_MM = 1e-9        # segments shorter than this are dropped (no motion)
 MIN_SPAN_PERIODS = 4         # a span shorter than this many periods at its v_max is merged with a neighbour
+# A merge caps only CAP_PERIODS periods (at the cap) of a long neighbour: a capped piece must absorb up to one
+# period of distance by a dip below its cap, and a dip of depth dv over T covers ~J T^3 / 16, so one period at
+# 100 mm/s takes T = (16 v Ts / J)^(1/3) = 38 periods (Table 1).
+CAP_PERIODS = 48
 MAX_PIECES = 2048            # pieces per span (memory bound for endless tangent chains); more -> a break
 PROGRAM_END = ("M2", "M30")
 
@@ -233,6 +237,40 @@ class Span:
         v = min(self.v_max, other.v_max, self.end_limit)
         return Span(self.pieces + other.pieces, v, other.end_limit, self.rapid and other.rapid, self.line)
 
+    def merged_near(self, other: "Span", keep_self: float, keep_other: float, motion: Motion) -> list["Span"]:
+        """This span followed by ``other``, the break between them removed, its limit capping only near it.
+
+        The merged span (``merged``: v_max lowered to the removed break's limit) holds the last
+        ``keep_self`` mm of this span and the first ``keep_other`` mm of ``other`` (math.inf: all of it);
+        a remainder is cut off (only where it is at least that long and not short at its own v_max) and
+        keeps its own v_max, with the cut as a new break point whose limit is that v_max (lowered to the
+        curvature-limited velocity there on a NURBS piece). Returns 1 to 3 spans, in path order.
+        """
+        head, tail = [], []
+        a, b = self, other
+        if self._cuttable(keep_self, motion):
+            cut = self.length - keep_self
+            first, a = self.split(cut, self.limit_at(cut, motion))
+            head = [first]
+        if other._cuttable(keep_other, motion):
+            b, last = other.split(keep_other, other.limit_at(keep_other, motion))
+            tail = [last]
+        return head + [a.merged(b)] + tail
+
+    def _cuttable(self, keep: float, motion: Motion) -> bool:
+        """A piece of ``keep`` mm can be cut off, leaving a remainder that is no short span."""
+        rest = self.length - keep
+        return math.isfinite(keep) and rest >= max(keep, MIN_SPAN_PERIODS * motion.period_s * self.v_max)
+
+    def limit_at(self, s: float, motion: Motion) -> float:
+        """Limit (mm/s) of a break point cut at span arc length s (mm): v_max, on a NURBS piece lowered to
+        the curvature-limited velocity there (v_max holds at every other interior point: junctions inside a
+        span are tangent, arcs and merged junctions are in v_max)."""
+        if not self.curved:
+            return self.v_max
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return min(self.v_max, float(curvature_velocity(self.curvature(np.array([s])), motion)[0]))
+
     def __repr__(self) -> str:
         return (f"Span({len(self.segments)} pieces, length={self.length:.6g} mm, v_max={self.v_max:.6g}, "
                 f"end_limit={self.end_limit:.6g} mm/s, line={self.line})")
@@ -414,11 +452,13 @@ def _short(span: Span, start_limit: float, ts: float) -> bool:
     return span.length < MIN_SPAN_PERIODS * ts * min(span.v_max, max(start_limit, span.end_limit))
 
 
-def _merge_short(stream: Iterable[Span | Hold], ts: float) -> Iterator[Span | Hold]:
+def _merge_short(stream: Iterable[Span | Hold], motion: Motion) -> Iterator[Span | Hold]:
     """Merge spans too short for the motion into a neighbour (never across a limit-0 break).
 
-    The merged span's v_max becomes the removed break point's limit, so it is safe everywhere.
+    The removed break point's limit caps the merged span, so it is safe everywhere; of a long neighbour
+    only the CAP_PERIODS periods (at the cap) next to the removed break go into it (``Span.merged_near``).
     """
+    ts = motion.period_s
     prev: Span | None = None
     prev_start = 0.0                 # limit at prev's start break point
     for x in stream:
@@ -432,15 +472,27 @@ def _merge_short(stream: Iterable[Span | Hold], ts: float) -> Iterator[Span | Ho
         if prev is None:
             prev = x
             continue
-        if prev.end_limit > 0 and (_short(prev, prev_start, ts) or _short(x, prev.end_limit, ts)) \
+        short_prev, short_x = _short(prev, prev_start, ts), _short(x, prev.end_limit, ts)
+        if prev.end_limit > 0 and (short_prev or short_x) \
                 and len(prev.segments) + len(x.segments) <= MAX_PIECES:
-            prev = prev.merged(x)
+            cap = min(prev.v_max, x.v_max, prev.end_limit)
+            parts = prev.merged_near(x, math.inf if short_prev else _keep(x, cap, ts),
+                                     math.inf if short_x else _keep(prev, cap, ts), motion)
+            for done in parts[:-1]:
+                yield done
+                prev_start = done.end_limit
+            prev = parts[-1]
             continue
         yield prev
         prev_start = prev.end_limit
         prev = x
     if prev is not None:
         yield prev
+
+
+def _keep(short: Span, cap: float, ts: float) -> float:
+    """Length (mm) of a long neighbour that a merge with ``short`` caps at ``cap`` (mm/s)."""
+    return max(short.length, CAP_PERIODS * ts * cap)
 
 
 def iter_spans(items: Iterable, machine: Machine, warnings: list[str] | None = None) -> Iterator[Span | Hold]:
@@ -451,6 +503,6 @@ def iter_spans(items: Iterable, machine: Machine, warnings: list[str] | None = N
     """
     clamp = FeedClamp(machine, warnings)
     try:
-        yield from _merge_short(_cut(items, machine, clamp), machine.motion.period_s)
+        yield from _merge_short(_cut(items, machine, clamp), machine.motion)
     finally:
         clamp.flush()
