@@ -67,12 +67,13 @@ def test_committed_samples_match_their_goldens_and_jobs_equal_serial():
     goldens = sorted(SAMPLES.glob("*.golden.json"))
     programs = sorted(p for p in SAMPLES.iterdir() if p.suffix == ".nc")
     assert len(goldens) == len(programs) >= 8
+    before = set(SAMPLES.iterdir())
     parallel = _cnc("regress", "--jobs", "2")
     assert parallel.returncode == 0, parallel.stdout + parallel.stderr
     rows = _table_rows(parallel.stdout)
     assert sorted(rows) == sorted(p.name for p in programs)
     assert all(line.rstrip().endswith("same") for line in rows.values()), parallel.stdout
-    assert not list(SAMPLES.glob("*.post")) and not list(SAMPLES.glob(".*tmp*"))  # nothing left behind
+    assert set(SAMPLES.iterdir()) == before          # nothing left behind beside the programs
 
 
 def test_jobs_output_equals_serial_output(small):

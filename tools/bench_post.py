@@ -82,11 +82,16 @@ def bench(program: Path, outdir: Path) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the generated 1,000,000-line program")
+    ap.add_argument("--programs", nargs="+", type=Path, metavar="PROGRAM",
+                    help="post these programs instead of the butterfly and the largest corpus programs")
     args = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="bench_post_"))
     try:
-        programs = [ROOT / "gcode_samples" / "butterfly.nc"]
-        programs += [CORPUS / name for name in LARGEST if (CORPUS / name).exists()]
+        if args.programs:
+            programs = list(args.programs)
+        else:
+            programs = [ROOT / "gcode_samples" / "butterfly.nc"]
+            programs += [CORPUS / name for name in LARGEST if (CORPUS / name).exists()]
         if not args.quick:
             big = tmp / "million.nc"
             n = generate_million(big)

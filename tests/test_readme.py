@@ -1,0 +1,176 @@
+"""Every command the README shows is run here, so the README cannot rot.
+
+- ```sh blocks: run from the repository root, line by line, with bash; the exit status must be 0 unless the
+  line ends with ``# exit N``. A leading ``pip install ... &&`` is dropped (the test environment is installed
+  already) and ``pytest`` itself is not re-run.
+- ```sh-bench blocks: benchmark commands (minutes each); each is run with the small-size arguments below (a
+  mirror at a smaller size), and an unknown benchmark fails the test.
+- ```sh-host blocks: commands that need a Linux host with SocketCAN (no AF_CAN in this kernel); each ``cnc``
+  command among them is mirrored with ``--interface virtual``; the others (sudo, canplayer) cannot run here.
+- The ```sh-remote block (bridge, drive process, controller: one per terminal) is run the same way: the first
+  two lines in the background, the third in the foreground, on a free port instead of the one shown.
+- ```python blocks: each is run as a script.
+- The ```toml block of the machine configuration must parse to exactly the built-in defaults.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import tomllib
+from pathlib import Path
+
+import pytest
+
+from cnc.bus.config import BusConfig, ServoConfig, bus_config, servo_config
+from cnc.config import Machine, machine_from_dict
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+FENCE = re.compile(r"^```([a-z-]+)\n(.*?)^```", re.S | re.M)
+SMOKE = {   # benchmark -> small-size arguments (same code path, seconds instead of minutes)
+    "tools/bench_scheduler.py": "-n 300 --ref-n 0",
+    "tools/bench_parse.py": "--lines 2000 --runs 1 --pygcode-lines 300",
+    "tools/bench_post.py": "--quick --programs gcode_samples/helical_bore.nc",
+    "tools/bench_stream.py": "--periods 2000 --repeats 1 --skip-realtime",
+    "tools/bench_geometry.py": "--n 1000 --repeat 1",
+}
+
+
+def _blocks(kind: str) -> list[str]:
+    return [body for k, body in FENCE.findall(README.read_text(encoding="utf-8")) if k == kind]
+
+
+def _lines(kind: str) -> list[str]:
+    out = []
+    for body in _blocks(kind):
+        out += [ln.strip() for ln in body.splitlines() if ln.strip() and not ln.strip().startswith("#")]
+    return out
+
+
+def _commands() -> list[tuple[str, int]]:
+    cmds: list[tuple[str, int]] = []
+    for line in _lines("sh"):
+        line = re.sub(r"^pip install [^&]*&&\s*", "", line)
+        if line.startswith(("pip install", "python3 -m venv", "pytest")):
+            continue
+        m = re.search(r"#\s*exit\s+(\d+)\s*$", line)
+        cmds.append((line[:m.start()].strip(), int(m.group(1))) if m else (line, 0))
+    for line in _lines("sh-bench"):
+        tool = line.split()[1]
+        cmds.append((f"python {tool} {SMOKE.get(tool, '--unknown-benchmark')}", 0))
+    for line in _lines("sh-host"):
+        if line.startswith("cnc "):
+            cmds.append((line.replace("--interface socketcan", "--interface virtual"), 0))
+    return cmds
+
+
+def test_readme_has_the_two_setup_commands():
+    sh = _lines("sh")
+    assert sh[0] == "pip install -e '.[plot]' && cnc post gcode_samples/butterfly.nc --plot"
+    assert sh[1] == "pip install -e '.[test]' && pytest -q"
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert "pip install --quiet -e '.[test]'" in ci and "\npytest -q" in ci
+
+
+def test_every_benchmark_shown_has_a_smoke_size():
+    for line in _lines("sh-bench"):
+        assert line.split()[1] in SMOKE, line
+
+
+def test_machine_config_block_is_the_defaults():
+    (block,) = _blocks("toml")
+    data = tomllib.loads(block)
+    m, d = machine_from_dict(data, "README"), Machine()
+    assert (m.motion, m.axes, m.offsets, m.tools) == (d.motion, d.axes, d.offsets, d.tools)
+    assert bus_config(m) == BusConfig() and servo_config(m) == ServoConfig()
+    # every key of every section is listed
+    assert set(data["motion"]) == set(Machine().motion.__dataclass_fields__)
+    assert set(data["bus"]) == set(BusConfig.__dataclass_fields__)
+    assert set(data["servo"]) == set(ServoConfig.__dataclass_fields__)
+
+
+def _env() -> dict[str, str]:
+    env = dict(os.environ)
+    env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
+    env["MPLBACKEND"] = "Agg"
+    return env
+
+
+def _outputs() -> set[Path]:
+    """What README commands may leave in the tree (post directories, stream.json); removed after each."""
+    samples = ROOT / "gcode_samples"
+    return set(samples.glob("*.post")) | set(samples.glob("stream.json"))
+
+
+@pytest.mark.parametrize("command,expected", _commands())
+def test_readme_command_runs(command, expected):
+    before = _outputs()
+    try:
+        proc = subprocess.run(["bash", "-c", command], cwd=ROOT, env=_env(), capture_output=True, text=True,
+                              timeout=300, stdin=subprocess.DEVNULL)
+    finally:
+        for path in _outputs() - before:
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
+    assert proc.returncode == expected, (command, proc.stdout[-3000:], proc.stderr[-3000:])
+    assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _wait_listening(port: int, timeout: float = 20.0) -> None:
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        with socket.socket() as s:
+            if s.connect_ex(("127.0.0.1", port)) == 0:
+                return
+        time.sleep(0.1)
+    raise AssertionError(f"nothing listens on 127.0.0.1:{port} after {timeout} s")
+
+
+def test_readme_remote_commands_run():
+    pytest.importorskip("can_remote")
+    (block,) = _blocks("sh-remote")
+    bridge, servo, stream = [ln.strip() for ln in block.splitlines() if ln.strip()]
+    shown = re.search(r"-p (\d+)", bridge).group(1)
+    port = str(_free_port())
+    bridge, servo, stream = (c.replace(shown, port) for c in (bridge, servo, stream))
+    assert "-H 127.0.0.1" in bridge
+    env = _env()
+    procs = [subprocess.Popen(["bash", "-c", "exec " + bridge], cwd=ROOT, env=env, stdout=subprocess.DEVNULL,
+                              stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)]
+    before = _outputs()
+    try:
+        _wait_listening(int(port))
+        procs.append(subprocess.Popen(["bash", "-c", "exec " + servo], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                                      stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True))
+        time.sleep(1.5)
+        run = subprocess.run(["bash", "-c", stream], cwd=ROOT, env=env, capture_output=True, text=True,
+                             timeout=120, stdin=subprocess.DEVNULL)
+        assert run.returncode == 0, (run.stdout[-3000:], run.stderr[-3000:])
+        out, err = procs[1].communicate(timeout=60)
+        assert procs[1].returncode == 0 and "final position" in out, (out[-2000:], err[-2000:])
+    finally:
+        for p in procs:
+            if p.poll() is None:
+                p.kill()
+                p.wait(timeout=10)
+        for path in _outputs() - before:
+            shutil.rmtree(path) if path.is_dir() else path.unlink()
+
+
+@pytest.mark.parametrize("index", range(len(_blocks("python"))))
+def test_readme_python_block_runs(index):
+    code = _blocks("python")[index]
+    proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=_env(), capture_output=True, text=True,
+                          timeout=120, stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, (code, proc.stdout[-2000:], proc.stderr[-3000:])
