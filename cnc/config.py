@@ -102,8 +102,12 @@ class Machine:
         return self.motion.period_s
 
 
-def _err(source: str, msg: str) -> InputError:
+def config_error(source: str, msg: str) -> InputError:
+    """An InputError about the machine configuration file ``source``."""
     return InputError(msg, file=source, line=0, col=0, rule="machine config")
+
+
+_err = config_error
 
 
 def _vector(source: str, key: str, value: Any, n: int) -> tuple[float, ...]:

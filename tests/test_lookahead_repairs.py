@@ -15,7 +15,7 @@ from cnc.gcode import iter_items
 from cnc.geometry.line import Line
 from cnc.lookahead import Lookahead, Planned
 from cnc.post import Pipeline
-from cnc.spans import CAP_PERIODS, Hold, Span, iter_spans
+from cnc.spans import CAP_PERIODS, Span, iter_spans
 
 M = Machine()
 MO = M.motion

@@ -18,7 +18,6 @@ from __future__ import annotations
 import os
 import re
 import shutil
-import socket
 import subprocess
 import sys
 import time
@@ -29,6 +28,7 @@ import pytest
 
 from cnc.bus.config import BusConfig, ServoConfig, bus_config, servo_config
 from cnc.config import Machine, machine_from_dict
+from netutil import free_port, wait_listening
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -121,28 +121,12 @@ def test_readme_command_runs(command, expected):
     assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
 
 
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def _wait_listening(port: int, timeout: float = 20.0) -> None:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return
-        time.sleep(0.1)
-    raise AssertionError(f"nothing listens on 127.0.0.1:{port} after {timeout} s")
-
-
 def test_readme_remote_commands_run():
     pytest.importorskip("can_remote")
     (block,) = _blocks("sh-remote")
     bridge, servo, stream = [ln.strip() for ln in block.splitlines() if ln.strip()]
     shown = re.search(r"-p (\d+)", bridge).group(1)
-    port = str(_free_port())
+    port = str(free_port())
     bridge, servo, stream = (c.replace(shown, port) for c in (bridge, servo, stream))
     assert "-H 127.0.0.1" in bridge
     env = _env()
@@ -150,7 +134,7 @@ def test_readme_remote_commands_run():
                               stderr=subprocess.DEVNULL, stdin=subprocess.DEVNULL)]
     before = _outputs()
     try:
-        _wait_listening(int(port))
+        wait_listening(int(port))
         procs.append(subprocess.Popen(["bash", "-c", "exec " + servo], cwd=ROOT, env=env, stdout=subprocess.PIPE,
                                       stderr=subprocess.PIPE, stdin=subprocess.DEVNULL, text=True))
         time.sleep(1.5)

@@ -5,15 +5,15 @@ from __future__ import annotations
 
 import json
 import signal
-import socket
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
 
 pytest.importorskip("can_remote")
+
+from netutil import free_port, wait_listening  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PROGRAM = """\
@@ -25,22 +25,6 @@ G0 X-3.2109 Y7.5 Z1
 M2
 """
 FINAL = [-32109, 75000, 10000]
-
-
-def free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-def wait_listening(port: int, timeout: float) -> None:
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        with socket.socket() as s:
-            if s.connect_ex(("127.0.0.1", port)) == 0:
-                return
-        time.sleep(0.1)
-    raise AssertionError(f"can_remote server did not listen on 127.0.0.1:{port} within {timeout} s")
 
 
 def test_servo_sim_and_stream_in_two_processes(tmp_path):

@@ -31,7 +31,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from ..config import Machine
-from ..errors import InputError
+from ..config import config_error as _err
 from .codec import FERR16_MAX
 
 
@@ -63,10 +63,6 @@ class ServoConfig:
     velocity_feedforward: float = 1.0
     following_error_limit_mm: float = 1.0
     watchdog_periods: int = 3
-
-
-def _err(source: str, msg: str) -> InputError:
-    return InputError(msg, file=source, line=0, col=0, rule="machine config")
 
 
 def _number(source: str, where: str, value: Any, kind: type) -> Any:
