@@ -10,15 +10,17 @@ from cnc.geometry.arclength import clip_lengths
 from cnc.geometry.base import Blend
 
 
+def as_coords(p, name: str) -> tuple[float, float, float]:
+    """A machine point (mm) as three finite floats; ValueError otherwise."""
+    if type(p) is list and len(p) == 3 and type(p[0]) is float and type(p[1]) is float \
+            and type(p[2]) is float:       # fast path: the interpreter passes lists of floats
+        if math.isfinite(p[0] + p[1] + p[2]):
+            return (p[0], p[1], p[2])
+    return tuple(as_point(p, name).tolist())
+
+
 def as_point(p, name: str) -> np.ndarray:
     """A (3,) float64 copy of a machine point (mm); ValueError if not three finite numbers."""
-    if type(p) is list and len(p) == 3:       # fast path: the interpreter passes lists of floats
-        try:
-            x, y, z = float(p[0]), float(p[1]), float(p[2])
-        except (TypeError, ValueError):
-            x = y = z = math.nan
-        if math.isfinite(x + y + z):
-            return np.array((x, y, z))
     try:
         a = np.array(p, dtype=np.float64)
     except (TypeError, ValueError):
@@ -32,17 +34,33 @@ class Line:
     """Straight move from ``start`` to ``end`` (mm) at ``feed`` (mm/s); a zero-length line is allowed."""
 
     kind = "line"
-    __slots__ = ("start", "end", "feed", "rapid", "blend", "line", "_length")
+    __slots__ = ("_p0", "_p1", "_start", "_end", "feed", "rapid", "blend", "line", "_length")
 
     def __init__(self, start, end, *, feed: float, rapid: bool = False, blend: Blend = Blend(),
                  line: int = 0) -> None:
-        self.start = as_point(start, "line start")
-        self.end = as_point(end, "line end")
+        # the end points are kept as validated float tuples; their numpy arrays are made on first use
+        self._p0 = as_coords(start, "line start")
+        self._p1 = as_coords(end, "line end")
+        self._start = self._end = None
         self.feed = float(feed)
         self.rapid = bool(rapid)
         self.blend = blend
         self.line = int(line)
-        self._length = math.dist(self.start.tolist(), self.end.tolist())
+        self._length = math.dist(self._p0, self._p1)
+
+    @property
+    def start(self) -> np.ndarray:
+        """Start point (3,), mm."""
+        if self._start is None:
+            self._start = np.array(self._p0)
+        return self._start
+
+    @property
+    def end(self) -> np.ndarray:
+        """End point (3,), mm: exactly the programmed one."""
+        if self._end is None:
+            self._end = np.array(self._p1)
+        return self._end
 
     @property
     def length(self) -> float:
