@@ -72,7 +72,7 @@ class DriveReport:
     last_period: int         # last period the drive acknowledged (applied)
     actual: int              # actual position, counts
     following_error: int     # counts
-    planned_final: int       # counts
+    planned_final: int | None   # counts; None when streaming stopped before the plan was complete
     increment_sum: int       # sum of the program's increments (periods 1..N), counts
     exact: bool
 
@@ -408,7 +408,7 @@ class Controller:
         if self._fault is None and any(s and s[0] == State.FAULT for s in self._status):
             i = next(i for i, s in enumerate(self._status) if s and s[0] == State.FAULT)
             self._on_status_fault(i)
-        final = producer.final if producer.final is not None else np.full(len(self._axes), -1)
+        final = producer.final                        # None: stopped before the whole program was planned
         if total is None and producer.done and producer.error is None:
             total = producer.produced                  # known, though not all streamed (fault)
             result.program_periods = total
@@ -420,11 +420,12 @@ class Controller:
         result.first_fault = self._fault
         for i, a in enumerate(self._axes):
             state, fault, pos, ferr = self._status[i] or (State.NOT_READY_TO_SWITCH_ON, 0, 0, 0)
-            exact = (state != State.FAULT and pos == int(final[i]) and ferr == 0
-                     and int(header.start_counts[i]) + int(inc_sum[i]) == int(final[i]))
+            planned = None if final is None else int(final[i])
+            exact = (planned is not None and state != State.FAULT and pos == planned and ferr == 0
+                     and int(header.start_counts[i]) + int(inc_sum[i]) == planned)
             result.drives.append(DriveReport(
                 a, self.node_ids[i], _name(State, state), _name(Fault, fault), self._acked[i], pos, ferr,
-                int(final[i]), int(inc_sum[i]), bool(exact)))
+                planned, int(inc_sum[i]), bool(exact)))
         result.ok = (self._fault is None and not result.error and total is not None
                      and all(d.exact for d in result.drives))
         result.timing = _timing(k, elapsed, header.period_s, lateness, self.realtime)

@@ -150,7 +150,7 @@ def summary(result: Any, args: argparse.Namespace) -> str:
         + ("" if args.no_servo else " (in-process drives)"),
         f"bus: {load['frames_per_period']:.3g} frames, {load['bits_per_period']:.1f} bits per "
         f"{load['period_s'] * 1e3:g} ms period at {load['bitrate'] / 1e6:g} Mbit/s: {100 * load['load']:.1f} % load",
-        f"periods: {'?' if result.program_periods is None else result.program_periods} program + "
+        f"periods: {'n/a (not all planned)' if result.program_periods is None else result.program_periods} program + "
         f"{result.settle_periods} settle, {result.periods_sent} sent; frames: "
         f"{result.frames_sent} sent, {result.frames_received} received",
     ]
@@ -163,7 +163,8 @@ def summary(result: Any, args: argparse.Namespace) -> str:
                          f"(scheduler {t['scheduler']})")
     lines.append("axis node   planned   reported  f.error  last period  state               fault")
     for d in result.drives:
-        lines.append(f"{d.axis:<4} {d.node_id:>4} {d.planned_final:>9} {d.actual:>10} {d.following_error:>8} "
+        planned = "n/a" if d.planned_final is None else d.planned_final
+        lines.append(f"{d.axis:<4} {d.node_id:>4} {planned:>9} {d.actual:>10} {d.following_error:>8} "
                      f"{d.last_period:>12}  {d.state:<19} {d.fault}" + ("  exact" if d.exact else ""))
     if result.injected:
         kinds: dict[str, int] = {}
