@@ -277,8 +277,10 @@ def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, mach
     return report
 
 
-def post_stats(path_or_lines, machine: Machine, method: str = "exact", lenient: bool = False) -> Report:
-    """Post without writing files (figures only): what the benchmark and tests use."""
+def post_stats(path_or_lines, machine: Machine, method: str = "exact", lenient: bool = False,
+               sinks: Iterable = ()) -> Report:
+    """Post without writing files: the report's figures; every chunk also goes to each sink's ``append``
+    (e.g. a digest of the counts stream, as ``cnc regress`` uses)."""
     pipe = Pipeline(path_or_lines, machine, method, lenient)
-    stats, elapsed = run_stream(pipe, [])
+    stats, elapsed = run_stream(pipe, list(sinks))
     return _report(pipe, stats, elapsed)

@@ -200,13 +200,11 @@ class PartResult:
 def post_in_memory(program: Path, machine: Machine, method: str) -> tuple[dict[str, Any], str, int]:
     """Post ``program`` without writing anything: (report.json's data, counts sha256, counts rows).
 
-    The same pipeline run as ``cnc post`` (cnc.post.Pipeline), with the digest as its only sink.
+    The same pipeline run as ``cnc post`` (cnc.post.post_stats), with the digest as its only sink.
     """
-    from . import post  # imported late: the whole pipeline
+    from .post import post_stats  # imported late: the whole pipeline
     digest = CountsDigest()
-    pipe = post.Pipeline(program, machine, method)
-    stats, elapsed = post.run_stream(pipe, [digest])
-    report = post._report(pipe, stats, elapsed)
+    report = post_stats(program, machine, method, sinks=[digest])
     return report.data, digest.hexdigest(), digest.rows
 
 
