@@ -21,7 +21,7 @@ from cnc.gcode.codes import (AXIS_USERS, G_GROUPS, G_REFUSED, LETTER_REFUSED, LE
                              M_REFUSED, MOTION, STOPS, code_key)
 from cnc.gcode.diagnostics import Diagnostics
 from cnc.gcode.fault import Fault
-from cnc.gcode.lexer import TAPE, lex_line
+from cnc.gcode.lexer import PLAIN_RE, TAPE, lex_line
 from cnc.gcode.motion_arcs import ArcMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
 from cnc.gcode.nurbs_blocks import FanucCurve, LinuxCurve
@@ -33,8 +33,14 @@ _WORK = ("G54", "G55", "G56", "G57", "G58", "G59")
 _ALWAYS_USED = {"F", "S", "T", "X", "Y", "Z"}
 _FAST_WORDS = {"X", "Y", "Z", "F"}
 _FAST_G = {"0": "0", "00": "0", "1": "1", "01": "1"}
+_PLAIN = PLAIN_RE.fullmatch
 _GKEYS: dict[str, str] = {}
 _MKEYS: dict[str, str] = {}
+
+
+def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str]:
+    """The axis words present among X, Y, Z (for error messages of the plain-line path)."""
+    return {a: v for a, v in zip(AXES, (vx, vy, vz)) if v is not None}
 
 
 class Interpreter(ArcMoves, NurbsMoves):
@@ -81,13 +87,31 @@ class Interpreter(ArcMoves, NurbsMoves):
         self.pending_message = ""
         self.lineno = 0
         self.raw = ""
+        self._pos_list = self.pos           # self.pos (replaced, never changed in place) and its float
+        #                                     tuple, which the next Line shares as its start
+        self._pos_tuple = tuple(self.pos)
         self._offset()
 
     # ----------------------------------------------------------------------------------------------
     def feed_line(self, raw: str, lineno: int) -> list | None:
-        """Interpret one source line; return the items it produces (or None)."""
+        """Interpret one source line; return the items it produces (or None).
+
+        A plain G0/G1 line (:data:`cnc.gcode.lexer.PLAIN_RE`) goes straight to :meth:`_plain_line`; every
+        other line is lexed by :func:`lex_line` and run by :meth:`_block` (same rules, same errors)."""
         if self.ended:
             return None
+        m = _PLAIN(raw)
+        if m is not None and m.lastindex is not None and self.curve is None:
+            g, vx, vy, vz, vf = m.groups()          # a plain G0/G1 X Y Z F line, lexed by one regex
+            mode = self.motion if g is None else g
+            if mode == "1" or mode == "0":
+                self.lineno, self.raw = lineno, raw
+                if g is not None:
+                    self.motion = g
+                try:
+                    return self._plain_line(mode, vx, vy, vz, vf)
+                except Fault as f:
+                    raise self._input_error(f, raw, lineno) from None
         words, messages, deleted = lex_line(raw, self.file, lineno)
         if deleted and self.block_delete:
             return None
@@ -105,9 +129,12 @@ class Interpreter(ArcMoves, NurbsMoves):
         try:
             return self._block(words)
         except Fault as f:
-            col = column_of_nth(raw, f.letter, f.nth) if f.letter else 1
-            raise InputError(f.message, file=self.file, line=lineno, col=col, text=raw.rstrip("\r\n"),
-                             rule=f.rule) from None
+            raise self._input_error(f, raw, lineno) from None
+
+    def _input_error(self, f: Fault, raw: str, lineno: int) -> InputError:
+        col = column_of_nth(raw, f.letter, f.nth) if f.letter else 1
+        return InputError(f.message, file=self.file, line=lineno, col=col, text=raw.rstrip("\r\n"),
+                          rule=f.rule)
 
     def finish(self) -> None:
         """End of input: an unfinished NURBS curve is an error naming its first line."""
@@ -175,7 +202,11 @@ class Interpreter(ArcMoves, NurbsMoves):
 
     def _fast_line(self, mode: str, vals: dict[str, str]) -> list | None:
         """The hot path: a G0/G1 block with only X, Y, Z, F words (same rules as the general path)."""
-        f = vals.get("F")
+        return self._plain_line(mode, vals.get("X"), vals.get("Y"), vals.get("Z"), vals.get("F"))
+
+    def _plain_line(self, mode: str, vx: str | None, vy: str | None, vz: str | None,
+                    f: str | None) -> list | None:
+        """:meth:`_fast_line` on the X, Y, Z, F number texts (None when absent)."""
         if f is not None:
             fv = float(f)
             if fv < 0:
@@ -183,7 +214,6 @@ class Interpreter(ArcMoves, NurbsMoves):
             self.feed = fv * self.units / 60.0
         p = self.pos
         u = self.units
-        vx, vy, vz = vals.get("X"), vals.get("Y"), vals.get("Z")
         if self.absolute:
             o = self.off
             x = p[0] if vx is None else float(vx) * u + o[0]
@@ -196,10 +226,10 @@ class Interpreter(ArcMoves, NurbsMoves):
         if x == p[0] and y == p[1] and z == p[2]:
             return None
         if mode == "1" and self.feed <= 0.0:
-            self._no_feed("G1", vals)
+            self._no_feed("G1", _axis_words(vx, vy, vz))
         lo, hi = self.lo, self.hi
         if not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1] and lo[2] <= z <= hi[2]):
-            self._check_limits([x, y, z], [x, y, z], first_axis(vals))
+            self._check_limits([x, y, z], [x, y, z], first_axis(_axis_words(vx, vy, vz)))
         bl, bh = self.bbox_lo, self.bbox_hi
         if x < bl[0]:
             bl[0] = x
@@ -219,11 +249,18 @@ class Interpreter(ArcMoves, NurbsMoves):
         return [seg]
 
     def _make_line(self, start: list[float], end: list[float], rapid: bool):
-        """Build the Line segment (the one place segments of straight moves are made)."""
+        """Build the Line segment (the one place segments of straight moves are made).
+
+        ``end`` becomes the new position: its tuple is kept so the next Line shares it as its start."""
+        p0 = self._pos_tuple if start is self._pos_list else tuple(start)
+        p1 = (end[0], end[1], end[2])
         if rapid:
-            return Line(start, end, feed=self.rapid_feed, rapid=True, blend=self.blend, line=self.lineno)
-        self.feeds.add(self.feed)
-        return Line(start, end, feed=self.feed, blend=self.blend, line=self.lineno)
+            seg = Line.of_floats(p0, p1, self.rapid_feed, True, self.blend, self.lineno)
+        else:
+            self.feeds.add(self.feed)
+            seg = Line.of_floats(p0, p1, self.feed, False, self.blend, self.lineno)
+        self._pos_list, self._pos_tuple = end, p1
+        return seg
 
     def _letter_fault(self, words, vals) -> None:
         for letter, _ in words:

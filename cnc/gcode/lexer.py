@@ -12,6 +12,8 @@ The accepted line syntax is LinuxCNC's (RS274/NGC) without parameters and expres
 
 The fast path is two C-level regex calls per line (a full-match check, then ``findall``); only a line that
 fails the check is scanned character by character (:func:`diagnose`) to name the column and the rule.
+The commonest block (plain ``G0``/``G1`` with X, Y, Z, F) is matched by one regex, :data:`PLAIN_RE`, which
+the interpreter tries first.
 """
 
 from __future__ import annotations
@@ -27,6 +29,16 @@ MAX_DIGITS = 40
 _LONG_RE = re.compile(r"[\d.]{%d,}" % (MAX_DIGITS + 1))
 _COMMENT_RE = re.compile(r"\(([^()]*)\)|;.*|[()]", re.DOTALL)
 _MSG_RE = re.compile(r"\s*MSG\s*,", re.IGNORECASE)
+
+_PLAIN_NUM = r"([+-]?(?:\d{1,16}(?:\.\d{0,16})?|\.\d{1,16}))"
+PLAIN_RE = re.compile(r"(?:G0?([01]))?" + "".join(rf"(?: ?{a}{_PLAIN_NUM})?" for a in "XYZF")
+                      + r"\r?\n?", re.ASCII)
+"""Fast-path pattern (``fullmatch`` on the raw line) for the commonest block: an optional upper-case
+``G0``/``G1``/``G00``/``G01``, then upper-case X, Y, Z, F words in this order (each optional) with short
+plain numbers, at most one space between words, no comment. Groups: the motion digit and the X, Y, Z, F
+number texts (None when absent; a line matching with no group is empty). A match lexes exactly as
+:func:`lex_line` would (same words, same number texts, no messages, no block delete); a line that does not
+match simply takes the general path, which alone reports errors."""
 
 TAPE = "%"
 """Returned by :func:`lex_line` in place of the word list for a ``%`` tape-marker line."""

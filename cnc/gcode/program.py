@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,8 +57,32 @@ def iter_items(lines: Iterable[str], machine: Machine | None = None, *, file: st
     return _run(interp, lines)
 
 
+def _collect(interp: Interpreter, lines: Iterable[str]) -> list:
+    """All items of :func:`_run` as a list (the same loop without the generator layer).
+
+    The cyclic garbage collector is paused meanwhile (and restored as it was): the parser makes no
+    reference cycles, and the collector's full passes over the growing list of segments would otherwise
+    cost about 15 % of the parse of a large program. Reference counting still frees everything else."""
+    items: list = []
+    extend, feed_line = items.extend, interp.feed_line
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        for lineno, raw in enumerate(lines, 1):
+            more = feed_line(raw, lineno)
+            if more:
+                extend(more)
+            if interp.ended:
+                break
+    finally:
+        if was_enabled:
+            gc.enable()
+    interp.finish()
+    return items
+
+
 def _program(interp: Interpreter, lines: Iterable[str], file: str) -> Program:
-    items = list(_run(interp, lines))
+    items = _collect(interp, lines)
     d = interp.diagnostics
     return Program(file=file, items=items, warnings=d.warnings, messages=d.messages,
                    start=np.array(interp.start), end=np.array(interp.pos),

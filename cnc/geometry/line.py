@@ -12,8 +12,8 @@ from cnc.geometry.base import Blend
 
 def as_coords(p, name: str) -> tuple[float, float, float]:
     """A machine point (mm) as three finite floats; ValueError otherwise."""
-    if type(p) is list and len(p) == 3 and type(p[0]) is float and type(p[1]) is float \
-            and type(p[2]) is float:       # fast path: the interpreter passes lists of floats
+    if (type(p) is list or type(p) is tuple) and len(p) == 3 and type(p[0]) is float \
+            and type(p[1]) is float and type(p[2]) is float:     # fast path: lists or tuples of floats
         if math.isfinite(p[0] + p[1] + p[2]):
             return (p[0], p[1], p[2])
     return tuple(as_point(p, name).tolist())
@@ -47,6 +47,29 @@ class Line:
         self.blend = blend
         self.line = int(line)
         self._length = math.dist(self._p0, self._p1)
+
+    @classmethod
+    def of_floats(cls, p0: tuple[float, float, float], p1: tuple[float, float, float], feed: float,
+                  rapid: bool, blend: Blend, line: int) -> Line:
+        """The constructor for callers that already hold points as 3-tuples of floats (the parser's hot path;
+        the tuples are kept, not copied). The same object as ``Line(list(p0), list(p1), ...)``: anything
+        else (not Python floats, not finite) is handed, as lists, to the validating constructor, which
+        converts or raises."""
+        x0, y0, z0 = p0
+        x1, y1, z1 = p1
+        if not (type(x0) is float and type(y0) is float and type(z0) is float and type(x1) is float
+                and type(y1) is float and type(z1) is float and math.isfinite(x0 + y0 + z0 + x1 + y1 + z1)):
+            return cls(list(p0), list(p1), feed=feed, rapid=rapid, blend=blend, line=line)
+        self = object.__new__(cls)
+        self._p0 = p0
+        self._p1 = p1
+        self._start = self._end = None
+        self.feed = float(feed)
+        self.rapid = bool(rapid)
+        self.blend = blend
+        self.line = int(line)
+        self._length = math.dist(p0, p1)
+        return self
 
     @property
     def start(self) -> np.ndarray:
