@@ -63,6 +63,10 @@ PLAN_MARGIN_A = 1e-7
 PLAN_MARGIN_J = 1e-5
 REACH_FACTOR = 1.3
 REACH_MARGIN = 1.0          # mm/s
+# Scheduler results by value (length, v_start, v_end, v_max): a pure function of them (a_max, j_max, Ts
+# and the method are fixed per look-ahead), so they are shared across re-planned windows, repaired spans
+# and the reach confirmations. Bounded: cleared when full (a cache, results never depend on it).
+RAW_MEMO_SIZE = 65536
 
 
 class PlanError(RuntimeError):
@@ -107,10 +111,37 @@ class Lookahead:
         # memo of reach / schedule results for the spans in the window (keys hold the Span itself)
         self._reach_memo: dict[tuple[Span, float], float] = {}
         self._sched_memo: dict[tuple[Span, float, float], Profile | None] = {}
+        self._raw_memo: dict[tuple[float, float, float, float], Profile | tuple] = {}
+        self._cont_memo: dict[tuple[float, float, float], float] = {}
+        self._limits: dict[float, Limits] = {}      # Limits by span v_max (immutable, shared)
 
     # -- helpers ---------------------------------------------------------------------------------------
     def limits(self, span: Span) -> Limits:
-        return Limits(v_max=span.v_max, a_max=self.a_max, j_max=self.j_max)
+        lim = self._limits.get(span.v_max)
+        if lim is None:
+            if len(self._limits) >= RAW_MEMO_SIZE:
+                self._limits.clear()
+            lim = self._limits[span.v_max] = Limits(v_max=span.v_max, a_max=self.a_max, j_max=self.j_max)
+        return lim
+
+    def _raw(self, length: float, vs: float, ve: float, lim: Limits, period: float,
+             method: str | None = None) -> Profile:
+        """``cnc.plan.schedule`` memoized by value (raises its ValueError / InfeasibleSpan again)."""
+        if (vs == 0.0 and math.copysign(1.0, vs) < 0.0) or (ve == 0.0 and math.copysign(1.0, ve) < 0.0):
+            return schedule(length, vs, ve, lim, period, method=method or self.method)   # keep -0.0 exact
+        key = (length, vs, ve, lim.v_max)
+        hit = self._raw_memo.get(key)
+        if hit is None:
+            if len(self._raw_memo) >= RAW_MEMO_SIZE:
+                self._raw_memo.clear()
+            try:
+                hit = schedule(length, vs, ve, lim, period, method=method or self.method)
+            except ValueError as e:
+                hit = (type(e), e.args)          # kept without its traceback; raised afresh on a hit
+            self._raw_memo[key] = hit
+        if type(hit) is tuple:
+            raise hit[0](*hit[1])
+        return hit
 
     def _schedule(self, span: Span, vs: float, ve: float) -> Profile | None:
         """Profile from vs (exactly) to at most ve, or None (memoized per window)."""
@@ -130,11 +161,11 @@ class Lookahead:
             self.schedules += 1
             try:
                 if how == "fwd":
-                    p = schedule(S, vs, ve, lim, self.period, method=self.method)
+                    p = self._raw(S, vs, ve, lim, self.period)
                     if p.periods >= 1 and abs(p.v_start - vs) <= V_MATCH and p.v_end <= ve + V_MATCH:
                         return p
                 else:
-                    p = schedule(S, ve, vs, lim, self.period, method=self.method)
+                    p = self._raw(S, ve, vs, lim, self.period)
                     if p.periods >= 1 and abs(p.v_end - vs) <= V_MATCH and abs(p.v_start - ve) <= V_MATCH:
                         return p.reversed()
             except InfeasibleSpan:
@@ -157,6 +188,11 @@ class Lookahead:
         except ValueError:
             return None
 
+    def _raw_exact(self, length, vs, ve, lim, period, method="exact") -> Profile:
+        if self.method == "exact":
+            return self._raw(length, vs, ve, lim, period)
+        return schedule(length, vs, ve, lim, period, method=method)
+
     def _reach(self, span: Span, v_from: float) -> float:
         key = (span, v_from)
         if key not in self._reach_memo:
@@ -167,7 +203,7 @@ class Lookahead:
         self.schedules += 1
         try:
             return float(max_reachable_velocity(span.length, min(v_from, span.v_max), self.limits(span),
-                                                self.period))
+                                                self.period, scheduler=self._raw_exact))
         except (InfeasibleSpan, ValueError):
             return 0.0
 
@@ -307,11 +343,18 @@ class Lookahead:
         return v
 
     def _reach_continuous(self, span: Span, v_from: float) -> float:
-        try:
-            return min(span.v_max, reachable_end_velocity(span.length, min(v_from, span.v_max), span.v_max,
-                                                          self.limits(span)))
-        except ValueError:
-            return 0.0
+        key = (span.length, v_from, span.v_max)         # a pure function of these (memoized by value)
+        hit = self._cont_memo.get(key)
+        if hit is None:
+            if len(self._cont_memo) >= RAW_MEMO_SIZE:
+                self._cont_memo.clear()
+            try:
+                hit = min(span.v_max, reachable_end_velocity(span.length, min(v_from, span.v_max), span.v_max,
+                                                             self.limits(span)))
+            except ValueError:
+                hit = 0.0
+            self._cont_memo[key] = hit
+        return hit
 
     def _forward(self, spans, v, v0, old):
         """Algorithm 1, forward part. Returns (profiles, None) or (partial, (kind, index, data))."""

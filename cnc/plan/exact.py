@@ -132,9 +132,32 @@ def _pairs(centers, ladder: bool = True) -> tuple[np.ndarray, np.ndarray]:
     The set of one centre is mirror-symmetric, so with the centres of the span and of its reversal
     schedule(S, a, b) and schedule(S, b, a) search mirrored candidates (time-reversal symmetry).
     ``ladder`` adds LADDER x LADDER (dips/bumps the centres miss, e.g. vs = ve = v_max)."""
+    starts = tuple((_start(da_c), _start(dd_c), _start(da_c + dd_c)) for da_c, dd_c in centers)
+    key = (starts, ladder)
+    hit = _PAIR_CACHE.get(key)
+    if hit is None:
+        if len(_PAIR_CACHE) >= _CACHE_SIZE:
+            _PAIR_CACHE.clear()
+        hit = _PAIR_CACHE[key] = _read_only(_build_pairs(starts, ladder))
+    return hit
+
+
+_CACHE_SIZE = 4096
+
+
+def _read_only(x):
+    """Freeze cached candidate arrays (a tuple of arrays or one array) so no caller can alter them."""
+    for a in (x if isinstance(x, tuple) else (x,)):
+        a.flags.writeable = False
+    return x
+
+_PAIR_CACHE: dict = {}      # candidate arrays by part starts (pure integers; never written to by callers)
+_SINGLE_CACHE: dict = {}
+
+
+def _build_pairs(starts, ladder: bool) -> tuple[np.ndarray, np.ndarray]:
     s, out_a, out_d = int(SMALL[0]), [], []
-    for da_c, dd_c in centers:
-        a, d, m = _start(da_c), _start(dd_c), _start(da_c + dd_c)
+    for a, d, m in starts:
         out_a.append(_OFF_A + np.array([a, d, m, s])[_BLOCK])
         out_d.append(_OFF_D + np.array([d, a, s, m])[_BLOCK])
     if ladder:
@@ -162,8 +185,14 @@ def _wide_pairs(centers, total: float) -> tuple[np.ndarray, np.ndarray]:
 
 def _singles(centers) -> np.ndarray:
     """Part lengths for a one-sided profile: SMALL and a window around each centre (float array)."""
-    parts = [_ONE_OFF + np.array([int(SMALL[0]), _start(c) - SMALL.size])[_ONE_BLOCK] for c in centers]
-    return parts[0] if len(parts) == 1 else np.concatenate(parts)
+    key = tuple(_start(c) for c in centers)
+    hit = _SINGLE_CACHE.get(key)
+    if hit is None:
+        if len(_SINGLE_CACHE) >= _CACHE_SIZE:
+            _SINGLE_CACHE.clear()
+        parts = [_ONE_OFF + np.array([int(SMALL[0]), st - SMALL.size])[_ONE_BLOCK] for st in key]
+        hit = _SINGLE_CACHE[key] = _read_only(parts[0] if len(parts) == 1 else np.concatenate(parts))
+    return hit
 
 
 def _min_cruise(q: np.ndarray, base: np.ndarray, hi: np.ndarray):
@@ -260,7 +289,22 @@ def _ramp_distances(vs: float, u: np.ndarray, lim: Limits) -> np.ndarray:
     return 0.5 * (vs + u) * dur
 
 
+_GRID_CACHE: dict = {}
+
+
 def _off_the_grid(S: float, vs: float, lim: Limits, ts: float) -> bool:
+    """``_off_grid_check`` memoized: a pure function of (S, vs, limits, Ts), which the look-ahead asks for
+    repeatedly (a span's reach and its schedules from the same start velocity)."""
+    key = (S, vs, lim, ts)
+    hit = _GRID_CACHE.get(key)
+    if hit is None:
+        if len(_GRID_CACHE) >= _CACHE_SIZE:
+            _GRID_CACHE.clear()
+        hit = _GRID_CACHE[key] = _off_grid_check(S, vs, lim, ts)
+    return hit
+
+
+def _off_grid_check(S: float, vs: float, lim: Limits, ts: float) -> bool:
     """True when no profile of any period count N >= 2 can cover S (a rigorous quick rejection).
 
     With both parts inside N periods, |v - vs| <= 2 C(N) everywhere (C the ramp capacity), so the lowest

@@ -32,7 +32,8 @@ def schedule(length: float, v_start: float, v_end: float, limits: Limits, period
     return fn(float(length), float(v_start), float(v_end), limits, float(period))
 
 
-def max_reachable_velocity(length: float, v_from: float, limits: Limits, period: float) -> float:
+def max_reachable_velocity(length: float, v_from: float, limits: Limits, period: float,
+                           scheduler=None) -> float:
     """Largest end velocity (mm/s) the `exact` scheduler reaches from v_from within `length` mm.
 
     It is the v_end of ``schedule(length, v_from, v_max)``: v_max when that is reached exactly, else the
@@ -40,12 +41,14 @@ def max_reachable_velocity(length: float, v_from: float, limits: Limits, period:
     (lowered to that call's v_end otherwise). The exact scheduler searches mirror-symmetric candidates,
     so ``schedule(length, v, v_from)`` then decelerates to v_from: v is also the largest start velocity
     from which the span ends at v_from. One or two schedule calls (about 50-100 us).
-    Raises InfeasibleSpan when no integer-period profile of this length starts at v_from."""
-    v = schedule(length, v_from, limits.v_max, limits, period, "exact").v_end
+    Raises InfeasibleSpan when no integer-period profile of this length starts at v_from.
+    ``scheduler``: a drop-in for ``schedule`` (e.g. a memoizing wrapper; the look-ahead shares its calls)."""
+    schedule_fn = schedule if scheduler is None else scheduler
+    v = schedule_fn(length, v_from, limits.v_max, limits, period, "exact").v_end
     for _ in range(4):          # re-ask with the found target: its candidate set is the mirror-symmetric one
         if v == limits.v_max:
             return v
-        again = schedule(length, v_from, v, limits, period, "exact").v_end
+        again = schedule_fn(length, v_from, v, limits, period, "exact").v_end
         if again == v:
             return v
         v = again
