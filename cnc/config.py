@@ -117,7 +117,8 @@ def _vector(source: str, key: str, value: Any, n: int) -> tuple[float, ...]:
     return tuple(float(x) for x in value)
 
 
-def _section(source: str, name: str, table: Any, allowed: set[str]) -> dict[str, Any]:
+def check_table(source: str, name: str, table: Any, allowed: set[str]) -> dict[str, Any]:
+    """``table`` if it is a TOML table with no key outside ``allowed``; else an InputError naming ``source``."""
     if not isinstance(table, dict):
         raise _err(source, f"[{name}] must be a table")
     unknown = sorted(set(table) - allowed)
@@ -129,7 +130,7 @@ def _section(source: str, name: str, table: Any, allowed: set[str]) -> dict[str,
 
 def _motion(source: str, table: dict[str, Any]) -> Motion:
     fields = Motion.__dataclass_fields__
-    _section(source, "motion", table, set(fields))
+    check_table(source, "motion", table, set(fields))
     values = {}
     for key, value in table.items():
         if not isinstance(value, (int, float)) or isinstance(value, bool) or not value > 0:
@@ -139,7 +140,7 @@ def _motion(source: str, table: dict[str, Any]) -> Motion:
 
 
 def _axes(source: str, table: dict[str, Any]) -> Axes:
-    _section(source, "axes", table, set(Axes.__dataclass_fields__))
+    check_table(source, "axes", table, set(Axes.__dataclass_fields__))
     names = table.get("names", list(Axes.names))
     if (not isinstance(names, list) or not names
             or any(not isinstance(a, str) or a.upper() not in "XYZ" or len(a) != 1 for a in names)
@@ -183,10 +184,10 @@ def machine_from_dict(data: dict[str, Any], source: str = "<dict>") -> Machine:
     motion = _motion(source, data.get("motion", {}))
     axes = _axes(source, data.get("axes", {}))
     offsets = {k: _zero3() for k in WORK_OFFSETS + ("G28", "G30")}
-    for key, value in _section(source, "offsets", data.get("offsets", {}), set(offsets)).items():
+    for key, value in check_table(source, "offsets", data.get("offsets", {}), set(offsets)).items():
         offsets[key] = _vector(source, f"[offsets] {key}", value, 3)  # type: ignore[assignment]
     tools: dict[int, float] = {}
-    for key, value in _section(source, "tools", data.get("tools", {}),
+    for key, value in check_table(source, "tools", data.get("tools", {}),
                                set(data.get("tools", {}))).items():
         if not str(key).isdigit() or not isinstance(value, (int, float)) or isinstance(value, bool):
             raise _err(source, f"[tools] entries are <tool number> = <length mm>, got {key} = {value!r}")

@@ -31,6 +31,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from ..config import Machine
+from ..config import check_table
 from ..config import config_error as _err
 from .codec import FERR16_MAX
 
@@ -77,13 +78,7 @@ def _number(source: str, where: str, value: Any, kind: type) -> Any:
 
 
 def _table(source: str, name: str, table: Any, cls: type) -> dict[str, Any]:
-    if not isinstance(table, dict):
-        raise _err(source, f"[{name}] must be a table")
-    known = {f.name: f for f in fields(cls)}
-    unknown = sorted(set(table) - set(known))
-    if unknown:
-        raise _err(source, f"unknown key(s) in [{name}]: {', '.join(unknown)} "
-                           f"(allowed: {', '.join(sorted(known))})")
+    check_table(source, name, table, {f.name for f in fields(cls)})
     values: dict[str, Any] = {}
     for key, value in table.items():
         default = getattr(cls(), key)
