@@ -107,23 +107,21 @@ def config_error(source: str, msg: str) -> InputError:
     return InputError(msg, file=source, line=0, col=0, rule="machine config")
 
 
-_err = config_error
-
 
 def _vector(source: str, key: str, value: Any, n: int) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != n or not all(
             isinstance(x, (int, float)) and not isinstance(x, bool) for x in value):
-        raise _err(source, f"{key} must be a list of {n} numbers, got {value!r}")
+        raise config_error(source, f"{key} must be a list of {n} numbers, got {value!r}")
     return tuple(float(x) for x in value)
 
 
 def check_table(source: str, name: str, table: Any, allowed: set[str]) -> dict[str, Any]:
     """``table`` if it is a TOML table with no key outside ``allowed``; else an InputError naming ``source``."""
     if not isinstance(table, dict):
-        raise _err(source, f"[{name}] must be a table")
+        raise config_error(source, f"[{name}] must be a table")
     unknown = sorted(set(table) - allowed)
     if unknown:
-        raise _err(source, f"unknown key(s) in [{name}]: {', '.join(unknown)} "
+        raise config_error(source, f"unknown key(s) in [{name}]: {', '.join(unknown)} "
                            f"(allowed: {', '.join(sorted(allowed))})")
     return table
 
@@ -134,7 +132,7 @@ def _motion(source: str, table: dict[str, Any]) -> Motion:
     values = {}
     for key, value in table.items():
         if not isinstance(value, (int, float)) or isinstance(value, bool) or not value > 0:
-            raise _err(source, f"[motion] {key} must be a positive number, got {value!r}")
+            raise config_error(source, f"[motion] {key} must be a positive number, got {value!r}")
         values[key] = float(value)
     return Motion(**values)
 
@@ -145,10 +143,10 @@ def _axes(source: str, table: dict[str, Any]) -> Axes:
     if (not isinstance(names, list) or not names
             or any(not isinstance(a, str) or a.upper() not in "XYZ" or len(a) != 1 for a in names)
             or len(set(a.upper() for a in names)) != len(names)):
-        raise _err(source, f"[axes] names must be distinct linear axes among X, Y, Z, got {names!r}")
+        raise config_error(source, f"[axes] names must be distinct linear axes among X, Y, Z, got {names!r}")
     names = [a.upper() for a in names]
     if names != ["X", "Y", "Z"][:len(names)] or len(names) != 3:
-        raise _err(source, "[axes] names must be [\"X\", \"Y\", \"Z\"] (3 linear axes; others not supported yet)")
+        raise config_error(source, "[axes] names must be [\"X\", \"Y\", \"Z\"] (3 linear axes; others not supported yet)")
     n = len(names)
     values: dict[str, Any] = {"names": tuple(names)}
     for key in ("counts_per_mm", "min_mm", "max_mm", "start_mm"):
@@ -156,11 +154,11 @@ def _axes(source: str, table: dict[str, Any]) -> Axes:
             values[key] = _vector(source, f"[axes] {key}", table[key], n)
     axes = Axes(**values)
     if any(c <= 0 for c in axes.counts_per_mm):
-        raise _err(source, "[axes] counts_per_mm must be positive")
+        raise config_error(source, "[axes] counts_per_mm must be positive")
     if any(lo >= hi for lo, hi in zip(axes.min_mm, axes.max_mm)):
-        raise _err(source, "[axes] min_mm must be below max_mm on every axis")
+        raise config_error(source, "[axes] min_mm must be below max_mm on every axis")
     if any(not lo <= x <= hi for lo, x, hi in zip(axes.min_mm, axes.start_mm, axes.max_mm)):
-        raise _err(source, "[axes] start_mm lies outside the travel limits")
+        raise config_error(source, "[axes] start_mm lies outside the travel limits")
     return axes
 
 
@@ -173,9 +171,9 @@ def load_machine(path: str | Path | None = None) -> Machine:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
     except FileNotFoundError:
-        raise _err(source, "machine config file not found") from None
+        raise config_error(source, "machine config file not found") from None
     except tomllib.TOMLDecodeError as exc:
-        raise _err(source, f"invalid TOML: {exc}") from None
+        raise config_error(source, f"invalid TOML: {exc}") from None
     return machine_from_dict(data, source)
 
 
@@ -190,11 +188,11 @@ def machine_from_dict(data: dict[str, Any], source: str = "<dict>") -> Machine:
     for key, value in check_table(source, "tools", data.get("tools", {}),
                                set(data.get("tools", {}))).items():
         if not str(key).isdigit() or not isinstance(value, (int, float)) or isinstance(value, bool):
-            raise _err(source, f"[tools] entries are <tool number> = <length mm>, got {key} = {value!r}")
+            raise config_error(source, f"[tools] entries are <tool number> = <length mm>, got {key} = {value!r}")
         tools[int(key)] = float(value)
     extra = {k: v for k, v in data.items() if k not in ("motion", "axes", "offsets", "tools")}
     unknown = sorted(set(extra) - {"bus", "servo"})
     if unknown:
-        raise _err(source, f"unknown table(s): {', '.join(unknown)} "
+        raise config_error(source, f"unknown table(s): {', '.join(unknown)} "
                            "(allowed: motion, axes, offsets, tools, bus, servo)")
     return Machine(motion=motion, axes=axes, offsets=offsets, tools=tools, source=source, extra=extra)

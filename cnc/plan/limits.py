@@ -26,8 +26,3 @@ class Limits:
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
                 raise ValueError(f"Limits.{name} must be a finite number > 0, got {value!r}")
-
-    @property
-    def ramp_knee(self) -> float:
-        """Velocity change a_max^2 / j_max (mm/s) above which a ramp has a constant-acceleration phase."""
-        return self.a_max * self.a_max / self.j_max

@@ -115,11 +115,6 @@ class Profile:
             start[i] = s, v, a
         return start, end
 
-    @property
-    def end_state(self) -> tuple[float, float, float]:
-        """(s, v, a) at t = duration (mm, mm/s, mm/s^2)."""
-        return self.length, self.v_end, self.a_end
-
     # ---- sampling -----------------------------------------------------------------------------------
     def sample(self, k=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """Exact (s, v, a, j) at t = k*period; k=None gives k = 0..periods. k: int array in [0, periods]."""
