@@ -8,8 +8,17 @@ Parametrized by the swept angle theta in [0, sweep] (rad):
 with sign = +1 for G3 (counter-clockwise: positive rotation about the +normal axis) and -1 for G2.
 If start and end radius differ (the parser accepts small mismatches) the radius varies linearly with the
 angle, as LinuxCNC does, so the end point is still reached exactly. The speed is
-|dP/dtheta| = sqrt(r^2 + r'^2 + h'^2): constant for equal radii (closed-form length sweep * speed and
-theta = s / speed), otherwise integrated by Gauss-Legendre and inverted by Newton (cnc.geometry.arclength).
+|dP/dtheta| = sqrt(r^2 + c^2), c^2 = r'^2 + h'^2: constant for equal radii (closed-form length
+sweep * speed and theta = s / speed). On a spiral the length S(theta) has the closed form
+(F(r(theta)) - F(r0)) / r', F(u) = (u sqrt(u^2 + c^2) + c^2 asinh(u / c)) / 2, evaluated without
+cancellation (``spiral_length``: a sum of positive terms, ~1 ulp, for any r' != 0). Its inverse s -> theta:
+
+- near-circular spirals (ratio = min(r0, r1) / |r1 - r0| >= 10; CAM output that rounds radii gives >= 1000):
+  Newton on the closed form from the inverse of the linearised speed. That guess is off by ~0.04 sweep /
+  ratio^2 and each step roughly squares the relative error (times ~0.3 / ratio), so 2 steps (1 from
+  ratio 1000) end at rounding level: measured against mpmath, <= 5e-16 * sweep;
+- strongly spiral arcs: the adaptive Gauss-Legendre table of cnc.geometry.arclength, built on first use,
+  with Newton refinement (positions measured within 3e-15 * length of the mpmath inverse).
 """
 
 from __future__ import annotations
@@ -18,7 +27,7 @@ import math
 
 import numpy as np
 
-from cnc.geometry.arclength import ArcLengthTable, clip_lengths, gauss_legendre
+from cnc.geometry.arclength import ArcLengthTable, clip_lengths
 from cnc.geometry.base import Blend
 from cnc.geometry.line import as_point
 
@@ -29,7 +38,23 @@ MIN_RADIUS = 1e-9          # mm; a start or end this close to the centre is a de
 _SAME_POINT = 1e-10        # start and end closer than this (relative to max(r, 1 mm)) in-plane: full circle
 _SAME_ANGLE = 1e-12        # rad; start and end angles closer than this are the same angle
 _EQUAL_RADII = 1e-12       # relative radius mismatch treated as a circle (length error < 1e-12 mm)
-_PIECE = math.pi / 8       # spiral quadrature pieces, rad
+_PIECE = math.pi / 8       # spiral table pieces, rad
+_NEAR_CIRCLE = 10.0        # min radius / |radius change| from which a spiral is inverted without a table
+_ONE_STEP = 1000.0         # ... and from which one Newton step (instead of two) reaches rounding level
+
+
+def spiral_length(theta, r0: float, k: float, c2: float, sqrt=np.sqrt, asinh=np.arcsinh):
+    """Length (mm) of the spiral r = r0 + k theta from 0 to ``theta`` (rad) and the speed there (mm/rad).
+
+    The speed is sqrt(r^2 + c2), c2 = k^2 + h'^2 (mm^2/rad^2), k != 0. (F(u1) - F(u0)) / k written as a sum of
+    positive terms: (u1 v1 - u0 v0) / k = theta (v1 + u0 (u1 + u0) / (v1 + v0)) and
+    asinh(u1 / c) - asinh(u0 / c) = asinh(k theta (u1 + u0) / (u1 v0 + u0 v1)), so no cancellation for
+    small k. Vectorized over ``theta`` (numpy) or scalar with ``sqrt=math.sqrt, asinh=math.asinh``.
+    """
+    u1 = r0 + k * theta
+    v0, v1 = sqrt(r0 * r0 + c2), sqrt(u1 * u1 + c2)
+    x = k * theta * (u1 + r0) / (u1 * v0 + r0 * v1)
+    return 0.5 * theta * (v1 + r0 * (u1 + r0) / (v1 + v0)) + (0.5 * c2 / k) * asinh(x), v1
 
 
 class Arc:
@@ -61,7 +86,7 @@ class Arc:
         self._init_shape(iu, iv)
 
     def _init_shape(self, iu: int, iv: int) -> None:
-        c, p0, p1 = self.center, self.start, self.end
+        c, p0, p1 = self.center.tolist(), self.start.tolist(), self.end.tolist()     # float maths: faster
         du0, dv0 = p0[iu] - c[iu], p0[iv] - c[iv]
         du1, dv1 = p1[iu] - c[iu], p1[iv] - c[iv]
         self.radius, self.radius_end = math.hypot(du0, dv0), math.hypot(du1, dv1)
@@ -82,17 +107,21 @@ class Arc:
             r = 0.5 * (self.radius + self.radius_end)
             self._speed0 = math.sqrt(r * r + self._dr ** 2 + self._dh ** 2)
             self._length = self.sweep * self._speed0
-        else:       # pieces of pi/8: 8-point Gauss-Legendre is exact to rounding (poles >= 1 rad away)
+        else:
             self._table_cache = None
-            breaks = self._breaks()
-            self._length = float(np.sum(gauss_legendre(self._speed, breaks[:-1], breaks[1:])))
+            self._c2 = self._dr ** 2 + self._dh ** 2
+            ratio = min(self.radius, self.radius_end) / abs(self.radius_end - self.radius)
+            self._steps = 0 if ratio < _NEAR_CIRCLE else 1 if ratio >= _ONE_STEP else 2
+            self._v0 = math.sqrt(self.radius ** 2 + self._c2)          # speed at theta = 0, mm/rad
+            self._dv = self.radius * self._dr / self._v0                # its derivative, mm/rad^2
+            self._length = spiral_length(self.sweep, self.radius, self._dr, self._c2, math.sqrt, math.asinh)[0]
 
     # -- arc-length parametrization -------------------------------------------------------------
 
     def _speed(self, theta: np.ndarray) -> np.ndarray:
         """|dP/dtheta| = sqrt(r^2 + r'^2 + h'^2), mm/rad."""
         r = self.radius + self._dr * theta
-        return np.sqrt(r * r + (self._dr ** 2 + self._dh ** 2))
+        return np.sqrt(r * r + self._c2)
 
     def _table(self) -> ArcLengthTable:
         """The s -> theta table of a spiral, built on first use (most arcs are never sampled twice)."""
@@ -105,10 +134,22 @@ class Arc:
 
     def angle(self, s: np.ndarray | float) -> np.ndarray:
         """Swept angle theta (rad, in [0, sweep]) at arc lengths ``s`` (mm)."""
-        s = clip_lengths(s, self._length)
+        return self._angle(clip_lengths(s, self._length))
+
+    def _angle(self, s: np.ndarray) -> np.ndarray:
+        """theta (rad) at arc lengths ``s`` already clipped to [0, length] (mm)."""
         if self._circular:
             return np.minimum(s / self._speed0, self.sweep)
-        return self._table().param(s, self._speed, newton_steps=2)
+        if not self._steps:
+            return self._table().param(s, self._speed, newton_steps=2)
+        # speed ~ v0 + dv theta, so S ~ v0 theta + dv theta^2 / 2; the root below is real on a near-circular
+        # spiral (v0^2 + 2 dv s >= r0^2 - 2 r0 |r1 - r0| > 0)
+        v0 = self._v0
+        theta = (s + s) / (v0 + np.sqrt(v0 * v0 + (2.0 * self._dv) * s))
+        for _ in range(self._steps):
+            length, speed = spiral_length(theta, self.radius, self._dr, self._c2)
+            theta -= (length - s) / speed
+        return np.minimum(np.maximum(theta, 0.0), self.sweep)
 
     @property
     def length(self) -> float:
@@ -120,7 +161,7 @@ class Arc:
     def point(self, s: np.ndarray | float) -> np.ndarray:
         """Positions (n, 3) mm at arc lengths ``s``; point(0) is start and point(length) is end exactly."""
         s = clip_lengths(s, self._length)
-        theta = self.angle(s)
+        theta = self._angle(s)
         phi = self._phi0 + self._sign * theta
         r = self.radius + self._dr * theta
         iu, iv, n = self._axes

@@ -29,7 +29,7 @@ _MAX_ACTIVE = 1 << 18  # intervals refined at once; beyond this the table is acc
 def clip_lengths(s: np.ndarray | float, length: float) -> np.ndarray:
     """Arc lengths as a flat float64 array clipped to [0, length] (mm); scalars become shape (1,)."""
     s = np.asarray(s, dtype=np.float64).reshape(-1)
-    return np.clip(s, 0.0, length)
+    return np.minimum(np.maximum(s, 0.0), length)
 
 
 def _gl_rule(order: int) -> tuple[np.ndarray, np.ndarray]:

@@ -14,15 +14,24 @@ an adaptive Gauss-Legendre table over the knot spans plus Newton refinement (cnc
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
-from scipy.interpolate import BSpline
-from scipy.optimize import brentq
 
 from cnc.geometry.arclength import ArcLengthTable, clip_lengths
 from cnc.geometry.base import Blend
 
 _DS_MAX = 2.0               # mm, longest table interval
 _GRID_PER_SPAN = 64         # samples of d kappa / du per knot span when bracketing curvature maxima
+
+
+@functools.cache
+def _scipy():
+    """(scipy.interpolate.BSpline, scipy.optimize.brentq), imported on the first NURBS: importing them costs
+    ~0.4 s, which a program without NURBS should not pay."""
+    from scipy.interpolate import BSpline
+    from scipy.optimize import brentq
+    return BSpline, brentq
 
 
 def _validate(degree: int, points: np.ndarray, weights: np.ndarray, knots: np.ndarray) -> None:
@@ -76,7 +85,8 @@ class Nurbs:
         self.degree, self.control_points, self.weights, self.knots = int(degree), points, weights, knots
         self.feed, self.blend, self.line, self.tolerance = float(feed), blend, int(line), float(tolerance)
         self.start, self.end = points[0].copy(), points[-1].copy()     # clamped: the curve ends there
-        self._spline = BSpline(knots, np.column_stack([points * weights[:, None], weights]), self.degree)
+        bspline, _ = _scipy()
+        self._spline = bspline(knots, np.column_stack([points * weights[:, None], weights]), self.degree)
         self.domain = (float(knots[0]), float(knots[-1]))
         self._table = ArcLengthTable.build(self.speed, np.unique(knots), self.tolerance, _DS_MAX)
         if not self._table.length > 0:
@@ -192,6 +202,7 @@ class Nurbs:
         floor = 1e-9 * np.max(kappa[np.isfinite(kappa)], initial=0.0) / (self.domain[1] - self.domain[0])
         sign = np.where(g > floor, 1, np.where(g < -floor, -1, 0))
         nz = np.flatnonzero(sign)
+        _, brentq = _scipy()
         roots = []
         for i, j in zip(nz[:-1], nz[1:]):
             if sign[i] > 0 and sign[j] < 0:
