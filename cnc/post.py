@@ -12,6 +12,7 @@ output directory atomically: everything is built in a temporary sibling director
 
 from __future__ import annotations
 
+import gc
 import io
 import os
 import shutil
@@ -65,16 +66,18 @@ class Pipeline:
     def header(self) -> SetpointHeader:
         return self.interpolator.header
 
-    def _source_lines(self) -> Iterator[str]:
+    def _source_lines(self) -> Iterable[str]:
+        """The program's lines (called when the stream starts; the file itself is opened on the first line)."""
         if self._lines is not None:
-            yield from self._lines
-            return
+            return self._lines
         if Path(self.file).is_dir():
             raise InputError("cannot read the program: it is a directory", file=self.file, rule="readable file")
         bar = self._bar()
         if bar is None:
-            yield from read_lines(self.file)
-            return
+            return read_lines(self.file)
+        return self._counted_lines(bar)
+
+    def _counted_lines(self, bar) -> Iterator[str]:
         try:
             for i, line in enumerate(read_lines(self.file), 1):
                 if i % 5000 == 0:
@@ -216,14 +219,37 @@ def default_outdir(program: str | os.PathLike) -> Path:
     return p.with_name(p.name + ".post")
 
 
+GC_GEN0_THRESHOLD = 100_000   # allocations between young collections while a post runs (Python's default: 700)
+
+
+@contextmanager
+def fewer_collections():
+    """Run the block with a higher first-generation threshold of the cyclic garbage collector (restored after).
+
+    The pipeline keeps its segments alive for a span and its spans for a look-ahead window: with the default
+    threshold the collector runs every 700 such objects and re-scans them (a sixth of a long line-only
+    post). It creates no reference cycles per item, so collecting less often leaves memory as it is. A
+    nested (or concurrent) block finds the threshold already raised and leaves it to the outer one."""
+    old = gc.get_threshold()
+    if old[0] >= GC_GEN0_THRESHOLD:
+        yield
+        return
+    gc.set_threshold(GC_GEN0_THRESHOLD, old[1], old[2])
+    try:
+        yield
+    finally:
+        gc.set_threshold(*old)
+
+
 def run_stream(pipe: Pipeline, sinks: list) -> tuple[StreamStats, float]:
     """Drive the pipeline into ``sinks`` (objects with ``append(chunk)``); returns stats and wall time."""
     t0 = time.perf_counter()
     stats = StreamStats(pipe.machine.motion.period_s, len(pipe.machine.axes.names))
-    for chunk in pipe.chunks():
-        stats.update(chunk)
-        for sink in sinks:
-            sink.append(chunk)
+    with fewer_collections():
+        for chunk in pipe.chunks():
+            stats.update(chunk)
+            for sink in sinks:
+                sink.append(chunk)
     return stats, time.perf_counter() - t0
 
 

@@ -58,13 +58,23 @@ KEYS = {
 }
 
 
+def _absmax(x: np.ndarray, axis: int | None = None) -> np.ndarray:
+    """max |x| (along ``axis``) as max(max x, -min x): the same value, no |x| temporary."""
+    return np.maximum(x.max(axis=axis), -x.min(axis=axis))
+
+
 class StreamStats:
-    """Running maxima of finite-difference feedrate, acceleration and jerk (tangential and per axis)."""
+    """Running maxima of finite-difference feedrate, acceleration and jerk (tangential and per axis).
+
+    The last three rows of each chunk are kept (``tail_s``, and ``tail_p`` with one row per axis) so the
+    differences run across chunk boundaries. Positions are differenced axis by axis on a transposed
+    (axes, rows) copy: contiguous rows, the same values. A maximum of ``x / Ts`` is taken as
+    max(x) / Ts (division by Ts > 0 is monotone, so it is the same float)."""
 
     def __init__(self, period: float, n_axes: int) -> None:
         self.period = period
         self.tail_s = np.empty(0)
-        self.tail_p = np.empty((0, n_axes))
+        self.tail_p = np.empty((n_axes, 0))
         self.v_max = 0.0
         self.v_min = 0.0
         self.a_max = 0.0
@@ -80,22 +90,22 @@ class StreamStats:
     def update(self, chunk: SetpointChunk) -> None:
         ts = self.period
         s = np.concatenate([self.tail_s, chunk.s])
-        p = np.vstack([self.tail_p, chunk.position])
+        p = np.concatenate([self.tail_p, chunk.position.T], axis=1)
         if s.size >= 2:
             v = np.diff(s) / ts
             self.v_max = max(self.v_max, float(v.max()))
             self.v_min = min(self.v_min, float(v.min()))
-            pv = np.diff(p, axis=0) / ts
-            self.axis_v = np.maximum(self.axis_v, np.abs(pv).max(axis=0))
+            pv = np.diff(p, axis=1) / ts
+            self.axis_v = np.maximum(self.axis_v, _absmax(pv, 1))
             if v.size >= 2:
                 a = np.diff(v) / ts
-                pa = np.diff(pv, axis=0) / ts
-                self.a_max = max(self.a_max, float(np.abs(a).max()))
-                self.axis_a = np.maximum(self.axis_a, np.abs(pa).max(axis=0))
+                pa = np.diff(pv, axis=1) / ts
+                self.a_max = max(self.a_max, float(_absmax(a)))
+                self.axis_a = np.maximum(self.axis_a, _absmax(pa, 1))
                 if a.size >= 2:
-                    self.j_max = max(self.j_max, float(np.abs(np.diff(a)).max() / ts))
-                    self.axis_j = np.maximum(self.axis_j, (np.abs(np.diff(pa, axis=0)) / ts).max(axis=0))
-        self.tail_s, self.tail_p = s[-3:].copy(), p[-3:].copy()
+                    self.j_max = max(self.j_max, float(_absmax(np.diff(a))) / ts)
+                    self.axis_j = np.maximum(self.axis_j, _absmax(np.diff(pa, axis=1), 1) / ts)
+        self.tail_s, self.tail_p = s[-3:].copy(), p[:, -3:].copy()
         self.rows += len(chunk)
         self.last_s = float(chunk.s[-1])
         self.last_position = chunk.position[-1].copy()

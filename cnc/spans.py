@@ -31,7 +31,7 @@ Units: mm, s, mm/s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Iterable, Iterator
 
 import numpy as np
@@ -40,6 +40,7 @@ from cnc.config import Machine, Motion
 from cnc.errors import InputError
 from cnc.geometry.arc import PLANE_AXES
 from cnc.geometry.base import Dwell, Stop
+from cnc.geometry.line import Line, line_arrays
 
 ZERO_LENGTH_MM = 1e-9        # segments shorter than this are dropped (no motion)
 MIN_SPAN_PERIODS = 4         # a span shorter than this many periods at its v_max is merged with a neighbour
@@ -101,6 +102,11 @@ def junction_velocity(t1: np.ndarray, t2: np.ndarray, motion: Motion) -> float:
     return motion.normal_acceleration_mm_s2 * motion.period_s / dv
 
 
+def _line_coords(seg) -> tuple:
+    """(start, end) points (mm) of a line segment: ``Line.coords`` (float tuples), else its arrays."""
+    return seg.coords if type(seg) is Line else (seg.start, seg.end)
+
+
 # -- data types --------------------------------------------------------------------------------------
 
 @dataclass(frozen=True)
@@ -120,23 +126,47 @@ class Span:
 
     ``point(s)`` is vectorized over arc lengths s in [0, length] mm along the whole span (searchsorted
     on the cumulative piece lengths); line pieces are evaluated in one numpy expression.
+
+    ``Span.of_arrays`` builds one from piece arrays (the span cutter), with the line geometry if known.
     """
 
     __slots__ = ("segments", "s0", "lens", "cum", "v_max", "end_limit", "rapid", "line", "curved",
-                 "_line_mask", "_p0", "_dir")
+                 "lines_only", "_line_mask", "_p0", "_dir")
 
     def __init__(self, pieces: list[tuple[object, float, float]], v_max: float, end_limit: float,
                  rapid: bool, line: int) -> None:
-        self.segments = [p[0] for p in pieces]
-        self.s0 = np.array([p[1] for p in pieces], dtype=np.float64)
-        self.lens = np.array([p[2] - p[1] for p in pieces], dtype=np.float64)
-        self.cum = np.concatenate([[0.0], np.cumsum(self.lens)])
+        segs, a, b = zip(*pieces) if pieces else ((), (), ())
+        s0 = np.array(a, dtype=np.float64)
+        self._setup(list(segs), s0, np.array(b, dtype=np.float64) - s0, v_max, end_limit, rapid, line, None)
+
+    @classmethod
+    def of_arrays(cls, segments: list, s0: np.ndarray, lens: np.ndarray, v_max: float, end_limit: float,
+                  rapid: bool, line: int, lines: tuple[np.ndarray, np.ndarray] | None = None) -> "Span":
+        """The span of pieces (segments[i], s0[i], s0[i] + lens[i]) (mm), without the piece tuples.
+
+        ``lines``: when every piece lies on a ``Line``, its start points and unit directions (m, 3),
+        exactly ``start`` and ``(end - start) / length`` of each segment (what ``point`` would compute)."""
+        self = object.__new__(cls)
+        self._setup(segments, s0, lens, v_max, end_limit, rapid, line, lines)
+        return self
+
+    def _setup(self, segments: list, s0: np.ndarray, lens: np.ndarray, v_max: float, end_limit: float,
+               rapid: bool, line: int, lines: tuple[np.ndarray, np.ndarray] | None) -> None:
+        self.segments, self.s0, self.lens = segments, s0, lens
+        self.cum = np.concatenate([[0.0], np.cumsum(lens)])
         self.v_max, self.end_limit = float(v_max), float(end_limit)
         self.rapid, self.line = bool(rapid), int(line)
-        kinds = [getattr(s, "kind", "line") for s in self.segments]
-        self.curved = any(k == "nurbs" for k in kinds)
-        self._line_mask = np.array([k == "line" for k in kinds])
-        self._p0 = self._dir = None
+        if lines is not None:
+            self.curved = False
+            self._line_mask = np.ones(len(segments), dtype=bool)
+            self._p0, self._dir = lines
+        else:
+            kinds = [getattr(g, "kind", "line") for g in segments]
+            self.curved = "nurbs" in kinds
+            self._line_mask = np.fromiter((k == "line" for k in kinds), dtype=bool, count=len(kinds))
+            self._p0 = self._dir = None
+        #: every piece is a line: ``point`` is evaluated elementwise in closed form
+        self.lines_only = bool(self._line_mask.all())
 
     @property
     def length(self) -> float:
@@ -172,12 +202,17 @@ class Span:
         return idx, local
 
     def _lines(self) -> tuple[np.ndarray, np.ndarray]:
+        """Start points and unit directions (m, 3) of the line pieces (zeros for other pieces), cached."""
         if self._p0 is None:
-            p0 = np.zeros((len(self.segments), 3))
-            d = np.zeros((len(self.segments), 3))
-            for i, g in enumerate(self.segments):
-                if self._line_mask[i] and g.length > 0:
-                    p0[i], d[i] = g.start, (g.end - g.start) / g.length
+            m = len(self.segments)
+            p0, d = np.zeros((m, 3)), np.zeros((m, 3))
+            idx = [i for i in np.flatnonzero(self._line_mask).tolist() if self.segments[i].length > 0]
+            if idx:
+                ends = [_line_coords(self.segments[i]) for i in idx]
+                a = np.array([e[0] for e in ends], dtype=np.float64)
+                b = np.array([e[1] for e in ends], dtype=np.float64)
+                length = np.array([self.segments[i].length for i in idx], dtype=np.float64)
+                p0[idx], d[idx] = a, (b - a) / length[:, None]
             self._p0, self._dir = p0, d
         return self._p0, self._dir
 
@@ -187,6 +222,9 @@ class Span:
             return getattr(self.segments[0], what)(
                 np.minimum(np.maximum(s, 0.0), self.lens[0]) + self.s0[0])
         idx, local = self._locate(s)
+        if what == "point" and self.lines_only:
+            p0, d = self._lines()
+            return p0[idx] + d[idx] * local[:, None]
         shape = (s.size, 3) if what != "curvature" else (s.size,)
         out = np.empty(shape)
         is_line = self._line_mask[idx]
@@ -277,19 +315,6 @@ class Span:
 
 
 # -- cutting the item stream -------------------------------------------------------------------------
-
-@dataclass
-class _Open:
-    """The span being built."""
-
-    pieces: list = field(default_factory=list)
-    v_max: float = math.inf
-    rapid: bool = False
-    line: int = 0
-    last: object = None          # the last segment added
-    last_v: float = math.inf     # its v_max, mm/s
-    last_end: tuple = ()         # its (unit tangent, curvature) at the end
-
 
 class FeedClamp:
     """Clamps feeds above the machine maximum and collects one warning per distinct clamped feed."""
@@ -394,57 +419,273 @@ def _junction(a_end: tuple, b_start: tuple, a, va: float, b, vb: float, motion: 
     return True, limit
 
 
-def _cut(items: Iterable, machine: Machine, clamp: FeedClamp) -> Iterator[Span | Hold]:
-    """Spans and holds in program order, before short spans are merged."""
-    motion = machine.motion
-    ts = motion.period_s
-    cur = _Open()
+def _line_tangent(seg, length: float) -> tuple[float, float, float]:
+    """Unit tangent of a line segment of ``length`` mm > 0, a 3-tuple (from its end points)."""
+    (x0, y0, z0), (x1, y1, z1) = _line_coords(seg)
+    return ((x1 - x0) / length, (y1 - y0) / length, (z1 - z0) / length)
 
-    def close(limit: float) -> Iterator[Span]:
-        nonlocal cur
-        if cur.pieces:
-            yield Span(cur.pieces, cur.v_max, limit, cur.rapid, cur.line)
-        cur = _Open()
 
-    for item in items:
-        if isinstance(item, Dwell):
-            yield from close(0.0)
-            yield Hold(int(math.ceil(item.seconds / ts - 1e-9)) if item.seconds > 0 else 0, "G4", item.line)
-            continue
-        if isinstance(item, Stop):
-            yield from close(0.0)
-            yield Hold(0, item.code, item.line)
-            if item.code in PROGRAM_END:
-                return
-            continue
-        seg = item
-        if not seg.length > ZERO_LENGTH_MM:
-            continue
-        feed = clamp(seg)
-        if getattr(seg, "kind", "line") == "line":                    # fast path: constant tangent, k = 0
-            length = seg.length
-            tan = ((seg.end[0] - seg.start[0]) / length, (seg.end[1] - seg.start[1]) / length,
-                   (seg.end[2] - seg.start[2]) / length)
-            start_end, end_end = (tan, 0.0), (tan, 0.0)
+def _line_junction(t1: tuple, t2: tuple, a, va: float, b, vb: float, an_ts: float) -> tuple[bool, float]:
+    """``_junction`` of two lines (curvature 0, unit tangents t1, t2 as 3-tuples): the same result, scalar.
+
+    ``an_ts``: A_n * Ts (mm/s); the junction model gives v <= A_n Ts / |t2 - t1| (``junction_velocity``)."""
+    if a.blend.exact_stop:
+        return True, 0.0
+    dx, dy, dz = t2[0] - t1[0], t2[1] - t1[1], t2[2] - t1[2]
+    dv = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if 0.0 < dv < math.inf:
+        vj = an_ts / dv
+    else:
+        vj = math.inf if dv <= 0.0 else 0.0          # parallel; undefined tangent: stop there
+    lower = va if va <= vb else vb                  # min(va, vb); feeds are > 0, never nan
+    limit = vj if vj < lower else lower              # min(vj, va, vb)
+    same = bool(a.rapid) == bool(b.rapid) and (va == vb or abs(va - vb) <= 1e-12 * max(va, vb))
+    return not (same and vj >= lower), limit
+
+
+def _line_junctions(tan: np.ndarray, feeds: np.ndarray, rapid: np.ndarray, exact: np.ndarray,
+                    an_ts: float) -> tuple[np.ndarray, np.ndarray]:
+    """``_line_junction`` at the n - 1 junctions of n consecutive lines, vectorized: (is_break, limit mm/s).
+
+    ``tan`` (n, 3) unit tangents, ``feeds`` (n,) clamped feeds mm/s, ``rapid`` and ``exact`` (G61) (n,)
+    flags; junction i joins line i to line i + 1. The same float operations in the same order as the
+    scalar function, so the same results."""
+    d = tan[1:] - tan[:-1]
+    dv = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        vj = np.where((dv > 0.0) & (dv < np.inf), an_ts / dv, np.where(dv <= 0.0, np.inf, 0.0))
+    va, vb = feeds[:-1], feeds[1:]
+    lower = np.minimum(va, vb)
+    same = (rapid[:-1] == rapid[1:]) & ((va == vb) | (np.abs(va - vb) <= 1e-12 * np.maximum(va, vb)))
+    stop = exact[:-1]
+    return stop | ~(same & (vj >= lower)), np.where(stop, 0.0, np.minimum(vj, lower))
+
+
+class _Cutter:
+    """The state of ``_cut``: the span being built and the last segment added.
+
+    The open span: ``segs`` (one entry per piece), its ``v_max``, ``rapid`` and first source ``line``;
+    per piece s0 and length (mm) and, while all its pieces are ``Line`` s (``lines``), the start point and
+    unit tangent: pieces added one by one are listed in ``_pending``, runs of lines are kept as arrays in
+    ``_blocks``. ``last`` is the last segment added, ``last_v`` its v_max (mm/s), ``last_end`` its (unit
+    tangent, curvature) at the end, ``last_line`` whether it is a line (its tangent is then a 3-tuple).
+    Every ``add_*`` returns the spans it closed, in order.
+    """
+
+    def __init__(self, motion: Motion, clamp: FeedClamp) -> None:
+        self.motion, self.clamp = motion, clamp
+        self.an_ts = motion.normal_acceleration_mm_s2 * motion.period_s
+        self.last, self.last_v, self.last_end, self.last_line = None, math.inf, ((), 0.0), False
+        self._open()
+
+    def _open(self) -> None:
+        self.segs, self._blocks = [], []
+        self._pending = ([], [], [], [])          # s0, lengths, start points and unit tangents (flat)
+        self.lines, self.v_max, self.rapid, self.first = True, math.inf, False, 0
+
+    def _seal(self) -> None:
+        """Move the pending one-by-one pieces into a block of arrays."""
+        s0, lens, starts, units = self._pending
+        if s0:
+            lines = self.lines and (np.array(starts, dtype=np.float64).reshape(-1, 3),
+                                    np.array(units, dtype=np.float64).reshape(-1, 3))
+            self._blocks.append((np.array(s0, dtype=np.float64), np.array(lens, dtype=np.float64),
+                                 lines or None))
+            self._pending = ([], [], [], [])
+
+    def close(self, limit: float) -> list[Span]:
+        """The open span ending with break-point limit ``limit`` (mm/s), if it has pieces."""
+        if not self.segs:
+            return []
+        self._seal()
+        blocks = self._blocks
+        if len(blocks) == 1:
+            s0, lens, lines = blocks[0]
+        else:
+            s0 = np.concatenate([b[0] for b in blocks])
+            lens = np.concatenate([b[1] for b in blocks])
+            lines = self.lines and (np.concatenate([b[2][0] for b in blocks]),
+                                    np.concatenate([b[2][1] for b in blocks]))
+        span = Span.of_arrays(self.segs, s0, lens, self.v_max, limit, self.rapid, self.first,
+                              lines if self.lines else None)
+        self._open()
+        return [span]
+
+    def _feed(self, seg) -> float:
+        feed = seg.feed                             # a float (Line); clamp() for anything unusual
+        return feed if 0.0 < feed <= self.clamp.max else self.clamp(seg)
+
+    def add_line(self, seg: Line) -> list[Span]:
+        """One ``Line`` (scalar path): constant tangent, k = 0, one piece."""
+        length = seg.length
+        if not length > ZERO_LENGTH_MM:
+            return []
+        feed = self._feed(seg)
+        p0, (x1, y1, z1) = seg.coords
+        tan = ((x1 - p0[0]) / length, (y1 - p0[1]) / length, (z1 - p0[2]) / length)
+        out = []
+        if self.segs:
+            if self.last_line:
+                brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, feed, self.an_ts)
+            else:
+                brk, limit = _junction(self.last_end, (tan, 0.0), self.last, self.last_v, seg, feed, self.motion)
+            if brk or len(self.segs) >= MAX_PIECES:
+                out = self.close(limit)
+        if not self.segs:
+            self.rapid, self.first = seg.rapid, seg.line
+        self.segs.append(seg)
+        s0, lens, starts, units = self._pending
+        s0.append(0.0)
+        lens.append(length)
+        starts.extend(p0)
+        units.extend(tan)
+        if feed < self.v_max:
+            self.v_max = feed
+        self.last, self.last_v, self.last_end, self.last_line = seg, feed, (tan, 0.0), True
+        return out
+
+    def add_lines(self, run: list[Line]) -> list[Span]:
+        """A run of consecutive ``Line`` s, vectorized: the same spans as ``add_line`` on each in turn."""
+        ends, lengths = line_arrays(run)
+        keep = lengths > ZERO_LENGTH_MM
+        if not keep.all():
+            run = [g for g, k in zip(run, keep.tolist()) if k]
+            ends, lengths = ends[keep], lengths[keep]
+        if not run:
+            return []
+        n = len(run)
+        f = np.array([g.feed for g in run], dtype=np.float64)
+        clamped = ~((f > 0.0) & (f <= self.clamp.max))
+        for j in np.flatnonzero(clamped).tolist():     # in program order (the clamp's warnings)
+            f[j] = self.clamp(run[j])
+        feeds = f.tolist()
+        tan = (ends[:, 1] - ends[:, 0]) / lengths[:, None]
+        blends = [g.blend for g in run]
+        if blends.count(blends[0]) == n:             # one blend mode for the whole run (the usual case)
+            exact = np.full(n, blends[0].exact_stop)
+        else:
+            exact = np.array([b.exact_stop for b in blends], dtype=bool)
+        brk, limit = _line_junctions(tan, f, np.fromiter((g.rapid for g in run), dtype=bool, count=n), exact,
+                                     self.an_ts)
+        first = tuple(tan[0].tolist())
+        if self.segs:                                # junction 0: with the open span's last segment
+            if self.last_line:
+                b0, l0 = _line_junction(self.last_end[0], first, self.last, self.last_v, run[0], feeds[0],
+                                        self.an_ts)
+            else:
+                b0, l0 = _junction(self.last_end, (first, 0.0), self.last, self.last_v, run[0], feeds[0],
+                                   self.motion)
+        else:
+            b0, l0 = False, 0.0
+        breaks = ([0] if b0 else []) + (np.flatnonzero(brk) + 1).tolist() + [n]
+        out: list[Span] = []
+        i, nb = 0, 0
+        while i < n:                                  # lines i .. k-1 join the open span, then a break
+            if breaks[nb] == i:
+                nb += 1
+                if self.segs:
+                    out += self.close(l0 if i == 0 else float(limit[i - 1]))
+            elif len(self.segs) >= MAX_PIECES:
+                out += self.close(l0 if i == 0 else float(limit[i - 1]))
+            k = min(breaks[nb], i + MAX_PIECES - len(self.segs))
+            self._extend(run, i, k, lengths, ends, tan, f)
+            i = k
+        self.last, self.last_v, self.last_line = run[-1], feeds[-1], True
+        self.last_end = (tuple(tan[-1].tolist()), 0.0)
+        return out
+
+    def _extend(self, run: list[Line], i: int, k: int, lengths: np.ndarray, ends: np.ndarray,
+                tan: np.ndarray, feeds: np.ndarray) -> None:
+        """Lines run[i:k] join the open span (no break between them)."""
+        if not self.segs:
+            self.rapid, self.first = run[i].rapid, run[i].line
+        self._seal()
+        self.segs.extend(run[i:k])
+        self._blocks.append((np.zeros(k - i), lengths[i:k], (ends[i:k, 0], tan[i:k]) if self.lines else None))
+        v = float(feeds[i:k].min())
+        if v < self.v_max:
+            self.v_max = v
+
+    def add_segment(self, seg) -> list[Span]:
+        """Any other segment (arc, NURBS, a line-like segment that is no ``Line``)."""
+        length = seg.length
+        if not length > ZERO_LENGTH_MM:
+            return []
+        feed = self.clamp(seg)
+        is_line = getattr(seg, "kind", "line") == "line"
+        if is_line:
+            tan = _line_tangent(seg, length)
+            start_end = end_end = (tan, 0.0)
             pieces, vseg = [(0.0, length, math.inf)], feed
         else:
             tangents, ks = _ends(seg)
             start_end, end_end = (tangents[0], ks[0]), (tangents[1], ks[1])
-            pieces, vseg = _pieces(seg, feed, ks, motion)
-        if cur.pieces:
-            brk, limit = _junction(cur.last_end, start_end, cur.last, cur.last_v, seg, vseg, motion)
-            if brk or len(cur.pieces) >= MAX_PIECES:
-                yield from close(limit)
+            pieces, vseg = _pieces(seg, feed, ks, self.motion)
+        out = []
+        if self.segs:
+            if is_line and self.last_line:
+                brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, vseg, self.an_ts)
+            else:
+                brk, limit = _junction(self.last_end, start_end, self.last, self.last_v, seg, vseg, self.motion)
+            if brk or len(self.segs) >= MAX_PIECES:
+                out = self.close(limit)
         for a, b, end_limit in pieces:
-            if not cur.pieces:
-                cur.rapid, cur.line = bool(seg.rapid), int(seg.line)
-            cur.pieces.append((seg, a, b))
-            if vseg < cur.v_max:
-                cur.v_max = vseg
+            if not self.segs:
+                self.rapid, self.first = bool(seg.rapid), int(seg.line)
+            self.segs.append(seg)
+            self._pending[0].append(a)
+            self._pending[1].append(b - a)
+            self.lines = False
+            if vseg < self.v_max:
+                self.v_max = vseg
             if end_limit < math.inf:
-                yield from close(min(end_limit, vseg))
-        cur.last, cur.last_v, cur.last_end = seg, vseg, end_end
-    yield from close(0.0)
+                out += self.close(min(end_limit, vseg))
+        self.last, self.last_v, self.last_end, self.last_line = seg, vseg, end_end, is_line
+        return out
+
+
+LINE_RUN = 1024        # consecutive Lines cut together (vectorized); shorter runs go line by line
+LINE_RUN_MIN = 16
+
+
+def _cut(items: Iterable, machine: Machine, clamp: FeedClamp) -> Iterator[Span | Hold]:
+    """Spans and holds in program order, before short spans are merged (state: ``_Cutter``).
+
+    Runs of consecutive ``Line`` s are buffered (up to LINE_RUN) and cut together by ``add_lines``; runs
+    shorter than LINE_RUN_MIN take the scalar ``add_line``. Both give the spans the item-by-item rules give."""
+    ts = machine.motion.period_s
+    cut = _Cutter(machine.motion, clamp)
+    run: list = []
+
+    def flush() -> list[Span]:
+        if len(run) >= LINE_RUN_MIN:
+            out = cut.add_lines(run)
+        else:
+            out = [s for g in run for s in cut.add_line(g)]
+        run.clear()
+        return out
+
+    for item in items:
+        if type(item) is Line:
+            run.append(item)
+            if len(run) >= LINE_RUN:
+                yield from flush()
+            continue
+        if run:
+            yield from flush()
+        if isinstance(item, Dwell):
+            yield from cut.close(0.0)
+            yield Hold(int(math.ceil(item.seconds / ts - 1e-9)) if item.seconds > 0 else 0, "G4", item.line)
+        elif isinstance(item, Stop):
+            yield from cut.close(0.0)
+            yield Hold(0, item.code, item.line)
+            if item.code in PROGRAM_END:
+                return
+        else:
+            yield from cut.add_segment(item)
+    if run:
+        yield from flush()
+    yield from cut.close(0.0)
 
 
 def _short(span: Span, start_limit: float, ts: float) -> bool:

@@ -34,6 +34,7 @@ _ALWAYS_USED = {"F", "S", "T", "X", "Y", "Z"}
 _FAST_WORDS = {"X", "Y", "Z", "F"}
 _FAST_G = {"0": "0", "00": "0", "1": "1", "01": "1"}
 _PLAIN = PLAIN_RE.fullmatch
+_following = Line.following
 _GKEYS: dict[str, str] = {}
 _MKEYS: dict[str, str] = {}
 
@@ -244,12 +245,25 @@ class Interpreter(ArcMoves, NurbsMoves):
         elif z > bh[2]:
             bh[2] = z
         end = [x, y, z]
-        seg = self._make_line(p, end, mode == "0")
+        seg = None
+        if p is self._pos_list:               # the usual case: the Line starts at the last Line's end tuple
+            p1 = (x, y, z)
+            if mode == "0":
+                seg = _following(self._pos_tuple, p1, self.rapid_feed, True, self.blend, self.lineno)
+            else:
+                seg = _following(self._pos_tuple, p1, self.feed, False, self.blend, self.lineno)
+                if seg is not None:
+                    self.feeds.add(self.feed)
+        if seg is None:
+            seg = self._make_line(p, end, mode == "0")
+        else:
+            self._pos_list, self._pos_tuple = end, p1
         self.pos = end
         return [seg]
 
     def _make_line(self, start: list[float], end: list[float], rapid: bool):
-        """Build the Line segment (the one place segments of straight moves are made).
+        """Build the Line segment of a straight move (``_plain_line`` makes the usual one with ``Line.following``,
+        the same object).
 
         ``end`` becomes the new position: its tuple is kept so the next Line shares it as its start."""
         p0 = self._pos_tuple if start is self._pos_list else tuple(start)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import io
 from collections.abc import Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -35,10 +36,14 @@ class Program:
 
 
 def _run(interp: Interpreter, lines: Iterable[str]) -> Iterator:
+    feed_line = interp.feed_line
     for lineno, raw in enumerate(lines, 1):
-        items = interp.feed_line(raw, lineno)
+        items = feed_line(raw, lineno)
         if items:
-            yield from items
+            if len(items) == 1:
+                yield items[0]
+            else:
+                yield from items
         if interp.ended:
             break
     interp.finish()
@@ -97,14 +102,36 @@ def parse_text(text: str, machine: Machine | None = None, *, file: str = "<input
 
 
 def read_lines(path: str | Path) -> Iterator[str]:
-    """Lines of a UTF-8 file, decoded one by one so a bad byte is reported at its line and column."""
+    """Lines of a UTF-8 file (each with its newline), a bad byte reported at its line and column.
+
+    The file is decoded in blocks (a text stream that splits at LF only, as the bytes do; UTF-8 never
+    has 0x0A inside a character, so the lines are the same); at a decoding error the file is read again
+    from the first line not yet given, line by line, to name the line and column."""
     name = str(path)
+    given = 0
+    with _open_binary(path, name) as fh:
+        try:
+            for given, text in enumerate(io.TextIOWrapper(fh, encoding="utf-8", newline="\n"), 1):
+                yield text[1:] if given == 1 and text.startswith("\ufeff") else text
+            return
+        except UnicodeDecodeError:
+            pass
+    yield from _lines_one_by_one(path, name, given)
+
+
+def _open_binary(path: str | Path, name: str):
     try:
-        fh = open(path, "rb")
+        return open(path, "rb")
     except OSError as exc:
         raise InputError(f"cannot read the program: {exc.strerror or exc}", file=name, rule="readable file") from None
-    with fh:
+
+
+def _lines_one_by_one(path: str | Path, name: str, skip: int) -> Iterator[str]:
+    """``read_lines`` after the first ``skip`` lines, each decoded on its own (the error names its line)."""
+    with _open_binary(path, name) as fh:
         for lineno, raw in enumerate(fh, 1):
+            if lineno <= skip:
+                continue
             try:
                 text = raw.decode("utf-8")
             except UnicodeDecodeError as exc:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from itertools import chain
 
 import numpy as np
 
@@ -71,6 +72,27 @@ class Line:
         self._length = math.dist(p0, p1)
         return self
 
+    @classmethod
+    def following(cls, p0: tuple[float, float, float], p1: tuple[float, float, float], feed: float,
+                  rapid: bool, blend: Blend, line: int) -> Line | None:
+        """``of_floats`` for the parser's hot path, or None if ``p1`` is not three finite Python floats (then
+        ``of_floats`` decides). ``p0`` must be a float tuple already checked (the end point of a Line made
+        before, or the interpreter's float start position), ``rapid`` a bool and ``line`` an int; the
+        tuples are kept. The same object as ``of_floats(p0, p1, ...)``."""
+        x, y, z = p1
+        if not (type(x) is float and type(y) is float and type(z) is float and math.isfinite(x + y + z)):
+            return None
+        self = object.__new__(cls)
+        self._p0 = p0
+        self._p1 = p1
+        self._start = self._end = None
+        self.feed = float(feed)
+        self.rapid = rapid
+        self.blend = blend
+        self.line = line
+        self._length = math.dist(p0, p1)
+        return self
+
     @property
     def start(self) -> np.ndarray:
         """Start point (3,), mm."""
@@ -89,6 +111,11 @@ class Line:
     def length(self) -> float:
         """Segment length, mm."""
         return self._length
+
+    @property
+    def coords(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
+        """(start, end) as 3-tuples of floats, mm: the same values as ``start``/``end``, no arrays built."""
+        return self._p0, self._p1
 
     def point(self, s: np.ndarray | float) -> np.ndarray:
         """Positions (n, 3) mm at arc lengths ``s`` (mm); point(0) is start and point(length) is end exactly."""
@@ -115,3 +142,11 @@ class Line:
     def __repr__(self) -> str:
         return (f"Line({self.start.tolist()} -> {self.end.tolist()}, length={self._length:.6g} mm, "
                 f"feed={self.feed:g} mm/s{', rapid' if self.rapid else ''}, line={self.line})")
+
+
+def line_arrays(lines: list[Line]) -> tuple[np.ndarray, np.ndarray]:
+    """(end points (n, 2, 3), lengths (n,)) of a list of Lines, mm: their ``coords`` and ``length`` as two
+    arrays, read in one pass without making any per-line array."""
+    n = len(lines)
+    ends = np.fromiter(chain.from_iterable(g._p0 + g._p1 for g in lines), dtype=np.float64, count=6 * n)
+    return ends.reshape(n, 2, 3), np.fromiter((g._length for g in lines), dtype=np.float64, count=n)
