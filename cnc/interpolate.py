@@ -115,18 +115,14 @@ class Interpolator:
         s_loc = np.empty(0)
         for b0 in range(1, n + 1, self.chunk_rows):
             kk = np.arange(b0, min(n, b0 + self.chunk_rows - 1) + 1)
-            s_loc = prof.sample(kk)[0]
+            s_loc = prof.s_at(kk)
             s_geo = np.clip(s_loc, 0.0, length)
             if kk[-1] == n and abs(s_loc[-1] - length) <= END_SNAP_MM:
                 s_geo[-1] = length          # the span's last setpoint is its end point exactly
-            pos = span.point(s_geo)
             if chord:
-                sl = np.concatenate([[s_prev], s_loc])
-                pl = np.vstack([p_prev[None, :], pos])
-                mid = span.point(np.clip(0.5 * (sl[:-1] + sl[1:]), 0.0, length))
-                dev = chord_deviation(pl[:-1], pl[1:], mid)
-                if dev.size:
-                    self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
+                pos = self._chord_error(span, s_prev, p_prev, s_loc, s_geo)
+            else:
+                pos = span.point(s_geo)
             s_prev, p_prev = float(s_loc[-1]), pos[-1]
             yield from self._add(self.k + kk, self.s + s_loc, pos)
         self.k += n
@@ -136,6 +132,25 @@ class Interpolator:
         self.span_end.append(self.k)
         self.span_length.append(length)
         self.span_s_end.append(self.s)
+
+    def _chord_error(self, span: Span, s_prev: float, p_prev: np.ndarray, s_loc: np.ndarray,
+                     s_geo: np.ndarray) -> np.ndarray:
+        """Setpoints at span arc lengths ``s_geo`` (mm); raises ``max_chord_error_mm`` to the largest deviation
+        of the chords from ``p_prev`` (at profile s ``s_prev``) through them, the path point of each chord
+        taken at the middle of the profile's s (``s_loc``). On a span of lines only (evaluated elementwise)
+        the setpoints and the middle points come from one ``point`` call."""
+        sl = np.concatenate([[s_prev], s_loc])
+        mid = np.clip(0.5 * (sl[:-1] + sl[1:]), 0.0, span.length)
+        if span.lines_only:
+            both = span.point(np.concatenate([s_geo, mid]))
+            pos, mid_pos = both[:s_geo.size], both[s_geo.size:]
+        else:
+            pos, mid_pos = span.point(s_geo), span.point(mid)
+        pl = np.vstack([p_prev[None, :], pos])
+        dev = chord_deviation(pl[:-1], pl[1:], mid_pos)
+        if dev.size:
+            self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
+        return pos
 
     def _hold(self, hold: Hold) -> Iterator[SetpointChunk]:
         n = hold.periods

@@ -121,6 +121,10 @@ def test_exact_properties(lim, fs, fe, S, ts):
     assert np.allclose(s_k, s_ref, rtol=0, atol=1e-12 * max(S, 1.0))
     assert np.allclose(v_k, v_ref, rtol=0, atol=1e-10 * lim.v_max)
     assert np.allclose(a_k, a_ref, rtol=0, atol=1e-9 * lim.a_max)
+    # the interpolator's s-only sampler is the same cubic: equal to the independent integration too
+    s_only = prof.s_at(k)
+    assert np.allclose(s_only, s_ref, rtol=0, atol=1e-12 * max(S, 1.0))
+    assert np.array_equal(s_only, s_k) and np.array_equal(prof.reversed().s_at(k), prof.reversed().sample(k)[0])
 
 
 @settings(max_examples=80, deadline=None)
@@ -306,6 +310,26 @@ def test_fewest_periods_against_brute_force(seed):
         assert prof.periods == best
     else:
         assert best is None          # reduced end velocity only when ve cannot be reached exactly
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_unreachable_bound_against_brute_force(seed):
+    """Spans the bound calls too short to reach ve > vs (even with a dip) have no profile reaching ve in
+    a brute-force search over raw counts, and none in the scheduler's widest candidate sets."""
+    from cnc.plan import exact
+    rng = np.random.default_rng(300 + seed)
+    ts, hits = 0.005, 0
+    for _ in range(40):
+        vs, ve = rng.uniform(0, 3.0) if rng.random() < 0.5 else rng.uniform(0, 40), rng.uniform(5, 60)
+        S = rng.uniform(0.02, 1.2) * ve * 0.05
+        if not exact._unreachable(S, vs, ve, TABLE1):
+            continue
+        hits += 1
+        assert brute_force_min_periods(S, vs, ve, TABLE1, ts) is None
+        _, centers, total = exact._part_lengths(S, vs, ve, TABLE1, ts)
+        for pairs in (exact._pairs([centers], ladder=True), exact._wide_pairs([centers], total)):
+            assert exact._two_sided(S, vs, ve, TABLE1, ts, pairs, int(total) + 400) is None
+    assert hits >= 5
 
 
 def test_quick_rejections_agree_with_the_full_search():

@@ -70,7 +70,8 @@ def solve_ramps(length: float, base: float, starts: tuple[float, ...], v_hi: flo
     """Velocity v in [base, v_hi] with sum of ramp distances from `starts` to v equal to `length`.
 
     Newton in u = sqrt(v - base), where every ramp distance is smooth, kept inside the bracket
-    (bisection otherwise); the distance sum increases with v. Converges to ~1e-15 relative."""
+    (bisection otherwise); the distance sum increases with v. Converges to ~1e-15 relative; stops when the
+    bracket is one ulp wide (Newton may hop between two neighbouring floats there)."""
     lo, hi = 0.0, math.sqrt(max(v_hi - base, 0.0))
     u = 0.5 * hi
     for _ in range(100):
@@ -85,7 +86,7 @@ def solve_ramps(length: float, base: float, starts: tuple[float, ...], v_hi: flo
         un = u - f / df if df > 0.0 else -1.0
         if not lo <= un <= hi:
             un = 0.5 * (lo + hi)
-        if abs(un - u) * (un + u) <= 2e-16 * (base + u * u) or hi - lo <= 1e-300:
+        if abs(un - u) * (un + u) <= 2e-16 * (base + u * u) or hi - lo <= max(2.3e-16 * hi, 1e-300):
             u = un
             break
         u = un

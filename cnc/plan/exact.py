@@ -27,7 +27,9 @@ part runs the other way, e.g. a dip below vs). The candidate set is mirror-symme
 time reversal get mirrored answers (the look-ahead's backward pass relies on it).
 
 Cheap, rigorous bounds refuse hopeless spans before the search (shorter than any 2-period motion from
-vs; too short to slow to <= ve; between whole numbers of periods) — tests check them against the search.
+vs; too short to slow to <= ve) or skip a part of it (too short to reach ve > vs even with a dip: no
+two-sided profile); a costlier one (between whole numbers of periods) names the reason after a failed
+search — tests check them against the search.
 
 When no two-sided profile reaches v_end, a one-sided profile ends at the best reachable
 v_end' <= v_end ("pure ACC": ramp then cruise at v_end'; "pure DEC": cruise at vs then ramp to
@@ -328,6 +330,18 @@ def _off_grid_check(S: float, vs: float, lim: Limits, ts: float) -> bool:
     return not bool(ok.any())
 
 
+def _unreachable(S: float, vs: float, ve: float, lim: Limits) -> bool:
+    """True when no jerk-limited motion from vs can end at ve > vs (a = 0 at both ends) within S mm.
+
+    Let u <= vs be the motion's lowest velocity. Counted back from the end, v can fall below ve at most as
+    fast as the minimum-time ramp does, and v >= u, so the motion after u covers at least
+    ramp_distance(u, ve); that distance is unimodal in u (rising, then falling), so over [0, vs] its least
+    value is at an end. Then the two-sided search cannot succeed (a dip below vs included)."""
+    if ve <= vs:
+        return False
+    return S < min(ramp_distance(0.0, ve, lim), ramp_distance(vs, ve, lim)) * (1.0 - 1e-9)
+
+
 def _part_lengths(S: float, vs: float, ve: float, lim: Limits, ts: float):
     """(shape, (Da, Dd), total) of the continuous profile in periods (real numbers)."""
     shape, vp, v_end, t4 = shape_velocities(S, vs, ve, lim)
@@ -354,8 +368,9 @@ def _cruise_only(S: float, v: float, ts: float) -> int | None:
 def schedule_exact(S: float, vs: float, ve: float, lim: Limits, ts: float) -> Profile:
     """Integer-period profile for one span (inputs already validated); raises InfeasibleSpan.
 
-    Rigorous quick rejections first (a span shorter than any 2-period motion from vs, too short to slow
-    to <= ve, or falling between whole numbers of periods), then the candidate search."""
+    Rigorous quick rejections first (a span shorter than any 2-period motion from vs, or too short to slow
+    to <= ve), then the candidate search; when it fails, the off-grid bound (no period count at all
+    fits) names the reason."""
     build = _builder(S, vs, ve, lim, ts)
     if S == 0.0:
         if vs == 0.0 and ve == 0.0:
@@ -368,9 +383,14 @@ def schedule_exact(S: float, vs: float, ve: float, lim: Limits, ts: float) -> Pr
         raise InfeasibleSpan(f"S={S!r} mm is shorter than 2 periods can cover starting at {vs!r} mm/s")
     if ve < vs and S < min(ramp_distance(vs, 0.0, lim), ramp_distance(vs, ve, lim)) * (1 - 1e-12):
         raise InfeasibleSpan(f"S={S!r} mm is too short to slow from {vs!r} to <= {ve!r} mm/s")
-    if _off_the_grid(S, vs, lim, ts):
-        raise InfeasibleSpan(f"S={S!r} mm at about {vs!r} mm/s falls between whole numbers of periods")
-    return search(S, vs, ve, lim, ts, cruise)
+    try:
+        return search(S, vs, ve, lim, ts, cruise)
+    except InfeasibleSpan:
+        # the rigorous off-grid bound (~40 us) only names the reason: the search has already failed
+        if _off_the_grid(S, vs, lim, ts):
+            raise InfeasibleSpan(f"S={S!r} mm at about {vs!r} mm/s falls between whole numbers of "
+                                 "periods") from None
+        raise
 
 
 def _builder(S, vs, ve, lim, ts):
@@ -393,7 +413,7 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
         if abs(centers[1][0] - centers[0][0]) + abs(centers[1][1] - centers[0][1]) < 0.5:
             centers.pop()
     top = max(int(max(a + d for a, d in centers)) + 2 * HALF + 8, _LADDER_TOP)
-    best = _two_sided(S, vs, ve, lim, ts, _pairs(centers, ladder=False), top)
+    best = None if _unreachable(S, vs, ve, lim) else _two_sided(S, vs, ve, lim, ts, _pairs(centers, ladder=False), top)
     if shape in ("cruise", "peak"):
         if best is None:                                   # dips the centres miss (vs ~ ve ~ v_max)
             best = _two_sided(S, vs, ve, lim, ts, (_LADDER_A, _LADDER_D), top)

@@ -149,6 +149,35 @@ class Profile:
         a = np.where(first, self.a_start, np.where(last, self.a_end, a))
         return s, v, a, j
 
+    @cached_property
+    def _s_coefficients(self) -> tuple[np.ndarray, ...]:
+        """Per phase: (phase end counts, anchor count, s, v, a/2, j at the anchor). Phases 1-4 are
+        anchored at their start, phases 5-7 at their end, so s(k) = c0 + x (c1 + x (c2 + x j / 6)) with
+        x = (k - anchor) Ts is ``sample``'s forward / backward cubic, operation for operation (x = -sig)."""
+        start, end = self.phase_states
+        counts = np.asarray(self.counts)
+        ends = np.cumsum(counts)
+        back = np.arange(PHASES) >= ANCHOR_END
+        anchor = np.where(back, ends, ends - counts)
+        state = np.where(back[:, None], end, start)
+        return ends, anchor, state[:, 0], state[:, 1], state[:, 2] / 2.0, np.asarray(self.phase_jerks)
+
+    def s_at(self, k) -> np.ndarray:
+        """Path length s (mm) at t = k*period: ``sample(k)[0]`` for a k array in [0, periods], computed
+        alone (the interpolator's per-period call)."""
+        if not self.grid:
+            return self.sample(k)[0]
+        k = np.asarray(k)
+        if k.size and (k.min() < 0 or k.max() > self.periods):
+            raise ValueError(f"sample index outside [0, {self.periods}]")
+        ends, anchor, c0, c1, c2, jerk = self._s_coefficients
+        idx = np.minimum(np.searchsorted(ends, k, side="right"), PHASES - 1)
+        x = (k - anchor[idx]) * self.period
+        s = c0[idx] + x * (c1[idx] + x * (c2[idx] + x * jerk[idx] / 6.0))
+        s[k == 0] = 0.0                                     # the known end states, to the bit
+        s[k == self.periods] = self.length
+        return s
+
     # ---- limit check on the piecewise polynomials ---------------------------------------------------
     def extremes(self) -> dict[str, float]:
         """Worst values over all t of the piecewise polynomials, incl. interior velocity extrema:
