@@ -2,6 +2,7 @@
 
     python tools/bench_post.py                 # butterfly, largest supported corpus programs, 1M-line program
     python tools/bench_post.py --quick         # without the 1,000,000-line program
+    python tools/bench_post.py --repeat 5      # medians of 5 runs per program (default 3)
 
 Each post runs in its own subprocess (`python -m cnc post ... -o TMP`, files written as a user would get
 them) and its peak memory is that child's ru_maxrss. Wall time is the child's whole run (interpreter
@@ -18,6 +19,7 @@ import json
 import math
 import os
 import shutil
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -64,13 +66,22 @@ def run_child(args: list[str]) -> tuple[float, int, subprocess.CompletedProcess]
     return wall, usage.ru_maxrss * 1024, res
 
 
-def bench(program: Path, outdir: Path) -> dict:
-    wall, rss, res = run_child([sys.executable, "-m", "cnc", "post", str(program), "-o", str(outdir)])
-    if res.returncode != 0:
-        return {"program": program.name, "error": res.stderr.strip()[-300:]}
-    rep = json.loads((outdir / "report.json").read_text())
-    size = (outdir / "setpoints.npz").stat().st_size
-    shutil.rmtree(outdir)
+def bench(program: Path, outdir: Path, repeat: int = 1) -> dict:
+    """Figures of posting ``program``: wall time, post time and peak memory are medians of ``repeat`` runs."""
+    walls, posts, rsss = [], [], []
+    for _ in range(repeat):
+        wall, rss, res = run_child([sys.executable, "-m", "cnc", "post", str(program), "-o", str(outdir)])
+        if res.returncode != 0:
+            return {"program": program.name, "error": res.stderr.strip()[-300:]}
+        rep = json.loads((outdir / "report.json").read_text())
+        size = (outdir / "setpoints.npz").stat().st_size
+        shutil.rmtree(outdir)
+        walls.append(wall)
+        posts.append(rep["elapsed_s"])
+        rsss.append(rss)
+    wall, rss = statistics.median(walls), statistics.median(rsss)
+    rep["elapsed_s"] = statistics.median(posts)
+    rep["real_time_factor"] = rep["cycle_time_s"] / rep["elapsed_s"]
     return {"program": program.name, "lines": sum(1 for _ in open(program, errors="replace")),
             "periods": rep["periods"], "machine_s": rep["cycle_time_s"], "wall_s": wall,
             "post_s": rep["elapsed_s"], "setpoints_per_s": (rep["periods"] + 1) / wall,
@@ -82,6 +93,8 @@ def bench(program: Path, outdir: Path) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the generated 1,000,000-line program")
+    ap.add_argument("--repeat", type=int, default=3, metavar="N",
+                    help="runs per program; wall, post time and memory are medians (default 3)")
     ap.add_argument("--programs", nargs="+", type=Path, metavar="PROGRAM",
                     help="post these programs instead of the butterfly and the largest corpus programs")
     args = ap.parse_args(argv)
@@ -103,7 +116,7 @@ def main(argv: list[str] | None = None) -> int:
               "(wall / post only) | peak memory (MiB) | npz (MiB) | spans | rounding error (mm) | limits held |")
         print("|" + "---|" * 13)
         for program in programs:
-            r = bench(program, tmp / (program.name + ".post"))
+            r = bench(program, tmp / (program.name + ".post"), max(1, args.repeat))
             if "error" in r:
                 print(f"| {r['program']} | error: {r['error']} |")
                 continue

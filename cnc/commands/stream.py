@@ -14,9 +14,10 @@ import os
 import sys
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import can
+if TYPE_CHECKING:
+    import can
 
 from cnc.config import Machine, load_machine
 from cnc.errors import InputError
@@ -68,6 +69,7 @@ def _machine(args: argparse.Namespace) -> Machine:
 
 def open_bus(interface: str, channel: str, bitrate: int | None, fd: bool) -> can.BusABC:
     """``can.Bus`` with the interface and channel unchanged (bitrate only for hardware interfaces)."""
+    import can          # here, not at the top: every `cnc` command builds this module's argument parser
     kwargs: dict[str, Any] = {"interface": interface, "channel": channel}
     if fd:
         kwargs["fd"] = True
