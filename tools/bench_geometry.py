@@ -52,12 +52,12 @@ def main() -> None:
     report("Line.point", median_time(lambda: line.point(s), rep), n, ref)
 
     arc = Arc([10, 0, 0], [0, 10, 2], [0, 0, 0], plane=2, clockwise=False, feed=100.0)
-    spiral = Arc([10, 0, 0], [0, 10.001, 2], [0, 0, 0], plane=2, clockwise=False, feed=100.0)
+    spiral = Arc([10, 0, 0], [0, 10.001, 2], [0, 0, 0], plane=2, clockwise=False, feed=100.0)    # r 10 -> 10.001: a CAM-style near-circular spiral
     s = np.sort(rng.uniform(0, arc.length, n))
     ref = median_time(lambda: (np.cos(s / 10.0), np.sin(s / 10.0)), rep)
     report("reference numpy cos+sin", ref, n)
     report("Arc.point (helix, closed form)", median_time(lambda: arc.point(s), rep), n, ref)
-    report("Arc.point (spiral, table + Newton)", median_time(lambda: spiral.point(s), rep), n, ref)
+    report("Arc.point (spiral, closed form + Newton)", median_time(lambda: spiral.point(s), rep), n, ref)
 
     t_line = median_time(lambda: Line([0, 0, 0], [1, 2, 3], feed=1.0), 2001)
     t_arc = median_time(lambda: Arc([1, 0, 0], [0, 1, 0], [0, 0, 0], plane=2, clockwise=False,
