@@ -23,7 +23,7 @@ import re
 import numpy as np
 import pytest
 
-import cnc.spans as spans_mod
+import cnc.spans.cut as spans_mod
 from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode import iter_items, read_lines
@@ -33,8 +33,8 @@ from cnc.geometry.arc import Arc
 from cnc.post import GC_GEN0_THRESHOLD, Pipeline, fewer_collections, post_stats
 from cnc.report import StreamStats
 from cnc.setpoints import SetpointChunk
-from cnc.spans import (MAX_PIECES, Span, _junction, _line_junction, _line_junctions, iter_spans,
-                       junction_velocity)
+from cnc.spans import MAX_PIECES, Span, iter_spans, junction_velocity
+from cnc.spans.cut import _junction, _line_junction, _line_junctions
 
 M = Machine()
 MO = M.motion

@@ -216,7 +216,7 @@ def test_butterfly_gives_26_spans_plus_approach():
 def test_arc_end_tangents_and_curvatures_match_the_geometry():
     # the look-ahead's closed-form arc ends (no arc-length inversion) agree with cnc.geometry.Arc
     from cnc.geometry import Arc
-    from cnc.spans import _arc_ends
+    from cnc.spans.cut import _arc_ends
     rng = np.random.default_rng(7)
     planes = {2: (0, 1), 1: (2, 0), 0: (1, 2)}
     for _ in range(60):

@@ -1,0 +1,232 @@
+"""The stage's output types: ``Span`` (pieces traversed with one profile) and ``Hold`` (a rest point).
+
+Units: mm, s, mm/s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from cnc.config import Motion
+from cnc.geometry.line import Line
+from cnc.spans.limits import curvature_velocity
+
+MIN_SPAN_PERIODS = 4         # a span shorter than this many periods at its v_max is merged with a neighbour
+# A merge caps only CAP_PERIODS periods (at the cap) of a long neighbour: a capped piece must absorb up to one
+# period of distance by a dip below its cap, and a dip of depth dv over T covers ~J T^3 / 16, so one period at
+# 100 mm/s takes T = (16 v Ts / J)^(1/3) = 38 periods (Table 1).
+CAP_PERIODS = 48
+
+
+def _line_coords(seg) -> tuple:
+    """(start, end) points (mm) of a line segment: ``Line.coords`` (float tuples), else its arrays."""
+    return seg.coords if type(seg) is Line else (seg.start, seg.end)
+
+
+
+@dataclass(frozen=True)
+class Hold:
+    """A rest point between spans: velocity 0, the position held for ``periods`` periods (dwell) or 0 (stop).
+
+    Stops M0/M1/M6 bring the motion to rest and the program continues (no operator wait in a post).
+    """
+
+    periods: int
+    code: str = "G4"       # 'G4' (dwell), 'M0', 'M1', 'M2', 'M30', 'M6'
+    line: int = 0
+
+
+class Span:
+    """Pieces (segment, s0, s1) traversed with one profile; ``v_max`` and ``end_limit`` in mm/s.
+
+    ``point(s)`` is vectorized over arc lengths s in [0, length] mm along the whole span (searchsorted
+    on the cumulative piece lengths); line pieces are evaluated in one numpy expression.
+
+    ``Span.of_arrays`` builds one from piece arrays (the span cutter), with the line geometry if known.
+    """
+
+    __slots__ = ("segments", "s0", "lens", "cum", "v_max", "end_limit", "rapid", "line", "curved",
+                 "lines_only", "_line_mask", "_p0", "_dir")
+
+    def __init__(self, pieces: list[tuple[object, float, float]], v_max: float, end_limit: float,
+                 rapid: bool, line: int) -> None:
+        segs, a, b = zip(*pieces) if pieces else ((), (), ())
+        s0 = np.array(a, dtype=np.float64)
+        self._setup(list(segs), s0, np.array(b, dtype=np.float64) - s0, v_max, end_limit, rapid, line, None)
+
+    @classmethod
+    def of_arrays(cls, segments: list, s0: np.ndarray, lens: np.ndarray, v_max: float, end_limit: float,
+                  rapid: bool, line: int, lines: tuple[np.ndarray, np.ndarray] | None = None) -> "Span":
+        """The span of pieces (segments[i], s0[i], s0[i] + lens[i]) (mm), without the piece tuples.
+
+        ``lines``: when every piece lies on a ``Line``, its start points and unit directions (m, 3),
+        exactly ``start`` and ``(end - start) / length`` of each segment (what ``point`` would compute)."""
+        self = object.__new__(cls)
+        self._setup(segments, s0, lens, v_max, end_limit, rapid, line, lines)
+        return self
+
+    def _setup(self, segments: list, s0: np.ndarray, lens: np.ndarray, v_max: float, end_limit: float,
+               rapid: bool, line: int, lines: tuple[np.ndarray, np.ndarray] | None) -> None:
+        self.segments, self.s0, self.lens = segments, s0, lens
+        self.cum = np.concatenate([[0.0], np.cumsum(lens)])
+        self.v_max, self.end_limit = float(v_max), float(end_limit)
+        self.rapid, self.line = bool(rapid), int(line)
+        if lines is not None:
+            self.curved = False
+            self._line_mask = np.ones(len(segments), dtype=bool)
+            self._p0, self._dir = lines
+        else:
+            kinds = [getattr(g, "kind", "line") for g in segments]
+            self.curved = "nurbs" in kinds
+            self._line_mask = np.fromiter((k == "line" for k in kinds), dtype=bool, count=len(kinds))
+            self._p0 = self._dir = None
+        #: every piece is a line: ``point`` is evaluated elementwise in closed form
+        self.lines_only = bool(self._line_mask.all())
+
+    @property
+    def length(self) -> float:
+        """Path length, mm."""
+        return float(self.cum[-1])
+
+    @property
+    def straight(self) -> bool:
+        """A single line piece (no chord error possible inside it)."""
+        return len(self.segments) == 1 and bool(self._line_mask[0])
+
+    @property
+    def feed(self) -> float:
+        """The span's velocity limit v_max (clamped feed, curvature and merged junction limits), mm/s."""
+        return self.v_max
+
+    @property
+    def pieces(self) -> list[tuple[object, float, float]]:
+        return [(g, float(a), float(a + n)) for g, a, n in zip(self.segments, self.s0, self.lens)]
+
+    @property
+    def start(self) -> np.ndarray:
+        return self.point(np.array([0.0]))[0]
+
+    @property
+    def end(self) -> np.ndarray:
+        return self.point(np.array([self.length]))[0]
+
+    def _locate(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        idx = np.searchsorted(self.cum, s, side="right") - 1
+        np.clip(idx, 0, len(self.segments) - 1, out=idx)
+        local = np.minimum(np.maximum(s - self.cum[idx], 0.0), self.lens[idx]) + self.s0[idx]
+        return idx, local
+
+    def _lines(self) -> tuple[np.ndarray, np.ndarray]:
+        """Start points and unit directions (m, 3) of the line pieces (zeros for other pieces), cached."""
+        if self._p0 is None:
+            m = len(self.segments)
+            p0, d = np.zeros((m, 3)), np.zeros((m, 3))
+            idx = [i for i in np.flatnonzero(self._line_mask).tolist() if self.segments[i].length > 0]
+            if idx:
+                ends = [_line_coords(self.segments[i]) for i in idx]
+                a = np.array([e[0] for e in ends], dtype=np.float64)
+                b = np.array([e[1] for e in ends], dtype=np.float64)
+                length = np.array([self.segments[i].length for i in idx], dtype=np.float64)
+                p0[idx], d[idx] = a, (b - a) / length[:, None]
+            self._p0, self._dir = p0, d
+        return self._p0, self._dir
+
+    def _evaluate(self, s: np.ndarray, what: str) -> np.ndarray:
+        s = np.atleast_1d(np.asarray(s, dtype=np.float64))
+        if len(self.segments) == 1:
+            return getattr(self.segments[0], what)(
+                np.minimum(np.maximum(s, 0.0), self.lens[0]) + self.s0[0])
+        idx, local = self._locate(s)
+        if what == "point" and self.lines_only:
+            p0, d = self._lines()
+            return p0[idx] + d[idx] * local[:, None]
+        shape = (s.size, 3) if what != "curvature" else (s.size,)
+        out = np.empty(shape)
+        is_line = self._line_mask[idx]
+        if what == "point" and is_line.any():
+            p0, d = self._lines()
+            li = idx[is_line]
+            out[is_line] = p0[li] + d[li] * local[is_line][:, None]
+            rest = ~is_line
+        else:
+            rest = np.ones(s.size, dtype=bool)
+        if rest.any():
+            ridx = idx[rest]
+            where = np.flatnonzero(rest)
+            order = np.argsort(ridx, kind="stable")
+            ridx_sorted = ridx[order]
+            bounds = np.flatnonzero(np.diff(ridx_sorted)) + 1
+            for grp in np.split(order, bounds):
+                g = self.segments[ridx[grp[0]]]
+                rows = where[grp]
+                out[rows] = getattr(g, what)(local[rows])
+        return out
+
+    def point(self, s: np.ndarray | float) -> np.ndarray:
+        """Positions (n, 3), mm, at span arc lengths ``s`` (mm)."""
+        return self._evaluate(s, "point")
+
+    def tangent(self, s: np.ndarray | float) -> np.ndarray:
+        """Unit tangents (n, 3) at span arc lengths ``s`` (mm)."""
+        return self._evaluate(s, "tangent")
+
+    def curvature(self, s: np.ndarray | float) -> np.ndarray:
+        """Curvature (n,), 1/mm, at span arc lengths ``s`` (mm)."""
+        return self._evaluate(s, "curvature")
+
+    def split(self, s: float, limit: float) -> tuple["Span", "Span"]:
+        """Two spans meeting at span arc length ``s`` (mm) with break-point limit ``limit`` (mm/s)."""
+        idx, local = self._locate(np.array([s]))
+        i, u = int(idx[0]), float(local[0])
+        pieces = self.pieces
+        g, a, b = pieces[i]
+        left = pieces[:i] + ([(g, a, u)] if u > a else [])
+        right = ([(g, u, b)] if b > u else []) + pieces[i + 1:]
+        return (Span(left, self.v_max, limit, self.rapid, self.line),
+                Span(right, self.v_max, self.end_limit, self.rapid, self.line))
+
+    def merged(self, other: "Span") -> "Span":
+        """This span followed by ``other``, the break between them removed (v_max lowered to its limit)."""
+        v = min(self.v_max, other.v_max, self.end_limit)
+        return Span(self.pieces + other.pieces, v, other.end_limit, self.rapid and other.rapid, self.line)
+
+    def merged_near(self, other: "Span", keep_self: float, keep_other: float, motion: Motion) -> list["Span"]:
+        """This span followed by ``other``, the break between them removed, its limit capping only near it.
+
+        The merged span (``merged``: v_max lowered to the removed break's limit) holds the last
+        ``keep_self`` mm of this span and the first ``keep_other`` mm of ``other`` (math.inf: all of it);
+        a remainder is cut off (only where it is at least that long and not short at its own v_max) and
+        keeps its own v_max, with the cut as a new break point whose limit is that v_max (lowered to the
+        curvature-limited velocity there on a NURBS piece). Returns 1 to 3 spans, in path order.
+        """
+        head, tail = [], []
+        a, b = self, other
+        if self._cuttable(keep_self, motion):
+            cut = self.length - keep_self
+            first, a = self.split(cut, self.limit_at(cut, motion))
+            head = [first]
+        if other._cuttable(keep_other, motion):
+            b, last = other.split(keep_other, other.limit_at(keep_other, motion))
+            tail = [last]
+        return head + [a.merged(b)] + tail
+
+    def _cuttable(self, keep: float, motion: Motion) -> bool:
+        """A piece of ``keep`` mm can be cut off, leaving a remainder that is no short span."""
+        rest = self.length - keep
+        return math.isfinite(keep) and rest >= max(keep, MIN_SPAN_PERIODS * motion.period_s * self.v_max)
+
+    def limit_at(self, s: float, motion: Motion) -> float:
+        """Limit (mm/s) of a break point cut at span arc length s (mm): v_max, on a NURBS piece lowered to
+        the curvature-limited velocity there (v_max holds at every other interior point: junctions inside a
+        span are tangent, arcs and merged junctions are in v_max)."""
+        if not self.curved:
+            return self.v_max
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return min(self.v_max, float(curvature_velocity(self.curvature(np.array([s])), motion)[0]))
+
+    def __repr__(self) -> str:
+        return (f"Span({len(self.segments)} pieces, length={self.length:.6g} mm, v_max={self.v_max:.6g}, "
+                f"end_limit={self.end_limit:.6g} mm/s, line={self.line})")
