@@ -108,8 +108,14 @@ def _outputs() -> set[Path]:
     return set(samples.glob("*.post")) | set(samples.glob("stream.json"))
 
 
+BUTTERFLY_JSON = ROOT.parent / "shared" / "data" / "butterfly.json"
+NEEDS_SHARED = ("tools/make_butterfly.py", "tools/make_samples.py")   # they (re)make samples from it
+
+
 @pytest.mark.parametrize("command,expected", _commands())
 def test_readme_command_runs(command, expected):
+    if any(tool in command for tool in NEEDS_SHARED) and not BUTTERFLY_JSON.is_file():
+        pytest.skip("../shared/data/butterfly.json is absent")
     before = _outputs()
     try:
         proc = subprocess.run(["bash", "-c", command], cwd=ROOT, env=_env(), capture_output=True, text=True,

@@ -413,7 +413,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.table:
         print(samples_table(args.out))
         return 0
-    files = render()
+    try:
+        files = render()
+    except OSError as exc:                 # butterfly_g52.nc is made from ../shared/data/butterfly.json
+        print(f"make_samples: cannot read {exc.filename}: {exc.strerror}", file=sys.stderr)
+        return 2
     differ = [n for n, text in files.items()
               if not (args.out / n).exists() or (args.out / n).read_text() != text]
     if args.check:
