@@ -245,34 +245,24 @@ class Interpreter(ArcMoves, NurbsMoves):
         elif z > bh[2]:
             bh[2] = z
         end = [x, y, z]
-        seg = None
-        if p is self._pos_list:               # the usual case: the Line starts at the last Line's end tuple
-            p1 = (x, y, z)
-            if mode == "0":
-                seg = _following(self._pos_tuple, p1, self.rapid_feed, True, self.blend, self.lineno)
-            else:
-                seg = _following(self._pos_tuple, p1, self.feed, False, self.blend, self.lineno)
-                if seg is not None:
-                    self.feeds.add(self.feed)
-        if seg is None:
-            seg = self._make_line(p, end, mode == "0")
-        else:
-            self._pos_list, self._pos_tuple = end, p1
+        seg = self._make_line(p, end, mode == "0")
         self.pos = end
         return [seg]
 
     def _make_line(self, start: list[float], end: list[float], rapid: bool):
-        """Build the Line segment of a straight move (``_plain_line`` makes the usual one with ``Line.following``,
-        the same object).
+        """Build the Line segment of a straight move (the one place segments of straight moves are made).
 
-        ``end`` becomes the new position: its tuple is kept so the next Line shares it as its start."""
-        p0 = self._pos_tuple if start is self._pos_list else tuple(start)
+        ``end`` becomes the new position: its tuple is kept so the next Line shares it as its start (the usual
+        case: ``Line.following``, which need not check that start again)."""
         p1 = (end[0], end[1], end[2])
-        if rapid:
-            seg = Line.of_floats(p0, p1, self.rapid_feed, True, self.blend, self.lineno)
-        else:
+        feed = self.rapid_feed if rapid else self.feed
+        seg = _following(self._pos_tuple, p1, feed, rapid, self.blend, self.lineno) \
+            if start is self._pos_list else None
+        if seg is None:
+            p0 = self._pos_tuple if start is self._pos_list else tuple(start)
+            seg = Line.of_floats(p0, p1, feed, rapid, self.blend, self.lineno)
+        if not rapid:
             self.feeds.add(self.feed)
-            seg = Line.of_floats(p0, p1, self.feed, False, self.blend, self.lineno)
         self._pos_list, self._pos_tuple = end, p1
         return seg
 

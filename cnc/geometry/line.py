@@ -57,20 +57,12 @@ class Line:
         else (not Python floats, not finite) is handed, as lists, to the validating constructor, which
         converts or raises."""
         x0, y0, z0 = p0
-        x1, y1, z1 = p1
-        if not (type(x0) is float and type(y0) is float and type(z0) is float and type(x1) is float
-                and type(y1) is float and type(z1) is float and math.isfinite(x0 + y0 + z0 + x1 + y1 + z1)):
+        seg = None
+        if type(x0) is float and type(y0) is float and type(z0) is float and math.isfinite(x0 + y0 + z0):
+            seg = cls.following(p0, p1, feed, bool(rapid), blend, int(line))     # checks p1
+        if seg is None:
             return cls(list(p0), list(p1), feed=feed, rapid=rapid, blend=blend, line=line)
-        self = object.__new__(cls)
-        self._p0 = p0
-        self._p1 = p1
-        self._start = self._end = None
-        self.feed = float(feed)
-        self.rapid = bool(rapid)
-        self.blend = blend
-        self.line = int(line)
-        self._length = math.dist(p0, p1)
-        return self
+        return seg
 
     @classmethod
     def following(cls, p0: tuple[float, float, float], p1: tuple[float, float, float], feed: float,
