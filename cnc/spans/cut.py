@@ -231,8 +231,8 @@ class _Cutter:
         if not length > ZERO_LENGTH_MM:
             return []
         feed = self._feed(seg)
-        p0, (x1, y1, z1) = seg.coords
-        tan = ((x1 - p0[0]) / length, (y1 - p0[1]) / length, (z1 - p0[2]) / length)
+        p0 = seg.coords[0]
+        tan = _line_tangent(seg, length)
         out = []
         if self.segs:
             if self.last_line:
