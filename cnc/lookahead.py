@@ -3,9 +3,11 @@
 For a window of spans (break points b_0 .. b_m, b_0 = the committed start with its actual velocity):
 
 1. Bidirectional scan of the look-ahead feedrate with reachability that matches the integer-period
-   scheduler (``cnc.plan.max_reachable_velocity``): backward from b_m (v = 0),
-   v_{i-1} = min(limit_{i-1}, reach(S_i from v_i)); the forward pass below carries the actual end
-   velocities, so both directions are honoured.
+   scheduler: backward from b_m (v = 0), v_{i-1} = min(limit_{i-1}, reach), where reach is the end
+   velocity of the acceleration v_i -> limit_{i-1} the scheduler finds on span i (one call; its profile,
+   reversed, is span i's deceleration when the forward pass arrives at exactly v_{i-1}, so a span is
+   scheduled about once). The forward pass below carries the actual end velocities, so both directions
+   are honoured.
 2. Algorithm 1, forward scheduling with backtracking correction: span i is scheduled from the actual end
    velocity of span i-1 (v'_e, which a pure ACC/DEC reduction may leave below the look-ahead value) to
    the look-ahead value v_i. A deceleration (to rest in particular: the window's last span) is scheduled
@@ -40,7 +42,7 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from cnc.config import Machine
-from cnc.plan import InfeasibleSpan, Limits, Profile, max_reachable_velocity, schedule
+from cnc.plan import InfeasibleSpan, Limits, Profile, schedule
 from cnc.plan.continuous import reachable_end_velocity
 from cnc.spans import CAP_PERIODS, Hold, Span, curvature_velocity
 
@@ -109,7 +111,8 @@ class Lookahead:
         self.splits = 0           # spans split by the in-span curvature check
         self.schedules = 0        # scheduler calls
         # memo of reach / schedule results for the spans in the window (keys hold the Span itself)
-        self._reach_memo: dict[tuple[Span, float], float] = {}
+        self._reach_memo: dict[tuple[Span, float, float], float] = {}
+        self._back: dict[tuple[Span, float, float], Profile] = {}    # the scan's decelerations (see _reach)
         self._sched_memo: dict[tuple[Span, float, float], Profile | None] = {}
         self._raw_memo: dict[tuple[float, float, float, float], Profile | tuple] = {}
         self._cont_memo: dict[tuple[float, float, float], float] = {}
@@ -165,7 +168,7 @@ class Lookahead:
                     if p.periods >= 1 and abs(p.v_start - vs) <= V_MATCH and p.v_end <= ve + V_MATCH:
                         return p
                 else:
-                    p = self._raw(S, ve, vs, lim, self.period)
+                    p = self._back.get((span, ve, vs)) or self._raw(S, ve, vs, lim, self.period)
                     if p.periods >= 1 and abs(p.v_end - vs) <= V_MATCH and abs(p.v_start - ve) <= V_MATCH:
                         return p.reversed()
             except InfeasibleSpan:
@@ -193,19 +196,28 @@ class Lookahead:
             return self._raw(length, vs, ve, lim, period)
         return schedule(length, vs, ve, lim, period, method=method)
 
-    def _reach(self, span: Span, v_from: float) -> float:
-        key = (span, v_from)
+    def _reach(self, span: Span, v_from: float, target: float) -> float:
+        """Highest start velocity <= target (mm/s) from which ``span`` decelerates to v_from: the v_end of the
+        acceleration v_from -> target scheduled on the span (the scan's backward direction).
+
+        One scheduler call: its profile, reversed, is the span's deceleration when the forward pass arrives
+        at exactly that velocity (kept in ``_back``), so the forward pass schedules no second time."""
+        key = (span, v_from, target)
         if key not in self._reach_memo:
-            self._reach_memo[key] = self._reach_new(span, v_from)
+            self._reach_memo[key] = self._reach_new(span, v_from, target)
         return self._reach_memo[key]
 
-    def _reach_new(self, span: Span, v_from: float) -> float:
+    def _reach_new(self, span: Span, v_from: float, target: float) -> float:
         self.schedules += 1
+        vf = min(v_from, span.v_max)
         try:
-            return float(max_reachable_velocity(span.length, min(v_from, span.v_max), self.limits(span),
-                                                self.period, scheduler=self._raw_exact))
+            p = self._raw_exact(span.length, vf, min(target, span.v_max), self.limits(span), self.period)
         except (InfeasibleSpan, ValueError):
             return 0.0
+        if p.periods < 1 or abs(p.v_start - vf) > V_MATCH:
+            return 0.0
+        self._back[(span, vf, p.v_end)] = p
+        return p.v_end
 
     def _curvature_violation(self, span: Span, p: Profile) -> tuple[float, float] | None:
         """(s, limit) of the worst point where the profile exceeds the curvature limit, or None.
@@ -339,7 +351,7 @@ class Lookahead:
             if lim[i] <= v[i + 1] or REACH_FACTOR * lim[i] + REACH_MARGIN <= self._reach_continuous(spans[i], v[i + 1]):
                 v[i] = lim[i]
             else:
-                v[i] = min(lim[i], self._reach(spans[i], v[i + 1]))
+                v[i] = min(lim[i], self._reach(spans[i], v[i + 1], lim[i]))
         return v
 
     def _reach_continuous(self, span: Span, v_from: float) -> float:
@@ -402,6 +414,7 @@ class Lookahead:
         live = set(map(id, window))
         self._reach_memo = {k: v for k, v in self._reach_memo.items() if id(k[0]) in live}
         self._sched_memo = {k: v for k, v in self._sched_memo.items() if id(k[0]) in live}
+        self._back = {k: v for k, v in self._back.items() if id(k[0]) in live}
 
     def _full(self, spans: list[Span], length: float) -> bool:
         return len(spans) >= WINDOW_SPANS or (len(spans) >= MIN_WINDOW_SPANS and length >= 4 * self.keep)

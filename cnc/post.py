@@ -29,6 +29,7 @@ from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode import Diagnostics, iter_items, read_lines
 from cnc.interpolate import CHUNK_ROWS, Interpolator
+from cnc import lookahead_process
 from cnc.lookahead import Lookahead
 from cnc.report import Report, StreamStats, build
 from cnc.setpoints import SetpointChunk, SetpointHeader
@@ -45,7 +46,7 @@ class Pipeline:
 
     def __init__(self, source: str | os.PathLike | Iterable[str], machine: Machine, method: str = "exact",
                  lenient: bool = False, *, chord_error: bool = True, progress: bool = False,
-                 chunk_rows: int = CHUNK_ROWS) -> None:
+                 chunk_rows: int = CHUNK_ROWS, jobs: int | None = None) -> None:
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
         self.machine, self.method, self.lenient = machine, method, lenient
@@ -55,6 +56,7 @@ class Pipeline:
         self.interpolator = Interpolator(machine, chord_error=chord_error, chunk_rows=chunk_rows)
         self.holds = 0
         self._progress = progress
+        self._jobs = jobs
         if isinstance(source, (str, os.PathLike)):
             self.file = str(source)
             self._lines = None
@@ -102,12 +104,24 @@ class Pipeline:
                 self.holds += 1
             yield item
 
+    def two_processes(self) -> bool:
+        """Whether the look-ahead runs in a second process (``jobs``: 1 never, 2 when possible, None when
+        possible and the program is a file of at least ``cnc.lookahead_process.MIN_BYTES``)."""
+        if self._jobs == 1 or self._lines is not None or not lookahead_process.available():
+            return False
+        return self._jobs is not None or lookahead_process.worth_it(self.file)
+
     def chunks(self) -> Iterator[SetpointChunk]:
-        """The setpoint stream (parse, cut, plan and interpolate lazily)."""
+        """The setpoint stream (parse, cut, plan and interpolate lazily; the plan in a second process when
+        ``two_processes``: the same stream)."""
+        child = None
+        if self.two_processes() and Path(self.file).is_file():      # forked before the progress bar starts
+            child = lookahead_process.plan_in_child(self.file, self.machine, self.method, self.lenient,
+                                                    self.lookahead)
         items = iter_items(self._source_lines(), self.machine, file=self.file, lenient=self.lenient,
                            diagnostics=self.diagnostics)
         spans = iter_spans(items, self.machine, self.warnings)
-        planned = self._count_holds(self.lookahead.run(spans))
+        planned = self._count_holds(child(spans) if child is not None else self.lookahead.run(spans))
         yield from self.interpolator.run(planned)
         self.warnings.extend(str(w) for w in self.diagnostics.warnings)
 
@@ -263,7 +277,7 @@ def _report(pipe: Pipeline, stats: StreamStats, elapsed: float) -> Report:
 
 def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, machine: Machine,
                  method: str = "exact", plot: bool = False, csv: bool = False, lenient: bool = False,
-                 progress: bool = False) -> Report:
+                 progress: bool = False, jobs: int | None = None) -> Report:
     """Post ``path`` into ``outdir`` (default ``<program>.post/``): setpoints.npz, report.json and,
     on request, setpoints.csv, profile.png and path.png. Raises InputError for bad input (no output)."""
     if not Path(path).is_file():
@@ -272,7 +286,7 @@ def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, mach
     if plot:
         from cnc import plots
         plots.require()
-    pipe = Pipeline(path, machine, method, lenient, progress=progress)
+    pipe = Pipeline(path, machine, method, lenient, progress=progress, jobs=jobs)
     with atomic_dir(outdir) as tmp:
         npz = NpzStream(tmp, len(machine.axes.names))
         sinks: list = [npz]

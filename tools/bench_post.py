@@ -66,11 +66,13 @@ def run_child(args: list[str]) -> tuple[float, int, subprocess.CompletedProcess]
     return wall, usage.ru_maxrss * 1024, res
 
 
-def bench(program: Path, outdir: Path, repeat: int = 1) -> dict:
-    """Figures of posting ``program``: wall time, post time and peak memory are medians of ``repeat`` runs."""
+def bench(program: Path, outdir: Path, repeat: int = 1, jobs: int | None = None) -> dict:
+    """Figures of posting ``program``: wall time, post time and peak memory are medians of ``repeat`` runs.
+    ``jobs``: cnc post's --jobs (None: its default)."""
     walls, posts, rsss = [], [], []
+    extra = [] if jobs is None else ["--jobs", str(jobs)]
     for _ in range(repeat):
-        wall, rss, res = run_child([sys.executable, "-m", "cnc", "post", str(program), "-o", str(outdir)])
+        wall, rss, res = run_child([sys.executable, "-m", "cnc", "post", str(program), "-o", str(outdir)] + extra)
         if res.returncode != 0:
             return {"program": program.name, "error": res.stderr.strip()[-300:]}
         rep = json.loads((outdir / "report.json").read_text())
@@ -97,6 +99,9 @@ def main(argv: list[str] | None = None) -> int:
                     help="runs per program; wall, post time and memory are medians (default 3)")
     ap.add_argument("--programs", nargs="+", type=Path, metavar="PROGRAM",
                     help="post these programs instead of the butterfly and the largest corpus programs")
+    ap.add_argument("--jobs", type=int, nargs="+", choices=(1, 2), default=[None], metavar="J",
+                    help="cnc post --jobs values to run each program with (default: cnc post's default); "
+                         "'--jobs 1 2' gives both rows, interleaved")
     args = ap.parse_args(argv)
     tmp = Path(tempfile.mkdtemp(prefix="bench_post_"))
     try:
@@ -112,15 +117,15 @@ def main(argv: list[str] | None = None) -> int:
             programs.append(big)
         ref_wall, ref_rss, _ = run_child([sys.executable, "-c", "import cnc.post"])
         print(f"reference: python -c 'import cnc.post': {ref_wall:.3f} s wall, {ref_rss / 2 ** 20:.0f} MiB peak\n")
-        print("| program | lines | periods | machine time (s) | wall (s) | post (s) | setpoints/s | real-time factor "
+        print("| program | jobs | lines | periods | machine time (s) | wall (s) | post (s) | setpoints/s | real-time factor "
               "(wall / post only) | peak memory (MiB) | npz (MiB) | spans | rounding error (mm) | limits held |")
-        print("|" + "---|" * 13)
-        for program in programs:
-            r = bench(program, tmp / (program.name + ".post"), max(1, args.repeat))
+        print("|" + "---|" * 14)
+        for program, jobs in ((p, j) for p in programs for j in args.jobs):
+            r = bench(program, tmp / (program.name + ".post"), max(1, args.repeat), jobs)
             if "error" in r:
                 print(f"| {r['program']} | error: {r['error']} |")
                 continue
-            print(f"| {r['program']} | {r['lines']} | {r['periods']} | {r['machine_s']:.1f} | {r['wall_s']:.2f} | "
+            print(f"| {r['program']} | {jobs or 'default'} | {r['lines']} | {r['periods']} | {r['machine_s']:.1f} | {r['wall_s']:.2f} | "
                   f"{r['post_s']:.2f} | {r['setpoints_per_s']:.3g} | {r['rtf']:.0f}x / {r['rtf_post']:.0f}x | "
                   f"{r['peak_mib']:.0f} | {r['npz_mib']:.0f} | {r['spans']} | {r['rounding_error_mm']:.2g} | "
                   f"{'yes' if r['limits_held'] else 'NO'} |", flush=True)

@@ -21,6 +21,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", action="store_true", help="also write profile.png and path.png (matplotlib)")
     parser.add_argument("--csv", action="store_true", help="also write setpoints.csv (k, t, s, axes in mm)")
     parser.add_argument("--lenient", action="store_true", help="unknown M codes become warnings")
+    parser.add_argument("--jobs", type=int, choices=(1, 2), default=None,
+                        help="processes: 1 plans and interpolates in one; 2 runs the look-ahead in a second "
+                             "one (default: 2 for programs of 64 KiB to 4 MiB on a machine with 2+ cores)")
 
 
 def run(args: argparse.Namespace) -> int:
@@ -34,7 +37,8 @@ def run(args: argparse.Namespace) -> int:
             return 1
     try:
         report = post_program(args.program, args.outdir, machine, method=args.method, plot=args.plot,
-                              csv=args.csv, lenient=args.lenient, progress=True)
+                              csv=args.csv, lenient=args.lenient, progress=True,
+                              jobs=args.jobs)
     except PlanError as exc:          # not bad input: the planner found no admissible motion (no output)
         print(f"cnc: {args.program}: planning failed: {exc}", file=sys.stderr)
         return 1

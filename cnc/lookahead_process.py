@@ -1,0 +1,140 @@
+"""The look-ahead stage in a second process, so that planning and interpolation run on two cores.
+
+``cnc post`` spends most of its time in two stages of similar cost: the look-ahead (``cnc.lookahead``) and
+the interpolator with the output writers. On a machine with two or more cores the post runs the look-ahead
+in a forked child process, which reads and cuts the program itself and plans it, while the parent reads
+and cuts it too (cheap: about a tenth of the planning) and interpolates what the child has committed.
+
+What crosses the pipe is small. Both processes cut the same program with the same code, so the child refers
+to a span the cutter made by its index in the cut stream and sends only its ``Profile``; only spans the
+look-ahead itself changed (split, merged or capped by a repair; a few per thousand) are sent whole. The
+parent pairs each index with its own span of that index. The result is the serial pipeline's exactly
+(tests/test_lookahead_process.py compares the two bit for bit).
+
+Errors come back as they are: bad input (``InputError``) or a planning failure (``PlanError``) raised in
+the child is raised again in the parent; a child that dies without a word is a ``PlanError``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import warnings
+from collections import deque
+from typing import Iterable, Iterator
+
+from cnc.config import Machine
+from cnc.gcode import Diagnostics, iter_items, read_lines
+from cnc.lookahead import Lookahead, PlanError, Planned
+from cnc.spans import Hold, Span, iter_spans
+
+BATCH = 256                   # committed items per message
+# The default (``worth_it``): programs of MIN_BYTES .. MAX_BYTES. Below, the fork and the parent's second
+# reading of the program outweigh the overlap; above, reading and cutting (done twice) dominate (measured,
+# tools/bench_post.py: the generated 1,000,000-line raster, 25 MB, 4.62 s in one process, 5.00 s in two).
+MIN_BYTES = 64 * 1024
+MAX_BYTES = 4 * 1024 * 1024
+
+
+def available() -> bool:
+    """True when a second process can plan: the 'fork' start method exists, there are >= 2 cores and this
+    process may have children (a pool worker, being a daemon, may not)."""
+    return ("fork" in multiprocessing.get_all_start_methods() and (os.cpu_count() or 1) >= 2
+            and not multiprocessing.current_process().daemon)
+
+
+def worth_it(path: str) -> bool:
+    """True for programs whose size (MIN_BYTES .. MAX_BYTES) makes a second process pay (see above)."""
+    try:
+        return MIN_BYTES <= os.path.getsize(path) <= MAX_BYTES
+    except OSError:
+        return False
+
+
+def _plan_child(conn, path: str, machine: Machine, method: str, lenient: bool) -> None:
+    """The child: read, cut and plan ``path``; send batches of (index, profile) / (-1, Planned) / a Hold's
+    (index, None), then ("done", statistics) or ("error", exception)."""
+    try:
+        items = iter_items(read_lines(path), machine, file=path, lenient=lenient, diagnostics=Diagnostics())
+        index: dict[int, tuple[int, Span | Hold]] = {}   # id -> (index, item) of cut items not yet committed
+        order: deque[int] = deque()
+
+        def numbered(stream: Iterable[Span | Hold]) -> Iterator[Span | Hold]:
+            for k, x in enumerate(stream):
+                index[id(x)] = (k, x)
+                order.append(id(x))
+                yield x
+
+        la = Lookahead(machine, method)
+        batch: list = []
+        for item in la.run(numbered(iter_spans(items, machine, []))):
+            x = item if isinstance(item, Hold) else item.span
+            hit = index.get(id(x))
+            if hit is not None and hit[1] is x:
+                while order and index[order[0]][0] <= hit[0]:   # it and every item before it are done
+                    del index[order.popleft()]
+                batch.append((hit[0], None if isinstance(item, Hold) else item.profile))
+            else:
+                batch.append((-1, item))          # a span the look-ahead made (repair): sent whole
+            if len(batch) >= BATCH:
+                conn.send(batch)
+                batch = []
+        conn.send(batch)
+        conn.send(("done", {"repairs": la.repairs, "splits": la.splits, "schedules": la.schedules}))
+    except BaseException as exc:                   # noqa: BLE001 - every failure is reported to the parent
+        try:
+            conn.send(("error", exc))
+        except Exception:                          # an exception that does not pickle
+            conn.send(("error", PlanError(f"look-ahead process failed: {exc!r}")))
+    finally:
+        conn.close()
+
+
+def plan_in_child(path: str, machine: Machine, method: str, lenient: bool, lookahead: Lookahead):
+    """Start the child planning ``path``; returns ``pair(spans)``, the generator of its committed items paired
+    with the parent's own cut ``spans`` (``iter_spans`` of the same program). The child's statistics are
+    copied to ``lookahead`` (repairs, splits, schedules) at the end. Start it before any thread of the
+    parent (a progress bar): the child is forked."""
+    ctx = multiprocessing.get_context("fork")
+    recv, send = ctx.Pipe(duplex=False)
+    proc = ctx.Process(target=_plan_child, args=(send, path, machine, method, lenient), daemon=True)
+    with warnings.catch_warnings():      # Python >= 3.12 warns of fork with (numpy's idle) threads
+        warnings.simplefilter("ignore", DeprecationWarning)
+        proc.start()
+    send.close()
+
+    def pair(spans: Iterable[Span | Hold]) -> Iterator[Planned | Hold]:
+        own = iter(spans)
+        k_next = 0
+        try:
+            while True:
+                try:
+                    msg = recv.recv()
+                except EOFError:
+                    raise PlanError("the look-ahead process ended without a result") from None
+                if type(msg) is tuple:
+                    kind, data = msg
+                    if kind == "error":
+                        raise data
+                    for name, value in data.items():
+                        setattr(lookahead, name, value)
+                    return
+                for k, x in msg:
+                    if k < 0:
+                        yield x
+                        continue
+                    while True:                       # skip the cut items the look-ahead replaced
+                        y = next(own, None)
+                        if y is None:
+                            raise PlanError("internal: the look-ahead process planned past the program's end")
+                        k_next += 1
+                        if k_next - 1 == k:
+                            break
+                    yield y if x is None else Planned(y, x)
+        finally:
+            if proc.is_alive():
+                proc.terminate()
+            proc.join()
+            recv.close()
+
+    return pair
