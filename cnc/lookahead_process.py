@@ -36,11 +36,21 @@ MIN_BYTES = 64 * 1024
 MAX_BYTES = 4 * 1024 * 1024
 
 
+_disabled = False
+
+
+def disable() -> None:
+    """Plan every later post of this process in the process itself (for workers that already run posts
+    side by side, as ``cnc regress --jobs N`` does)."""
+    global _disabled
+    _disabled = True
+
+
 def available() -> bool:
-    """True when a second process can plan: the 'fork' start method exists, there are >= 2 cores and this
-    process may have children (a pool worker, being a daemon, may not)."""
-    return ("fork" in multiprocessing.get_all_start_methods() and (os.cpu_count() or 1) >= 2
-            and not multiprocessing.current_process().daemon)
+    """True when a second process can plan: not ``disable`` d, the 'fork' start method exists, there are
+    >= 2 cores and this process may have children (a daemon may not)."""
+    return (not _disabled and "fork" in multiprocessing.get_all_start_methods()
+            and (os.cpu_count() or 1) >= 2 and not multiprocessing.current_process().daemon)
 
 
 def worth_it(path: str) -> bool:

@@ -42,13 +42,19 @@ STREAM_CHUNK_ROWS = 1000     # rows per chunk for the bus: streaming starts afte
 
 
 class Pipeline:
-    """One post run: its stages, running state and collected warnings."""
+    """One post run: its stages, running state and collected warnings.
+
+    ``jobs``: 1 plans in this process; 2 plans in a second process where possible
+    (``cnc.lookahead_process``); None (the default) does so for program files of MIN_BYTES .. MAX_BYTES.
+    The setpoints are the same either way."""
 
     def __init__(self, source: str | os.PathLike | Iterable[str], machine: Machine, method: str = "exact",
                  lenient: bool = False, *, chord_error: bool = True, progress: bool = False,
                  chunk_rows: int = CHUNK_ROWS, jobs: int | None = None) -> None:
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
+        if jobs not in (None, 1, 2):
+            raise ValueError(f"jobs must be 1, 2 or None (automatic), got {jobs!r}")
         self.machine, self.method, self.lenient = machine, method, lenient
         self.diagnostics = Diagnostics()
         self.warnings: list[str] = []
@@ -127,14 +133,17 @@ class Pipeline:
 
 
 def iter_setpoints(path_or_lines: str | os.PathLike | Iterable[str], machine: Machine, method: str = "exact",
-                   lenient: bool = False, chunk_rows: int = STREAM_CHUNK_ROWS,
+                   lenient: bool = False, chunk_rows: int = STREAM_CHUNK_ROWS, jobs: int | None = 1,
                    ) -> tuple[SetpointHeader, Iterator[SetpointChunk]]:
     """(header, chunk iterator) of a program: rows k = 0..N, t = k Ts, s mm, positions mm, counts.
 
     Chunks hold at most ``chunk_rows`` rows (default ~1 s of motion, so a consumer starts early).
     Bad input raises ``cnc.errors.InputError`` while the iterator runs (the stream is lazy).
+    ``jobs``: as ``Pipeline``'s; 1 by default, since a bus consumer runs threads (a fork copies only the
+    forking one) and is paced by the bus anyway.
     """
-    pipe = Pipeline(path_or_lines, machine, method, lenient, chord_error=False, chunk_rows=chunk_rows)
+    pipe = Pipeline(path_or_lines, machine, method, lenient, chord_error=False, chunk_rows=chunk_rows,
+                    jobs=jobs)
     return pipe.header, pipe.chunks()
 
 

@@ -427,11 +427,17 @@ class Outcome:
     table: str
 
 
+def _one_process_posts() -> None:
+    """Pool worker set-up: the parts already run side by side, so each post stays in its worker."""
+    from . import lookahead_process
+    lookahead_process.disable()
+
+
 def run_parts(parts: list[Part], method: str, jobs: int, stream: bool) -> list[PartResult]:
     """Post every part, serially or in ``jobs`` processes; results in ``parts`` order."""
     if jobs <= 1 or len(parts) <= 1:
         return [run_part(p, method, stream) for p in parts]
-    with ProcessPoolExecutor(max_workers=jobs) as pool:
+    with ProcessPoolExecutor(max_workers=jobs, initializer=_one_process_posts) as pool:
         return list(pool.map(run_part, parts, [method] * len(parts), [stream] * len(parts)))
 
 

@@ -151,15 +151,25 @@ def test_when_two_processes_are_used(tmp_path, monkeypatch):
     assert not Pipeline(iter(["G1 X1 F100"]), m, jobs=2).two_processes()     # lines, not a file
     monkeypatch.setattr(lookahead_process, "MAX_BYTES", 1000)
     assert not Pipeline(big, m).two_processes()                             # too big: read twice
-    monkeypatch.setattr(multiprocessing.current_process(), "daemon", True)  # a pool worker: no children
+    monkeypatch.setattr(lookahead_process, "_disabled", True)              # cnc regress --jobs workers
     assert not Pipeline(big, m, jobs=2).two_processes()
+    monkeypatch.setattr(lookahead_process, "_disabled", False)
+    monkeypatch.setattr(multiprocessing.current_process(), "daemon", True)  # a daemon: no children
+    assert not Pipeline(big, m, jobs=2).two_processes()
+
+
+def test_regress_workers_post_in_one_process():
+    from concurrent.futures import ProcessPoolExecutor
+    from cnc import regress
+    with ProcessPoolExecutor(max_workers=1, initializer=regress._one_process_posts) as pool:
+        assert pool.submit(lookahead_process.available).result() is False
 
 
 def test_iter_setpoints_stream_is_the_same_with_two_processes(tmp_path):
     prog = tmp_path / "p.nc"
     prog.write_text(HEAD + zigzag(4000) + TAIL)
-    assert Pipeline(prog, Machine()).two_processes()           # the default for this size
-    _, two = iter_setpoints(prog, Machine())
+    assert Pipeline(prog, Machine()).two_processes()           # the post's default for this size
+    _, two = iter_setpoints(prog, Machine(), jobs=2)
     one = Pipeline(prog, Machine(), chord_error=False, chunk_rows=1000, jobs=1).chunks()
     a = np.concatenate([c.counts for c in two])
     b = np.concatenate([c.counts for c in one])
