@@ -43,7 +43,7 @@ import numpy as np
 
 from cnc.config import Machine
 from cnc.plan import InfeasibleSpan, Limits, Profile, schedule
-from cnc.plan.continuous import reachable_end_velocity
+from cnc.plan.continuous import ramp_distance
 from cnc.spans import CAP_PERIODS, Hold, Span, curvature_velocity
 
 WINDOW_SPANS = 256          # spans held by the look-ahead at most
@@ -115,7 +115,6 @@ class Lookahead:
         self._back: dict[tuple[Span, float, float], Profile] = {}    # the scan's decelerations (see _reach)
         self._sched_memo: dict[tuple[Span, float, float], Profile | None] = {}
         self._raw_memo: dict[tuple[float, float, float, float], Profile | tuple] = {}
-        self._cont_memo: dict[tuple[float, float, float], float] = {}
         self._limits: dict[float, Limits] = {}      # Limits by span v_max (immutable, shared)
 
     # -- helpers ---------------------------------------------------------------------------------------
@@ -348,25 +347,18 @@ class Lookahead:
         v[m] = 0.0
         for i in range(m - 1, 0, -1):
             # reach(S, v) >= v except for spans too short to hold v: the forward pass repairs those
-            if lim[i] <= v[i + 1] or REACH_FACTOR * lim[i] + REACH_MARGIN <= self._reach_continuous(spans[i], v[i + 1]):
+            if lim[i] <= v[i + 1] or self._reaches_continuous(spans[i], v[i + 1], REACH_FACTOR * lim[i] + REACH_MARGIN):
                 v[i] = lim[i]
             else:
                 v[i] = min(lim[i], self._reach(spans[i], v[i + 1], lim[i]))
         return v
 
-    def _reach_continuous(self, span: Span, v_from: float) -> float:
-        key = (span.length, v_from, span.v_max)         # a pure function of these (memoized by value)
-        hit = self._cont_memo.get(key)
-        if hit is None:
-            if len(self._cont_memo) >= RAW_MEMO_SIZE:
-                self._cont_memo.clear()
-            try:
-                hit = min(span.v_max, reachable_end_velocity(span.length, min(v_from, span.v_max), span.v_max,
-                                                             self.limits(span)))
-            except ValueError:
-                hit = 0.0
-            self._cont_memo[key] = hit
-        return hit
+    def _reaches_continuous(self, span: Span, v_from: float, x: float) -> bool:
+        """True when the continuous minimum-time ramp from v_from reaches x (mm/s) within the span:
+        x <= v_max and (x <= v_from or ramp_distance(v_from, x) <= length): the ramp distance rises with
+        the end velocity, so this is "x <= the continuous reach" without solving for the reach."""
+        vf = min(v_from, span.v_max)
+        return x <= span.v_max and (x <= vf or ramp_distance(vf, x, self.limits(span)) <= span.length)
 
     def _forward(self, spans, v, v0, old):
         """Algorithm 1, forward part. Returns (profiles, None) or (partial, (kind, index, data))."""
