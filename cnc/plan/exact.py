@@ -134,7 +134,7 @@ def _pairs(centers, ladder: bool = True) -> tuple[np.ndarray, np.ndarray]:
     The set of one centre is mirror-symmetric, so with the centres of the span and of its reversal
     schedule(S, a, b) and schedule(S, b, a) search mirrored candidates (time-reversal symmetry).
     ``ladder`` adds LADDER x LADDER (dips/bumps the centres miss, e.g. vs = ve = v_max)."""
-    starts = tuple((_start(da_c), _start(dd_c), _start(da_c + dd_c)) for da_c, dd_c in centers)
+    starts = tuple([(_start(da_c), _start(dd_c), _start(da_c + dd_c)) for da_c, dd_c in centers])
     key = (starts, ladder)
     hit = _PAIR_CACHE.get(key)
     if hit is None:
@@ -412,7 +412,7 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
         centers.append(_part_lengths(S, ve, vs, lim, ts)[1][::-1])
         if abs(centers[1][0] - centers[0][0]) + abs(centers[1][1] - centers[0][1]) < 0.5:
             centers.pop()
-    top = max(int(max(a + d for a, d in centers)) + 2 * HALF + 8, _LADDER_TOP)
+    top = max(int(max([a + d for a, d in centers])) + 2 * HALF + 8, _LADDER_TOP)
     best = None if _unreachable(S, vs, ve, lim) else _two_sided(S, vs, ve, lim, ts, _pairs(centers, ladder=False), top)
     if shape in ("cruise", "peak"):
         if best is None:                                   # dips the centres miss (vs ~ ve ~ v_max)

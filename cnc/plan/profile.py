@@ -62,9 +62,13 @@ class Profile:
                 requested_length: float, requested_v_end: float) -> "Profile":
         """Integer-period profile from counts n1..n7 and the paper's jerks (J1, J2)."""
         counts = tuple(map(int, counts))
-        return cls(counts, tuple([n * period for n in counts]), paper_phase_jerks(j1, j2), float(v_start),
-                   float(v_peak), float(v_end), float(length), float(period), limits, method,
-                   float(requested_length), float(requested_v_end))
+        self = object.__new__(cls)          # the dataclass __init__'s fields, set without its per-field cost
+        self.__dict__.update(
+            counts=counts, durations=tuple([n * period for n in counts]), phase_jerks=paper_phase_jerks(j1, j2),
+            v_start=float(v_start), v_peak=float(v_peak), v_end=float(v_end), length=float(length),
+            period=float(period), limits=limits, method=method, requested_length=float(requested_length),
+            requested_v_end=float(requested_v_end), a_start=0.0, grid=True, a_end=0.0)
+        return self
 
     # ---- derived data -------------------------------------------------------------------------------
     @property

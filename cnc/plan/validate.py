@@ -9,6 +9,11 @@ from .limits import LIMIT_RTOL, Limits
 
 def check_span(length: float, v_start: float, v_end: float, limits: Limits, period: float) -> None:
     """Raise ValueError with a clear message for invalid span input (units mm, mm/s, s)."""
+    if (type(length) is float and type(v_start) is float and type(v_end) is float and type(period) is float
+            and type(limits) is Limits and math.isfinite(length + v_start + v_end + period)
+            and length >= 0.0 and v_start >= 0.0 and v_end >= 0.0 and period > 0.0
+            and v_start <= limits.v_max * (1.0 + LIMIT_RTOL) and v_end <= limits.v_max * (1.0 + LIMIT_RTOL)):
+        return          # the common case, four floats in range (anything else: the checks below)
     if not isinstance(limits, Limits):
         raise ValueError(f"limits must be a cnc.plan.Limits, got {type(limits).__name__}")
     for name, value in (("length", length), ("v_start", v_start), ("v_end", v_end), ("period", period)):
