@@ -7,7 +7,7 @@ and cuts it too (cheap: about a tenth of the planning) and interpolates what the
 
 What crosses the pipe is small. Both processes cut the same program with the same code, so the child refers
 to a span the cutter made by its index in the cut stream and sends only its ``Profile``; only spans the
-look-ahead itself changed (split, merged or capped by a repair; a few per thousand) are sent whole. The
+look-ahead itself changed (split, merged or capped by a repair; 78 of LHchips4's 8,306) are sent whole. The
 parent pairs each index with its own span of that index. The result is the serial pipeline's exactly
 (tests/test_lookahead_process.py compares the two bit for bit).
 
@@ -30,8 +30,9 @@ from cnc.spans import Hold, Span, iter_spans
 
 BATCH = 256                   # committed items per message
 # The default (``worth_it``): programs of MIN_BYTES .. MAX_BYTES. Below, the fork and the parent's second
-# reading of the program outweigh the overlap; above, reading and cutting (done twice) dominate (measured,
-# tools/bench_post.py: the generated 1,000,000-line raster, 25 MB, 4.62 s in one process, 5.00 s in two).
+# reading of the program outweigh the overlap (the butterfly: 0.82 s in one process, 1.47 s in two); above,
+# reading and cutting (done twice) dominate (the generated 1,000,000-line raster, 25 MB: 4.73 s, 4.90 s).
+# Medians of four tools/bench_post.py --jobs 1 2 runs.
 MIN_BYTES = 64 * 1024
 MAX_BYTES = 4 * 1024 * 1024
 
@@ -66,7 +67,8 @@ def _plan_child(conn, path: str, machine: Machine, method: str, lenient: bool) -
     (index, None), then ("done", statistics) or ("error", exception)."""
     try:
         items = iter_items(read_lines(path), machine, file=path, lenient=lenient, diagnostics=Diagnostics())
-        index: dict[int, tuple[int, Span | Hold]] = {}   # id -> (index, item) of cut items not yet committed
+        # id -> (index, item) of the cut items not yet committed; holding the item keeps its id unique
+        index: dict[int, tuple[int, Span | Hold]] = {}
         order: deque[int] = deque()
 
         def numbered(stream: Iterable[Span | Hold]) -> Iterator[Span | Hold]:
