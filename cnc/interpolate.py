@@ -15,6 +15,10 @@ accumulated rounded increments, so the increments always sum to the final positi
   scheduled (the rounding error shows in s), positions are evaluated at the span's own arc length clipped
   to [0, length], so the residual appears as a jump at the next span's start.
 
+Runs of spans of a single line (most spans of a CAM polyline) are interpolated together, up to a chunk of
+rows at a time (``Interpolator._lines``, with ``cnc.plan.profile.s_many``): the same floating-point
+operations as span by span, so the same rows to the bit (tests/test_fastpaths.py).
+
 Output is a stream of ``SetpointChunk`` s of at most ``CHUNK_ROWS`` rows. Units: mm, s.
 """
 
@@ -26,7 +30,9 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from cnc.config import Machine
+from cnc.geometry.line import Line
 from cnc.lookahead import Planned
+from cnc.plan.profile import s_many
 from cnc.setpoints import SetpointChunk, SetpointHeader
 from cnc.spans import Hold, Span
 
@@ -160,14 +166,70 @@ class Interpolator:
                                  np.broadcast_to(self.position, (kk.size, 3)).copy())
         self.k += n
 
+    def _batchable(self, item: Planned) -> bool:
+        """A span of one non-empty Line on a grid profile of at most ``chunk_rows`` periods (``_lines``)."""
+        sp, prof = item.span, item.profile
+        return (len(sp.segments) == 1 and type(sp.segments[0]) is Line and sp.segments[0].length > 0.0
+                and prof.grid and prof.periods <= self.chunk_rows)
+
+    def _lines(self, batch: list[Planned]) -> Iterator[SetpointChunk]:
+        """``_span`` for a run of single-line spans at once: the same rows, to the bit (``s_many`` is
+        ``s_at``; positions are ``Line.point`` of the same clipped arc lengths, operation for operation)."""
+        g, k, s_loc = s_many([it.profile for it in batch])
+        m = len(batch)
+        seg_len, s0, piece, span_len = (np.empty(m) for _ in range(4))
+        p0, p1 = np.empty((m, 3)), np.empty((m, 3))
+        k_base, s_base = np.empty(m, dtype=np.int64), np.empty(m)
+        periods = np.array([it.profile.periods for it in batch], dtype=np.int64)
+        last_row = np.cumsum(periods) - 1
+        for i, it in enumerate(batch):
+            sp = it.span
+            seg = sp.segments[0]
+            seg_len[i], s0[i], piece[i], span_len[i] = seg.length, sp.s0[0], sp.lens[0], sp.length
+            p0[i], p1[i] = seg.coords
+        for i, it in enumerate(batch):          # the running state, span by span as _span keeps it
+            n = it.profile.periods
+            k_base[i], s_base[i] = self.k, self.s
+            self.k += n
+            if n:
+                self.s += float(s_loc[last_row[i]])
+            self.span_end.append(self.k)
+            self.span_length.append(span_len[i])
+            self.span_s_end.append(self.s)
+        s_geo = np.clip(s_loc, 0.0, span_len[g])
+        snap = (k == periods[g]) & (np.abs(s_loc - span_len[g]) <= END_SNAP_MM)
+        s_geo[snap] = span_len[g[snap]]          # a span's last setpoint is its end point exactly
+        # Span.point -> Line.point: the piece's arc length on its line, clipped to the line, then the blend
+        u = np.minimum(np.maximum(np.minimum(np.maximum(s_geo, 0.0), piece[g]) + s0[g], 0.0), seg_len[g])
+        t = (u / seg_len[g])[:, None]
+        pos = (1.0 - t) * p0[g] + t * p1[g]
+        if pos.shape[0]:
+            self.position = pos[-1].copy()
+        yield from self._add(k_base[g] + k, s_base[g] + s_loc, pos)
+
     def run(self, planned: Iterable[Planned | Hold]) -> Iterator[SetpointChunk]:
-        """Setpoint chunks for rows k = 0..N (row 0: the start position)."""
+        """Setpoint chunks for rows k = 0..N (row 0: the start position). Runs of single-line spans are
+        interpolated together (``_lines``), at most ``chunk_rows`` periods at a time."""
         yield from self._add(np.array([0]), np.array([0.0]), self.start[None, :].copy())
+        batch: list[Planned] = []
+        rows = 0
         for item in planned:
+            if type(item) is not Hold and self._batchable(item):
+                if rows + item.profile.periods > self.chunk_rows:
+                    yield from self._lines(batch)
+                    batch, rows = [], 0
+                batch.append(item)
+                rows += item.profile.periods
+                continue
+            if batch:
+                yield from self._lines(batch)
+                batch, rows = [], 0
             if isinstance(item, Hold):
                 yield from self._hold(item)
             else:
                 yield from self._span(item.span, item.profile)
+        if batch:
+            yield from self._lines(batch)
         if self._n:
             yield self._flush()
 

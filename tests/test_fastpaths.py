@@ -345,3 +345,110 @@ def test_collector_threshold_restored_after_a_post_and_after_an_error():
             pass
         assert gc.get_threshold()[0] == GC_GEN0_THRESHOLD
     assert gc.get_threshold() == before
+
+
+# -- interpolator: runs of single-line spans --------------------------------------------------------------
+
+def random_profiles(seed: int, n: int = 300) -> list:
+    """Exact profiles of random spans (accelerations, decelerations, reduced ends, reversed ones), he2023
+    ones, and a few empty ones."""
+    from cnc.plan import InfeasibleSpan, Limits, schedule
+    from cnc.plan.profile import Profile
+    rng = np.random.default_rng(seed)
+    lim = Limits(v_max=100.0, a_max=1000.0, j_max=30000.0)
+    out = []
+    while len(out) < n:
+        S, vs, ve = rng.uniform(0.01, 20.0), rng.uniform(0, 100), rng.uniform(0, 100)
+        method = "he2023" if rng.random() < 0.2 else "exact"
+        try:
+            p = schedule(S, vs, ve, lim, 0.001, method=method)
+        except (InfeasibleSpan, ValueError):
+            continue
+        out.append(p.reversed() if rng.random() < 0.3 else p)
+        if rng.random() < 0.02:
+            out.append(Profile.on_grid((0,) * 7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.001, lim, "exact", 0.0, 0.0))
+    return out
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_s_many_is_s_at_of_each_profile_to_the_bit(seed):
+    from cnc.plan.profile import s_many
+    profs = random_profiles(seed)
+    g, k, s = s_many(profs)
+    assert np.array_equal(g, np.repeat(np.arange(len(profs)), [p.periods for p in profs]))
+    ref = np.concatenate([p.s_at(np.arange(1, p.periods + 1)) for p in profs])
+    assert np.array_equal(s, ref)
+    # and the independent truth: each profile's last sample is its length, increments are v * Ts on average
+    ends = np.cumsum([p.periods for p in profs]) - 1
+    full = [i for i, p in enumerate(profs) if p.periods]
+    assert np.array_equal(s[ends[full]], [profs[i].length for i in full])
+
+
+def line_program(seed: int, n: int = 400) -> list[str]:
+    """Short polyline moves with corners (many single-line spans), some long lines (more periods than a
+    chunk), a few arcs and multi-line spans, a dwell: every branch of the interpolator's run."""
+    rng = random.Random(seed)
+    out, x, y = ["G21 G90 G17", "G0 X0 Y0", "G1 F1200"], 0.0, 0.0
+    for i in range(n):
+        r = rng.random()
+        if r < 0.03:
+            x += 30.0
+            out.append(f"G1 X{x:.4f} Y{y:.4f}")           # long: > 1000 periods at 20 mm/s
+        elif r < 0.06:
+            out.append(f"G2 X{x + 2:.4f} Y{y:.4f} I1 J0")
+            x += 2.0
+        elif r < 0.08:
+            out.append("G4 P0.01")
+        elif r < 0.12:
+            for _ in range(3):                             # collinear steps: one multi-line span
+                x += 0.2
+                out.append(f"G1 X{x:.4f} Y{y:.4f}")
+        else:
+            x += rng.uniform(0.05, 1.0)
+            y += rng.uniform(-0.3, 0.3)
+            out.append(f"G1 X{x:.4f} Y{y:.4f} F{rng.choice([600, 1200, 3000])}")
+    out.append("M2")
+    return out
+
+
+@pytest.mark.parametrize("seed,chunk", [(1, 1000), (2, 65536), (3, 37)])
+def test_runs_of_single_line_spans_interpolate_as_span_by_span(seed, chunk):
+    from cnc.interpolate import Interpolator
+    from cnc.lookahead import Lookahead
+    from cnc.spans import Hold as HoldItem
+    lines = line_program(seed)
+    planned = list(Lookahead(M).run(iter_spans(iter_items(lines, M, file="<t>"), M, [])))
+    batched = Interpolator(M, chunk_rows=chunk)
+    a = list(batched.run(iter(planned)))
+    single = Interpolator(M, chunk_rows=chunk)           # the general path, span by span
+    b = list(single._add(np.array([0]), np.array([0.0]), single.start[None, :].copy()))
+    for item in planned:
+        b += list(single._hold(item) if isinstance(item, HoldItem) else single._span(item.span, item.profile))
+    if single._n:
+        b.append(single._flush())
+    assert [len(c) for c in a] == [len(c) for c in b] and max(len(c) for c in a) <= chunk
+    for name in ("t", "s", "position", "counts"):
+        assert np.array_equal(np.concatenate([getattr(c, name) for c in a]),
+                              np.concatenate([getattr(c, name) for c in b])), name
+    for name in ("span_end", "span_length", "span_s_end"):
+        assert getattr(batched, name) == getattr(single, name), name
+    assert np.array_equal(batched.position, single.position) and batched.k == single.k
+    assert batched.max_chord_error_mm == single.max_chord_error_mm
+    n_single = sum(1 for it in planned if not isinstance(it, HoldItem) and batched._batchable(it))
+    assert n_single > (100 if chunk >= 1000 else 5)       # the batched path did run
+    # independent truth: every setpoint of a single-line span lies on its line, at its s
+    pos, s = np.concatenate([c.position for c in a]), np.concatenate([c.s for c in a])
+    k0, s0 = 0, 0.0
+    for it in planned:
+        if isinstance(it, HoldItem):
+            k0 += it.periods
+            continue
+        n = it.profile.periods
+        if n and batched._batchable(it):
+            seg = it.span.segments[0]
+            st, en = np.array(seg.coords[0]), np.array(seg.coords[1])
+            u = np.clip(s[k0 + 1:k0 + n + 1] - s0, 0, it.span.length) + it.span.s0[0]
+            expect = st + (en - st) * (u / seg.length)[:, None]
+            assert np.abs(pos[k0 + 1:k0 + n + 1] - expect).max() <= 1e-9
+        k0 += n
+        s0 = s[k0]

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Sequence
 
 import numpy as np
 
@@ -224,3 +225,39 @@ class Profile:
                        self.v_peak, self.v_start, self.length, self.period, self.limits, self.method,
                        self.requested_length, self.v_start, a_start=-self.a_end, grid=self.grid,
                        a_end=-self.a_start)
+
+
+def s_many(profiles: Sequence[Profile]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Path lengths of many grid profiles at once: (g, k, s), for each profile g = 0, 1, ... its periods
+    k = 1 .. periods and s (mm) there, concatenated. ``profiles[g].s_at(k)`` for all of them in a few numpy
+    calls: the same phase states (``phase_states``, Eqs. 1-3 forward from the start and backward from the
+    end) and the same cubic per sample, operation for operation, so the values are the same to the bit."""
+    m = len(profiles)
+    counts = np.array([p.counts for p in profiles], dtype=np.int64).reshape(m, PHASES)
+    dur = np.array([p.durations for p in profiles], dtype=np.float64).reshape(m, PHASES)
+    jerk = np.array([p.phase_jerks for p in profiles], dtype=np.float64).reshape(m, PHASES)
+    scal = np.array([(p.v_start, p.a_start, p.length, p.v_end, p.a_end, p.period) for p in profiles],
+                    dtype=np.float64).reshape(m, 6)
+    state = np.empty((m, PHASES, 3))                 # each phase's anchor state (s, v, a)
+    s, v, a = np.zeros(m), scal[:, 0], scal[:, 1]
+    for i in range(ANCHOR_END):                      # anchored at their start
+        T, j = dur[:, i], jerk[:, i]
+        state[:, i, 0], state[:, i, 1], state[:, i, 2] = s, v, a
+        s, v, a = s + T * (v + T * (a / 2.0 + T * j / 6.0)), v + T * (a + T * j / 2.0), a + T * j
+    s, v, a = scal[:, 2], scal[:, 3], scal[:, 4]
+    for i in range(PHASES - 1, ANCHOR_END - 1, -1):  # anchored at their end
+        T, j = dur[:, i], jerk[:, i]
+        state[:, i, 0], state[:, i, 1], state[:, i, 2] = s, v, a
+        s, v, a = s - T * (v - T * (a / 2.0 - T * j / 6.0)), v - T * (a - T * j / 2.0), a - T * j
+    ends = np.cumsum(counts, axis=1)
+    anchor = np.where(np.arange(PHASES) >= ANCHOR_END, ends, ends - counts)
+    n = ends[:, -1]
+    g = np.repeat(np.arange(m), n)
+    k = np.arange(g.size) - np.repeat(np.cumsum(n) - n, n) + 1
+    idx = np.minimum((ends[g] <= k[:, None]).sum(axis=1), PHASES - 1)      # searchsorted(ends, k, "right")
+    x = (k - anchor[g, idx]) * scal[g, 5]
+    c = state[g, idx]
+    out = c[:, 0] + x * (c[:, 1] + x * (c[:, 2] / 2.0 + x * jerk[g, idx] / 6.0))
+    last = k == n[g]
+    out[last] = scal[g[last], 2]                     # the known end state, to the bit
+    return g, k, out
