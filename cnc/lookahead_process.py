@@ -51,7 +51,15 @@ def available() -> bool:
     """True when a second process can plan: not ``disable`` d, the 'fork' start method exists, there are
     >= 2 cores and this process may have children (a daemon may not)."""
     return (not _disabled and "fork" in multiprocessing.get_all_start_methods()
-            and (os.cpu_count() or 1) >= 2 and not multiprocessing.current_process().daemon)
+            and _cores() >= 2 and not multiprocessing.current_process().daemon)
+
+
+def _cores() -> int:
+    """CPUs this process may run on (its affinity mask where the OS has one, e.g. a container's cpuset)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:
+        return os.cpu_count() or 1
 
 
 def worth_it(path: str) -> bool:
@@ -93,13 +101,25 @@ def _plan_child(conn, path: str, machine: Machine, method: str, lenient: bool) -
                 batch = []
         conn.send(batch)
         conn.send(("done", {"repairs": la.repairs, "splits": la.splits, "schedules": la.schedules}))
+    except KeyboardInterrupt:                      # Ctrl-C reaches both processes: the parent reports it
+        pass
     except BaseException as exc:                   # noqa: BLE001 - every failure is reported to the parent
-        try:
-            conn.send(("error", exc))
-        except Exception:                          # an exception that does not pickle
-            conn.send(("error", PlanError(f"look-ahead process failed: {exc!r}")))
+        _report_error(conn, exc)
     finally:
         conn.close()
+
+
+def _report_error(conn, exc: BaseException) -> None:
+    """Send ("error", exc) to the parent; an exception that does not pickle goes as a PlanError naming it,
+    and a parent that is gone (a closed pipe) gets nothing."""
+    for payload in (exc, PlanError(f"look-ahead process failed: {exc!r}")):
+        try:
+            conn.send(("error", payload))
+            return
+        except (OSError, EOFError):                # the parent has stopped reading
+            return
+        except Exception:                          # noqa: BLE001 - pickling failed: try the plain message
+            continue
 
 
 def plan_in_child(path: str, machine: Machine, method: str, lenient: bool, lookahead: Lookahead):

@@ -186,3 +186,42 @@ def test_cli_jobs_flag(tmp_path, capsys):
     assert np.array_equal(a["counts"], b["counts"]) and np.array_equal(a["s"], b["s"])
     with pytest.raises(SystemExit):
         main(["post", str(prog), "--jobs", "3"])
+
+
+def test_an_exception_that_does_not_pickle_arrives_as_a_plan_error(tmp_path, monkeypatch):
+    class Unpicklable(RuntimeError):
+        def __reduce__(self):
+            raise TypeError("cannot pickle")
+
+    class Failing(lookahead_process.Lookahead):
+        def run(self, stream):
+            raise Unpicklable("a lock inside")
+            yield
+
+    monkeypatch.setattr(lookahead_process, "Lookahead", Failing)
+    prog = tmp_path / "p.nc"
+    prog.write_text(HEAD + zigzag(50) + TAIL)
+    with pytest.raises(PlanError, match="look-ahead process failed: Unpicklable"):
+        post_program(prog, tmp_path / "o", Machine(), jobs=2)
+    assert not multiprocessing.active_children()
+
+
+def test_one_allowed_cpu_means_one_process(monkeypatch):
+    if not hasattr(os, "sched_getaffinity"):
+        pytest.skip("no CPU affinity on this OS")
+    monkeypatch.setattr(os, "sched_getaffinity", lambda pid: {0})     # e.g. a container limited to 1 CPU
+    assert not lookahead_process.available()
+
+
+def test_ctrl_c_in_the_child_prints_no_traceback(tmp_path, monkeypatch, capfd):
+    class Interrupted(lookahead_process.Lookahead):
+        def run(self, stream):
+            raise KeyboardInterrupt
+            yield
+
+    monkeypatch.setattr(lookahead_process, "Lookahead", Interrupted)
+    prog = tmp_path / "p.nc"
+    prog.write_text(HEAD + zigzag(50) + TAIL)
+    with pytest.raises(PlanError):            # the parent, not interrupted itself here, reports the loss
+        post_program(prog, tmp_path / "o", Machine(), jobs=2)
+    assert "Traceback" not in capfd.readouterr().err
