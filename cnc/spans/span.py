@@ -48,7 +48,7 @@ class Span:
     ``Span.of_arrays`` builds one from piece arrays (the span cutter), with the line geometry if known.
     """
 
-    __slots__ = ("segments", "s0", "lens", "cum", "v_max", "end_limit", "rapid", "line", "curved",
+    __slots__ = ("segments", "s0", "lens", "cum", "_length", "v_max", "end_limit", "rapid", "line", "curved",
                  "lines_only", "_line_mask", "_p0", "_dir")
 
     def __init__(self, pieces: list[tuple[object, float, float]], v_max: float, end_limit: float,
@@ -72,6 +72,7 @@ class Span:
                rapid: bool, line: int, lines: tuple[np.ndarray, np.ndarray] | None) -> None:
         self.segments, self.s0, self.lens = segments, s0, lens
         self.cum = np.concatenate([[0.0], np.cumsum(lens)])
+        self._length = float(self.cum[-1])
         self.v_max, self.end_limit = float(v_max), float(end_limit)
         self.rapid, self.line = bool(rapid), int(line)
         if lines is not None:
@@ -88,8 +89,8 @@ class Span:
 
     @property
     def length(self) -> float:
-        """Path length, mm."""
-        return float(self.cum[-1])
+        """Path length, mm (the last cumulative piece length)."""
+        return self._length
 
     @property
     def straight(self) -> bool:
