@@ -30,9 +30,9 @@ from cnc.spans import Hold, Span, iter_spans
 
 BATCH = 256                   # committed items per message
 # The default (``worth_it``): programs of MIN_BYTES .. MAX_BYTES. Below, the fork and the parent's second
-# reading of the program outweigh the overlap (the butterfly: 0.82 s in one process, 1.47 s in two); above,
-# reading and cutting (done twice) dominate (the generated 1,000,000-line raster, 25 MB: 4.73 s, 4.90 s).
-# Medians of four tools/bench_post.py --jobs 1 2 runs.
+# reading of the program outweigh the overlap (the butterfly: 0.81 s in one process, 1.36 s in two); above,
+# reading and cutting (done twice) dominate (the generated 1,000,000-line raster, 25 MB: 4.89 s, 5.27 s).
+# Medians of three tools/bench_post.py --jobs 1 2 runs.
 MIN_BYTES = 64 * 1024
 MAX_BYTES = 4 * 1024 * 1024
 
