@@ -106,6 +106,15 @@ def test_bad_input_late_in_the_program_is_the_same_error(tmp_path):
     assert not multiprocessing.active_children()
 
 
+def fails_in_child(tmp_path: Path, match: str) -> None:
+    """Post a small program in two processes: PlanError matching ``match``, no output, no process left."""
+    prog = tmp_path / "p.nc"
+    prog.write_text(HEAD + zigzag(50) + TAIL)
+    with pytest.raises(PlanError, match=match):
+        post_program(prog, tmp_path / "o", Machine(), jobs=2)
+    assert not (tmp_path / "o").exists() and not multiprocessing.active_children()
+
+
 def test_a_planning_failure_in_the_child_is_raised_in_the_parent(tmp_path, monkeypatch):
     class Failing(lookahead_process.Lookahead):
         def run(self, stream):
@@ -113,20 +122,12 @@ def test_a_planning_failure_in_the_child_is_raised_in_the_parent(tmp_path, monke
             yield
 
     monkeypatch.setattr(lookahead_process, "Lookahead", Failing)     # forked: the child sees it
-    prog = tmp_path / "p.nc"
-    prog.write_text(HEAD + zigzag(50) + TAIL)
-    with pytest.raises(PlanError, match="source line 3"):
-        post_program(prog, tmp_path / "o", Machine(), jobs=2)
-    assert not (tmp_path / "o").exists()
+    fails_in_child(tmp_path, "source line 3")
 
 
 def test_a_child_that_dies_is_a_plan_error(tmp_path, monkeypatch):
     monkeypatch.setattr(lookahead_process, "_plan_child", lambda conn, *a: os._exit(3))
-    prog = tmp_path / "p.nc"
-    prog.write_text(HEAD + zigzag(50) + TAIL)
-    with pytest.raises(PlanError, match="ended without a result"):
-        post_program(prog, tmp_path / "o", Machine(), jobs=2)
-    assert not multiprocessing.active_children()
+    fails_in_child(tmp_path, "ended without a result")
 
 
 def test_an_abandoned_stream_stops_the_child(tmp_path):
@@ -199,11 +200,7 @@ def test_an_exception_that_does_not_pickle_arrives_as_a_plan_error(tmp_path, mon
             yield
 
     monkeypatch.setattr(lookahead_process, "Lookahead", Failing)
-    prog = tmp_path / "p.nc"
-    prog.write_text(HEAD + zigzag(50) + TAIL)
-    with pytest.raises(PlanError, match="look-ahead process failed: Unpicklable"):
-        post_program(prog, tmp_path / "o", Machine(), jobs=2)
-    assert not multiprocessing.active_children()
+    fails_in_child(tmp_path, "look-ahead process failed: Unpicklable")
 
 
 def test_one_allowed_cpu_means_one_process(monkeypatch):
@@ -220,8 +217,5 @@ def test_ctrl_c_in_the_child_prints_no_traceback(tmp_path, monkeypatch, capfd):
             yield
 
     monkeypatch.setattr(lookahead_process, "Lookahead", Interrupted)
-    prog = tmp_path / "p.nc"
-    prog.write_text(HEAD + zigzag(50) + TAIL)
-    with pytest.raises(PlanError):            # the parent, not interrupted itself here, reports the loss
-        post_program(prog, tmp_path / "o", Machine(), jobs=2)
+    fails_in_child(tmp_path, "ended without a result")   # the parent, not interrupted itself here, reports it
     assert "Traceback" not in capfd.readouterr().err
