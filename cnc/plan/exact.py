@@ -42,7 +42,6 @@ Units: mm, s, mm/s, mm/s^2, mm/s^3.
 from __future__ import annotations
 
 import math
-from collections import OrderedDict
 
 import numpy as np
 
@@ -139,11 +138,9 @@ def _pairs(centers, ladder: bool = True) -> tuple[np.ndarray, np.ndarray]:
     key = (starts, ladder)
     hit = _PAIR_CACHE.get(key)
     if hit is None:
-        if len(_PAIR_CACHE) >= PAIR_CACHE_SIZE:
-            _PAIR_CACHE.popitem(last=False)              # least recently used
+        if len(_PAIR_CACHE) >= _CACHE_SIZE:
+            _PAIR_CACHE.clear()
         hit = _PAIR_CACHE[key] = _Candidates(_read_only(_build_pairs(starts, ladder)))
-    else:
-        _PAIR_CACHE.move_to_end(key)
     return hit
 
 
@@ -182,11 +179,7 @@ def _read_only(x):
     return x
 
 _LADDER_PAIRS = _Candidates(_read_only((_LADDER_A, _LADDER_D)))
-# Candidate arrays by part starts (pure integers; never written to by callers), least recently used out.
-# An entry with its float arrays (_pair_consts) takes ~22 kB; LHchips4's 11,066 recorded calls use 3,172
-# sets and miss 4,027 times with 1024 entries (3,172 with 4096: 4x the memory for 2 % of the calls' time).
-PAIR_CACHE_SIZE = 1024
-_PAIR_CACHE: OrderedDict = OrderedDict()
+_PAIR_CACHE: dict = {}      # candidate arrays by part starts (pure integers; never written to by callers)
 _SINGLE_CACHE: dict = {}
 
 
