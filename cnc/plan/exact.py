@@ -140,32 +140,7 @@ def _pairs(centers, ladder: bool = True) -> tuple[np.ndarray, np.ndarray]:
     if hit is None:
         if len(_PAIR_CACHE) >= _CACHE_SIZE:
             _PAIR_CACHE.clear()
-        hit = _PAIR_CACHE[key] = _Candidates(_read_only(_build_pairs(starts, ladder)))
-    return hit
-
-
-class _Candidates(tuple):
-    """Cached candidate pairs (DA, DD): a tuple of two int arrays, with room (its ``__dict__``) for the
-    float arrays every search over it derives from them first (``_pair_consts``)."""
-
-
-def _pair_consts(pairs, lim: Limits, ts: float) -> tuple[np.ndarray, ...]:
-    """(DA, DD, C(DA), C(DD), DA + DD, DD + DA + DD, C(DD) DD) as float arrays (periods; mm/s with SLACK;
-    mm/s periods), memoized on cached pairs per (a_max, j_max, Ts). Whole numbers of periods are exact as
-    floats, so arithmetic on these is the arithmetic on the int arrays, to the bit."""
-    memo = pairs.__dict__ if type(pairs) is _Candidates else None
-    key = (lim.a_max, lim.j_max, ts)
-    hit = memo.get(key) if memo is not None else None
-    if hit is None:
-        DA, DD = pairs
-        cap = capacity_table(int(max(DA.max(), DD.max())) + 1, lim, ts)
-        da, dd, c1, c2 = DA.astype(np.float64), DD.astype(np.float64), cap[DA], cap[DD]
-        m = da + dd
-        hit = (da, dd, c1, c2, m, dd + m, c2 * dd)
-        if memo is not None:
-            if len(memo) > 8:
-                memo.clear()
-            memo[key] = hit
+        hit = _PAIR_CACHE[key] = _read_only(_build_pairs(starts, ladder))
     return hit
 
 
@@ -178,7 +153,6 @@ def _read_only(x):
         a.flags.writeable = False
     return x
 
-_LADDER_PAIRS = _Candidates(_read_only((_LADDER_A, _LADDER_D)))
 _PAIR_CACHE: dict = {}      # candidate arrays by part starts (pure integers; never written to by callers)
 _SINGLE_CACHE: dict = {}
 
@@ -235,36 +209,40 @@ def _two_sided(S, vs, ve, lim, ts, pairs, top):
     """Best (Da, Dd, n4, vc) reaching ve exactly (fewest periods; tie: longest ramps, least jerk), or None.
 
     Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (REFERENCE §1.1)."""
-    da, dd, c1, c2, base, _, _ = _pair_consts(pairs, lim, ts)
+    DA, DD = pairs
+    cap = capacity_table(top, lim, ts)
+    c1, c2 = cap[DA], cap[DD]
     lo = np.maximum(np.maximum(vs - c1, ve - c2) - SLACK * lim.v_max, 0.0)
     hi = np.minimum(np.minimum(vs + c1, ve + c2), lim.v_max * (1 + SLACK))
-    q = (2.0 * S / ts) - (vs * da + ve * dd)
+    q = (2.0 * S / ts) - (vs * DA + ve * DD)
+    base = DA + DD
     n4, vc = _min_cruise(q, base, hi)
     key = np.where((vc >= lo) & (vc <= hi), n4 + (1.0 - 1e-7) * base, np.inf)   # periods, tie: long ramps
     i = int(key.argmin())
     if key[i] == np.inf:
         return None
-    return int(pairs[0][i]), int(pairs[1][i]), int(n4[i]), float(vc[i])
+    return int(DA[i]), int(DD[i]), int(n4[i]), float(vc[i])
 
 
-def _free_end(S, vs, ve, lim, ts, pairs):
+def _free_end(S, vs, ve, lim, ts, centers, top):
     """Both parts, no cruise, end velocity w <= ve free: best (w, Da, Dd, 0, vc) or None.
 
     For fixed counts, 2S/Ts = vs Da + vc M + w Dd (M = Da + Dd) is linear: w falls as vc rises, so the
     largest w takes the smallest vc in the interval allowed by every limit (closed form). A cruise would
-    only lower w (a span too short to reach ve gains nothing from cruising). ``pairs``: ``_pairs`` of
-    the centres without the ladder."""
-    da, dd, c1, c2, m, ddm, c2dd = _pair_consts(pairs, lim, ts)
-    q = (2.0 * S / ts) - vs * da
-    lo = np.maximum(np.maximum(vs - c1, 0.0), np.maximum((q - c2dd) / ddm, (q - ve * dd) / m))
-    hi = np.minimum(np.minimum(vs + c1, lim.v_max * (1 + SLACK)), (q + c2dd) / ddm)
-    lom = lo * m
-    w = (q - lom) / dd
-    key = np.where((lo <= hi * (1 + SLACK)) & (lom <= q), w - 1e-12 * lim.v_max * m, -np.inf)
+    only lower w (a span too short to reach ve gains nothing from cruising)."""
+    DA, DD = _pairs(centers, ladder=False)
+    cap = capacity_table(top, lim, ts)
+    c1, c2 = cap[DA], cap[DD]
+    q = (2.0 * S / ts) - vs * DA
+    m = DA + DD
+    lo = np.maximum(np.maximum(vs - c1, 0.0), np.maximum((q - c2 * DD) / (DD + m), (q - ve * DD) / m))
+    hi = np.minimum(np.minimum(vs + c1, lim.v_max * (1 + SLACK)), (q + c2 * DD) / (DD + m))
+    w = (q - lo * m) / DD
+    key = np.where((lo <= hi * (1 + SLACK)) & (lo * m <= q), w - 1e-12 * lim.v_max * m, -np.inf)
     i = int(key.argmax())
     if key[i] == -np.inf:
         return None
-    return float(min(w[i], ve)), int(pairs[0][i]), int(pairs[1][i]), 0, float(lo[i])
+    return float(min(w[i], ve)), int(DA[i]), int(DD[i]), 0, float(lo[i])
 
 
 def _one_sided(S, vs, ve, lim, ts, centers, top):
@@ -272,46 +250,28 @@ def _one_sided(S, vs, ve, lim, ts, centers, top):
 
     ACC: ramp vs -> vc over D periods, then n4 periods of cruise at vc = v_end' (compact form, Dd = 0).
     DEC: n4 periods of cruise at vs, then a ramp to v_end' = 2 (S - vs T4) / Dd - vs (Da = 0)."""
-    d, df, c = _single_consts(centers, lim, ts)
+    d = _singles(centers)
+    c = capacity_table(top, lim, ts)[d]
     hi_v = ve + SNAP * lim.v_max
     acc = dec = None
-    run_acc, run_dec = vs > 0.0 or ve > 0.0, vs * ts * 1e12 > S   # dec: vs > 0, a cruise at vs < 1e12 periods
-    if run_acc or run_dec:
-        lo0, vsc = (vs - c) - SLACK * lim.v_max, vs + c             # shared by both
-    if run_acc:
-        lo = np.maximum(lo0, 0.0)
-        hi = np.minimum(np.minimum(vsc, lim.v_max * (1 + SLACK)), hi_v)
-        n4, vc = _min_cruise((2.0 * S / ts) - vs * df, df, hi)
-        key = np.where((vc >= lo) & (vc <= hi), vc - 1e-12 * lim.v_max * (df + n4), -np.inf)
+    if vs > 0.0 or ve > 0.0:
+        lo = np.maximum(vs - c - SLACK * lim.v_max, 0.0)
+        hi = np.minimum(np.minimum(vs + c, lim.v_max * (1 + SLACK)), hi_v)
+        n4, vc = _min_cruise((2.0 * S / ts) - vs * d, d, hi)
+        key = np.where((vc >= lo) & (vc <= hi), vc - 1e-12 * lim.v_max * (d + n4), -np.inf)
         i = int(key.argmax())
         if key[i] != -np.inf:
             acc = (float(vc[i]), int(d[i]), int(n4[i]))
-    if run_dec:
-        lo = np.maximum(lo0, -SNAP * lim.v_max)
-        hi = np.minimum(vsc, hi_v)
-        n4 = np.maximum(np.ceil((2.0 * S - (hi + vs) * df * ts) / (2.0 * vs * ts) - 1e-9), 0.0)
-        w = 2.0 * (S - vs * ts * n4) / (df * ts) - vs
-        key = np.where((w >= lo) & (w <= hi), w - 1e-12 * lim.v_max * (df + n4), -np.inf)
+    if vs * ts * 1e12 > S:                     # vs > 0 and a cruise at vs lasts < 1e12 periods
+        lo = np.maximum(vs - c - SLACK * lim.v_max, -SNAP * lim.v_max)
+        hi = np.minimum(vs + c, hi_v)
+        n4 = np.maximum(np.ceil((2.0 * S - (hi + vs) * d * ts) / (2.0 * vs * ts) - 1e-9), 0.0)
+        w = 2.0 * (S - vs * ts * n4) / (d * ts) - vs
+        key = np.where((w >= lo) & (w <= hi), w - 1e-12 * lim.v_max * (d + n4), -np.inf)
         i = int(key.argmax())
         if key[i] != -np.inf:
             dec = (float(w[i]), int(d[i]), int(n4[i]))
     return acc, dec
-
-
-_SINGLE_CONSTS: dict = {}
-
-
-def _single_consts(centers, lim: Limits, ts: float):
-    """(D int, D float, C(D) with SLACK) of ``_singles`` (centres), memoized per (a_max, j_max, Ts)."""
-    key = (tuple([_start(c) for c in centers]), lim.a_max, lim.j_max, ts)
-    hit = _SINGLE_CONSTS.get(key)
-    if hit is None:
-        if len(_SINGLE_CONSTS) >= _CACHE_SIZE:
-            _SINGLE_CONSTS.clear()
-        d = _singles(centers)
-        hit = _SINGLE_CONSTS[key] = _read_only((d, d.astype(np.float64),
-                                                capacity_table(int(d.max()) + 1, lim, ts)[d]))
-    return hit
 
 
 def min_distance(vs: float, t: float, lim: Limits) -> float:
@@ -453,11 +413,10 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
         if abs(centers[1][0] - centers[0][0]) + abs(centers[1][1] - centers[0][1]) < 0.5:
             centers.pop()
     top = max(int(max([a + d for a, d in centers])) + 2 * HALF + 8, _LADDER_TOP)
-    pairs = _pairs(centers, ladder=False)
-    best = None if _unreachable(S, vs, ve, lim) else _two_sided(S, vs, ve, lim, ts, pairs, top)
+    best = None if _unreachable(S, vs, ve, lim) else _two_sided(S, vs, ve, lim, ts, _pairs(centers, ladder=False), top)
     if shape in ("cruise", "peak"):
         if best is None:                                   # dips the centres miss (vs ~ ve ~ v_max)
-            best = _two_sided(S, vs, ve, lim, ts, _LADDER_PAIRS, top)
+            best = _two_sided(S, vs, ve, lim, ts, (_LADDER_A, _LADDER_D), top)
         elif sum(best[:3]) > 1.02 * total + 3:             # far above the continuous duration: look wider
             wide = _two_sided(S, vs, ve, lim, ts, _wide_pairs(centers, total), top + int(total) + 17)
             if wide is not None and sum(wide[:3]) < sum(best[:3]):
@@ -479,7 +438,7 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
         w, dd, n4 = dec
         options.append((w, -(dd + n4), (0, n4, dd, vs)))
     reached = any(o[0] >= ve - SNAP * lim.v_max for o in options)     # nothing can beat v_end itself
-    if not reached and (free := _free_end(S, vs, ve, lim, ts, pairs)) is not None:
+    if not reached and (free := _free_end(S, vs, ve, lim, ts, centers, top)) is not None:
         w, da, dd, n4, vc = free
         options.append((w, -(da + dd + n4), (da, n4, dd, vc)))
     if options:
