@@ -224,13 +224,14 @@ def _two_sided(S, vs, ve, lim, ts, pairs, top):
     return int(DA[i]), int(DD[i]), int(n4[i]), float(vc[i])
 
 
-def _free_end(S, vs, ve, lim, ts, centers, top):
+def _free_end(S, vs, ve, lim, ts, pairs, top):
     """Both parts, no cruise, end velocity w <= ve free: best (w, Da, Dd, 0, vc) or None.
 
     For fixed counts, 2S/Ts = vs Da + vc M + w Dd (M = Da + Dd) is linear: w falls as vc rises, so the
     largest w takes the smallest vc in the interval allowed by every limit (closed form). A cruise would
-    only lower w (a span too short to reach ve gains nothing from cruising)."""
-    DA, DD = _pairs(centers, ladder=False)
+    only lower w (a span too short to reach ve gains nothing from cruising). ``pairs``: ``_pairs`` of
+    the centres without the ladder (the search's)."""
+    DA, DD = pairs
     cap = capacity_table(top, lim, ts)
     c1, c2 = cap[DA], cap[DD]
     q = (2.0 * S / ts) - vs * DA
@@ -254,17 +255,20 @@ def _one_sided(S, vs, ve, lim, ts, centers, top):
     c = capacity_table(top, lim, ts)[d]
     hi_v = ve + SNAP * lim.v_max
     acc = dec = None
-    if vs > 0.0 or ve > 0.0:
-        lo = np.maximum(vs - c - SLACK * lim.v_max, 0.0)
-        hi = np.minimum(np.minimum(vs + c, lim.v_max * (1 + SLACK)), hi_v)
+    run_acc, run_dec = vs > 0.0 or ve > 0.0, vs * ts * 1e12 > S   # dec: vs > 0, a cruise at vs < 1e12 periods
+    if run_acc or run_dec:
+        lo0, vsc = (vs - c) - SLACK * lim.v_max, vs + c             # shared by both
+    if run_acc:
+        lo = np.maximum(lo0, 0.0)
+        hi = np.minimum(np.minimum(vsc, lim.v_max * (1 + SLACK)), hi_v)
         n4, vc = _min_cruise((2.0 * S / ts) - vs * d, d, hi)
         key = np.where((vc >= lo) & (vc <= hi), vc - 1e-12 * lim.v_max * (d + n4), -np.inf)
         i = int(key.argmax())
         if key[i] != -np.inf:
             acc = (float(vc[i]), int(d[i]), int(n4[i]))
-    if vs * ts * 1e12 > S:                     # vs > 0 and a cruise at vs lasts < 1e12 periods
-        lo = np.maximum(vs - c - SLACK * lim.v_max, -SNAP * lim.v_max)
-        hi = np.minimum(vs + c, hi_v)
+    if run_dec:
+        lo = np.maximum(lo0, -SNAP * lim.v_max)
+        hi = np.minimum(vsc, hi_v)
         n4 = np.maximum(np.ceil((2.0 * S - (hi + vs) * d * ts) / (2.0 * vs * ts) - 1e-9), 0.0)
         w = 2.0 * (S - vs * ts * n4) / (d * ts) - vs
         key = np.where((w >= lo) & (w <= hi), w - 1e-12 * lim.v_max * (d + n4), -np.inf)
@@ -413,7 +417,8 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
         if abs(centers[1][0] - centers[0][0]) + abs(centers[1][1] - centers[0][1]) < 0.5:
             centers.pop()
     top = max(int(max([a + d for a, d in centers])) + 2 * HALF + 8, _LADDER_TOP)
-    best = None if _unreachable(S, vs, ve, lim) else _two_sided(S, vs, ve, lim, ts, _pairs(centers, ladder=False), top)
+    pairs = _pairs(centers, ladder=False)
+    best = None if _unreachable(S, vs, ve, lim) else _two_sided(S, vs, ve, lim, ts, pairs, top)
     if shape in ("cruise", "peak"):
         if best is None:                                   # dips the centres miss (vs ~ ve ~ v_max)
             best = _two_sided(S, vs, ve, lim, ts, (_LADDER_A, _LADDER_D), top)
@@ -438,7 +443,7 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
         w, dd, n4 = dec
         options.append((w, -(dd + n4), (0, n4, dd, vs)))
     reached = any(o[0] >= ve - SNAP * lim.v_max for o in options)     # nothing can beat v_end itself
-    if not reached and (free := _free_end(S, vs, ve, lim, ts, centers, top)) is not None:
+    if not reached and (free := _free_end(S, vs, ve, lim, ts, pairs, top)) is not None:
         w, da, dd, n4, vc = free
         options.append((w, -(da + dd + n4), (da, n4, dd, vc)))
     if options:
