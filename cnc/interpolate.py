@@ -187,15 +187,15 @@ class Interpolator:
             seg = sp.segments[0]
             seg_len[i], s0[i], piece[i], span_len[i] = seg.length, sp.s0[0], sp.lens[0], sp.length
             p0[i], p1[i] = seg.coords
+        ends, s_ends = [], []
         for i, it in enumerate(batch):          # the running state, span by span as _span keeps it
             n = it.profile.periods
             k_base[i], s_base[i] = self.k, self.s
             self.k += n
             if n:
                 self.s += float(s_loc[last_row[i]])
-            self.span_end.append(self.k)
-            self.span_length.append(span_len[i])
-            self.span_s_end.append(self.s)
+            ends.append(self.k)
+            s_ends.append(self.s)
         s_geo = np.clip(s_loc, 0.0, span_len[g])
         snap = (k == periods[g]) & (np.abs(s_loc - span_len[g]) <= END_SNAP_MM)
         s_geo[snap] = span_len[g[snap]]          # a span's last setpoint is its end point exactly
@@ -206,6 +206,9 @@ class Interpolator:
         if pos.shape[0]:
             self.position = pos[-1].copy()
         yield from self._add(k_base[g] + k, s_base[g] + s_loc, pos)
+        self.span_end.extend(ends)             # after the rows, as _span records them
+        self.span_length.extend(span_len.tolist())
+        self.span_s_end.extend(s_ends)
 
     def run(self, planned: Iterable[Planned | Hold]) -> Iterator[SetpointChunk]:
         """Setpoint chunks for rows k = 0..N (row 0: the start position). Runs of single-line spans are
