@@ -182,14 +182,13 @@ class Interpolator:
         k_base, s_base = np.empty(m, dtype=np.int64), np.empty(m)
         periods = np.array([it.profile.periods for it in batch], dtype=np.int64)
         last_row = np.cumsum(periods) - 1
+        ends, s_ends = [], []
         for i, it in enumerate(batch):
             sp = it.span
             seg = sp.segments[0]
             seg_len[i], s0[i], piece[i], span_len[i] = seg.length, sp.s0[0], sp.lens[0], sp.length
             p0[i], p1[i] = seg.coords
-        ends, s_ends = [], []
-        for i, it in enumerate(batch):          # the running state, span by span as _span keeps it
-            n = it.profile.periods
+            n = it.profile.periods              # the running state, span by span as _span keeps it
             k_base[i], s_base[i] = self.k, self.s
             self.k += n
             if n:
