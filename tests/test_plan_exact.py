@@ -332,6 +332,53 @@ def test_unreachable_bound_against_brute_force(seed):
     assert hits >= 5
 
 
+def brute_force_one_ramp(S, vs, ve, lim, ts, parts, k4=400):
+    """Highest end velocity w <= ve over every one-ramp-one-cruise profile with ramp length D in ``parts``
+    (periods; all splits n1 + n2 + n1 = D) and n4 <= k4 cruise periods, before (DEC) or after (ACC) the
+    ramp; the limits are checked directly on the ramp's jerk and acceleration. Displacement from the phase
+    areas: ramp (v0 + v1) D Ts / 2, cruise v n4 Ts."""
+    best = -math.inf
+    n4 = np.arange(0, k4 + 1)
+    for D in parts:
+        for n1 in range(1, D // 2 + 1):
+            T1, T2 = n1 * ts, (D - 2 * n1) * ts
+            acc_w = (2 * S / ts - vs * D) / (D + 2 * n4)              # ACC: ramp vs -> w, cruise at w
+            dec_w = (2 * S - 2 * vs * n4 * ts) / (D * ts) - vs        # DEC: cruise at vs, ramp vs -> w
+            for w in (acc_w, dec_w):
+                j = np.abs(w - vs) / (T1 * (T1 + T2))
+                ok = ((j <= lim.j_max * (1 + RTOL)) & (j * T1 <= lim.a_max * (1 + RTOL)) & (w >= 0)
+                      & (w <= min(ve, lim.v_max) * (1 + 1e-13)))
+                if ok.any():
+                    best = max(best, float(w[ok].max()))
+    return best
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_one_ramp_search_against_brute_force(seed):
+    """The one-sided search (pure ACC and pure DEC in one pass) finds the best end velocity a brute force
+    over raw counts finds on the same ramp lengths, on spans too short to reach ve."""
+    from cnc.plan import exact
+    rng = np.random.default_rng(900 + seed)
+    ts, checked = 0.001, 0
+    for _ in range(60):
+        vs, ve = rng.uniform(0, 30), rng.uniform(0, 60)
+        S = rng.uniform(0.05, 0.6)
+        shape, centers, total = exact._part_lengths(S, vs, ve, TABLE1, ts)
+        if shape not in ("accel", "decel"):
+            continue
+        sums = [centers[0] + centers[1]]                          # the ramp-length centre, as search uses
+        top = int(sums[0]) + 2 * exact.HALF + 8 + exact._LADDER_TOP
+        got = exact._one_sided(S, vs, ve, TABLE1, ts, sums, top)
+        parts = sorted(set(exact._singles(sums)[1].tolist()))
+        want = brute_force_one_ramp(S, vs, ve, TABLE1, ts, parts)
+        if got is None:
+            assert want == -math.inf
+            continue
+        checked += 1
+        assert got[0] == pytest.approx(want, rel=1e-12, abs=1e-12)
+    assert checked >= 20
+
+
 def test_quick_rejections_agree_with_the_full_search():
     """Every span refused by a quick bound is also refused by the candidate search run without it."""
     from cnc.plan.exact import search

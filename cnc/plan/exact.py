@@ -185,15 +185,18 @@ def _wide_pairs(centers, total: float) -> tuple[np.ndarray, np.ndarray]:
     return a, d
 
 
-def _singles(centers) -> np.ndarray:
-    """Part lengths for a one-sided profile: SMALL and a window around each centre (float array)."""
+def _singles(centers) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Part lengths for a one-sided profile: SMALL and a window around each centre, each length twice (once
+    for a pure ACC, once for a pure DEC) as (floats, ints, is-ACC mask); cached by the window starts."""
     key = tuple(_start(c) for c in centers)
     hit = _SINGLE_CACHE.get(key)
     if hit is None:
         if len(_SINGLE_CACHE) >= _CACHE_SIZE:
             _SINGLE_CACHE.clear()
         parts = [_ONE_OFF + np.array([int(SMALL[0]), st - SMALL.size])[_ONE_BLOCK] for st in key]
-        hit = _SINGLE_CACHE[key] = _read_only(parts[0] if len(parts) == 1 else np.concatenate(parts))
+        d = np.tile(parts[0] if len(parts) == 1 else np.concatenate(parts), 2)
+        acc = np.arange(d.size) < d.size // 2
+        hit = _SINGLE_CACHE[key] = _read_only((d.astype(float), d, acc))
     return hit
 
 
@@ -247,35 +250,34 @@ def _free_end(S, vs, ve, lim, ts, pairs, top):
 
 
 def _one_sided(S, vs, ve, lim, ts, centers, top):
-    """Best pure-ACC and pure-DEC profiles with v_end' <= ve, each (v_end', D, n4) or None.
+    """Best pure-ACC or pure-DEC profile with v_end' <= ve: (v_end', D, n4, is_acc) or None.
 
-    ACC: ramp vs -> vc over D periods, then n4 periods of cruise at vc = v_end' (compact form, Dd = 0).
-    DEC: n4 periods of cruise at vs, then a ramp to v_end' = 2 (S - vs T4) / Dd - vs (Da = 0)."""
-    d = _singles(centers)
-    c = capacity_table(top, lim, ts)[d]
-    hi_v = ve + SNAP * lim.v_max
-    acc = dec = None
-    run_acc, run_dec = vs > 0.0 or ve > 0.0, vs * ts * 1e12 > S   # dec: vs > 0, a cruise at vs < 1e12 periods
-    if run_acc or run_dec:
-        lo0, vsc = (vs - c) - SLACK * lim.v_max, vs + c             # shared by both
-    if run_acc:
-        lo = np.maximum(lo0, 0.0)
-        hi = np.minimum(np.minimum(vsc, lim.v_max * (1 + SLACK)), hi_v)
-        n4, vc = _min_cruise((2.0 * S / ts) - vs * d, d, hi)
-        key = np.where((vc >= lo) & (vc <= hi), vc - 1e-12 * lim.v_max * (d + n4), -np.inf)
-        i = int(key.argmax())
-        if key[i] != -np.inf:
-            acc = (float(vc[i]), int(d[i]), int(n4[i]))
-    if run_dec:
-        lo = np.maximum(lo0, -SNAP * lim.v_max)
-        hi = np.minimum(vsc, hi_v)
-        n4 = np.maximum(np.ceil((2.0 * S - (hi + vs) * d * ts) / (2.0 * vs * ts) - 1e-9), 0.0)
-        w = 2.0 * (S - vs * ts * n4) / (d * ts) - vs
-        key = np.where((w >= lo) & (w <= hi), w - 1e-12 * lim.v_max * (d + n4), -np.inf)
-        i = int(key.argmax())
-        if key[i] != -np.inf:
-            dec = (float(w[i]), int(d[i]), int(n4[i]))
-    return acc, dec
+    ACC: ramp vs -> v_end' over D periods, then n4 periods of cruise at v_end'. DEC: n4 periods of cruise at
+    vs, then a ramp to v_end'. Both are one ramp and one cruise (compact form, REFERENCE §1.1):
+    2S/Ts = vs a + v_end' b with (a, b) = (D, D + 2 n4) for ACC and (D + 2 n4, D) for DEC, so v_end' falls
+    as n4 grows and the fewest n4 with v_end' <= hi is n4 >= (2S/Ts - (vs + hi) D) / (2 x), x = hi (ACC) or
+    vs (DEC). Both kinds are searched in one pass (each part length twice); the best v_end' wins (tie:
+    fewer periods)."""
+    d, di, acc = _singles(centers)
+    vmax = lim.v_max
+    c = capacity_table(top, lim, ts)[di]
+    hi_v = ve + SNAP * vmax
+    if vs * ts * 1e12 <= S:                  # no DEC: it needs vs > 0, a cruise at vs < 1e12 periods
+        if vs <= 0.0 and ve <= 0.0:
+            return None
+        half = d.size // 2
+        d, c, acc = d[:half], c[:half], acc[:half]
+    lo = np.maximum((vs - c) - SLACK * vmax, np.where(acc, 0.0, -SNAP * vmax))
+    hi = np.minimum(vs + c, np.where(acc, min(vmax * (1 + SLACK), hi_v), hi_v))
+    q = 2.0 * S / ts
+    n4 = np.maximum(np.ceil((q - (vs + hi) * d) / (2.0 * np.where(acc, hi, vs)) - 1e-9), 0.0)
+    n2 = n4 + n4
+    w = (q - vs * np.where(acc, d, d + n2)) / np.where(acc, d + n2, d)
+    key = np.where((w >= lo) & (w <= hi), w - 1e-12 * vmax * (d + n4), -np.inf)
+    i = int(key.argmax())
+    if key[i] == -np.inf:
+        return None
+    return float(w[i]), int(d[i]), int(n4[i]), bool(acc[i])
 
 
 def min_distance(vs: float, t: float, lim: Limits) -> float:
@@ -435,13 +437,10 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
                      _jerk(vc - ve, n7, dd, ts), vc, ve)
     # v_end cannot be reached exactly: the best reachable v_end' <= v_end (never negative)
     options = []
-    acc, dec = _one_sided(S, vs, ve, lim, ts, sorted({a + d for a, d in centers}), top)
-    if acc is not None:
-        vc, da, n4 = acc
-        options.append((vc, -(da + n4), (da, n4, 0, vc)))
-    if dec is not None:
-        w, dd, n4 = dec
-        options.append((w, -(dd + n4), (0, n4, dd, vs)))
+    one = _one_sided(S, vs, ve, lim, ts, sorted({a + d for a, d in centers}), top)
+    if one is not None:
+        w, d, n4, is_acc = one
+        options.append((w, -(d + n4), (d, n4, 0, w) if is_acc else (0, n4, d, vs)))
     reached = any(o[0] >= ve - SNAP * lim.v_max for o in options)     # nothing can beat v_end itself
     if not reached and (free := _free_end(S, vs, ve, lim, ts, pairs, top)) is not None:
         w, da, dd, n4, vc = free
