@@ -156,6 +156,30 @@ def _decel_roots(length: float, vs: float, lim: Limits) -> list[float]:
     return out
 
 
+def _accel_rise(length: float, vs: float, lim: Limits) -> float:
+    """Velocity rise dv >= 0 (mm/s) whose minimum-time ramp from vs covers exactly `length` mm (closed forms,
+    the rise is unique: the ramp distance grows with it).
+
+    Triangle (dv < a^2/j): (2 vs + dv) sqrt(dv / j) = S, a cubic in r = sqrt(dv) with one real root:
+    r^3 + 2 vs r - S sqrt(j) = 0, r = 2 sqrt(p/3) sinh(asinh(3|q| / (2p) sqrt(3/p)) / 3) (p = 2 vs), polished
+    by Newton. Trapezoid: (2 vs + dv)(dv + a^2/j) = 2 a S, a quadratic in dv (the stable root)."""
+    a, j = lim.a_max, lim.j_max
+    knee, q = a * a / j, length * math.sqrt(j)
+    p = 2.0 * vs
+    if p * p * p > 1e-30 * q * q:
+        r = 2.0 * math.sqrt(p / 3.0) * math.sinh(math.asinh(1.5 * q / p * math.sqrt(3.0 / p)) / 3.0)
+    else:                                                        # p r negligible (vs ~ 0): r = cbrt(S sqrt(j))
+        r = q ** (1.0 / 3.0)
+    for _ in range(2):                                           # Newton polish
+        d = 3.0 * r * r + p
+        if d > 0.0:
+            r -= (r * r * r + p * r - q) / d
+    if r * r < knee:
+        return r * r
+    b, c = p + knee, p * knee - 2.0 * a * length                 # dv^2 + b dv + c = 0, c < 0 here
+    return -2.0 * c / (b + math.sqrt(b * b - 4.0 * c))
+
+
 def reachable_end_velocity(length: float, v_start: float, v_end: float, lim: Limits) -> float:
     """End velocity (mm/s) of the single ramp from v_start towards v_end that covers exactly `length` mm.
 
@@ -163,7 +187,7 @@ def reachable_end_velocity(length: float, v_start: float, v_end: float, lim: Lim
     root. Deceleration: the ramp distance is not monotone in the end velocity; the lowest end velocity
     in [v_end, v_start] whose ramp covers `length` is returned (closed forms)."""
     if v_end >= v_start:
-        return solve_ramps(length, v_start, (v_start,), v_end, lim)
+        return min(v_start + _accel_rise(length, v_start, lim), v_end)
     drops = [dv for dv in _decel_roots(length, v_start, lim) if 0 <= dv <= v_start - v_end]
     return v_start - max(drops) if drops else v_start
 

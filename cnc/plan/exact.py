@@ -42,6 +42,7 @@ Units: mm, s, mm/s, mm/s^2, mm/s^3.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -117,7 +118,26 @@ def _block_offsets():
 
 _OFF_A, _OFF_D, _BLOCK = _block_offsets()
 _LADDER_A, _LADDER_D = (x.ravel() for x in np.meshgrid(LADDER, LADDER, indexing="ij"))
+
+
+class Pairs(NamedTuple):
+    """Candidate part lengths (Da, Dd) in periods: ints to index the capacity table, the same values as
+    floats for the arithmetic (converted once, not in every operation; int -> float is exact here)."""
+
+    da: np.ndarray          # int
+    dd: np.ndarray          # int
+    fa: np.ndarray          # float, == da
+    fd: np.ndarray          # float, == dd
+    base: np.ndarray        # float, Da + Dd
+
+
+def _as_pairs(da: np.ndarray, dd: np.ndarray) -> Pairs:
+    fa, fd = da.astype(float), dd.astype(float)
+    return Pairs(da, dd, fa, fd, fa + fd)
+
+
 _LADDER_TOP = int(LADDER[-1]) + 1
+_LADDER_PAIRS = _as_pairs(_LADDER_A, _LADDER_D)
 _ONE_OFF = np.concatenate([np.arange(SMALL.size), SMALL.size + np.arange(2 * HALF)])
 _ONE_BLOCK = np.repeat([0, 1], [SMALL.size, 2 * HALF])
 
@@ -127,8 +147,8 @@ def _start(center: float) -> int:
     return max(2, int(center) - HALF + 1)
 
 
-def _pairs(centers, ladder: bool = True) -> tuple[np.ndarray, np.ndarray]:
-    """Candidate (Da, Dd) pairs (int arrays of whole periods) for each continuous centre (da, dd):
+def _pairs(centers, ladder: bool = True) -> Pairs:
+    """Candidate (Da, Dd) pairs (whole periods) for each continuous centre (da, dd):
     both parts near the continuous ones, the parts swapped (the velocity change made by the other part),
     and one part merged (the whole change in one part, plus a short bump or dip of SMALL periods).
     The set of one centre is mirror-symmetric, so with the centres of the span and of its reversal
@@ -157,7 +177,7 @@ _PAIR_CACHE: dict = {}      # candidate arrays by part starts (pure integers; ne
 _SINGLE_CACHE: dict = {}
 
 
-def _build_pairs(starts, ladder: bool) -> tuple[np.ndarray, np.ndarray]:
+def _build_pairs(starts, ladder: bool) -> Pairs:
     s, out_a, out_d = int(SMALL[0]), [], []
     for a, d, m in starts:
         out_a.append(_OFF_A + np.array([a, d, m, s])[_BLOCK])
@@ -165,12 +185,13 @@ def _build_pairs(starts, ladder: bool) -> tuple[np.ndarray, np.ndarray]:
     if ladder:
         out_a.append(_LADDER_A)
         out_d.append(_LADDER_D)
-    if len(out_a) == 1:
-        return out_a[0], out_d[0]
-    return np.concatenate(out_a), np.concatenate(out_d)
+    da, dd = np.concatenate(out_a), np.concatenate(out_d)
+    _, first = np.unique(da * (int(dd.max()) + 1) + dd, return_index=True)   # drop repeats (the blocks
+    first.sort()                    # overlap: ~1/3 of a set); the search takes the first best pair and a
+    return _as_pairs(da[first], dd[first])   # repeat scores as its first copy: the same result
 
 
-def _wide_pairs(centers, total: float) -> tuple[np.ndarray, np.ndarray]:
+def _wide_pairs(centers, total: float) -> Pairs:
     """Second-pass pairs for spans whose first-pass optimum is far above the continuous duration: one
     part of total-8 .. total+16 periods (it makes nearly the whole velocity change) against a short or
     window-sized other part (LADDER, 2..9, the part windows), both orders, plus LADDER x LADDER."""
@@ -182,7 +203,7 @@ def _wide_pairs(centers, total: float) -> tuple[np.ndarray, np.ndarray]:
     big = np.arange(max(2, int(total) - 8), int(total) + 17)
     a = np.concatenate([np.repeat(big, short.size), np.tile(short, big.size), _LADDER_A])
     d = np.concatenate([np.tile(short, big.size), np.repeat(big, short.size), _LADDER_D])
-    return a, d
+    return _as_pairs(a, d)
 
 
 def _singles(centers) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -212,13 +233,12 @@ def _two_sided(S, vs, ve, lim, ts, pairs, top):
     """Best (Da, Dd, n4, vc) reaching ve exactly (fewest periods; tie: longest ramps, least jerk), or None.
 
     Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (REFERENCE §1.1)."""
-    DA, DD = pairs
+    DA, DD, FA, FD, base = pairs
     cap = capacity_table(top, lim, ts)
     c1, c2 = cap[DA], cap[DD]
     lo = np.maximum(np.maximum(vs - c1, ve - c2) - SLACK * lim.v_max, 0.0)
     hi = np.minimum(np.minimum(vs + c1, ve + c2), lim.v_max * (1 + SLACK))
-    q = (2.0 * S / ts) - (vs * DA + ve * DD)
-    base = DA + DD
+    q = (2.0 * S / ts) - (vs * FA + ve * FD)
     n4, vc = _min_cruise(q, base, hi)
     key = np.where((vc >= lo) & (vc <= hi), n4 + (1.0 - 1e-7) * base, np.inf)   # periods, tie: long ramps
     i = int(key.argmin())
@@ -234,14 +254,14 @@ def _free_end(S, vs, ve, lim, ts, pairs, top):
     largest w takes the smallest vc in the interval allowed by every limit (closed form). A cruise would
     only lower w (a span too short to reach ve gains nothing from cruising). ``pairs``: ``_pairs`` of
     the centres without the ladder (the search's)."""
-    DA, DD = pairs
+    DA, DD, FA, FD, m = pairs
     cap = capacity_table(top, lim, ts)
     c1, c2 = cap[DA], cap[DD]
-    q = (2.0 * S / ts) - vs * DA
-    m = DA + DD
-    lo = np.maximum(np.maximum(vs - c1, 0.0), np.maximum((q - c2 * DD) / (DD + m), (q - ve * DD) / m))
-    hi = np.minimum(np.minimum(vs + c1, lim.v_max * (1 + SLACK)), (q + c2 * DD) / (DD + m))
-    w = (q - lo * m) / DD
+    q = (2.0 * S / ts) - vs * FA
+    c2d, dm = c2 * FD, FD + m
+    lo = np.maximum(np.maximum(vs - c1, 0.0), np.maximum((q - c2d) / dm, (q - ve * FD) / m))
+    hi = np.minimum(np.minimum(vs + c1, lim.v_max * (1 + SLACK)), (q + c2d) / dm)
+    w = (q - lo * m) / FD
     key = np.where((lo <= hi * (1 + SLACK)) & (lo * m <= q), w - 1e-12 * lim.v_max * m, -np.inf)
     i = int(key.argmax())
     if key[i] == -np.inf:
@@ -423,7 +443,7 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
     best = None if _unreachable(S, vs, ve, lim) else _two_sided(S, vs, ve, lim, ts, pairs, top)
     if shape in ("cruise", "peak"):
         if best is None:                                   # dips the centres miss (vs ~ ve ~ v_max)
-            best = _two_sided(S, vs, ve, lim, ts, (_LADDER_A, _LADDER_D), top)
+            best = _two_sided(S, vs, ve, lim, ts, _LADDER_PAIRS, top)
         elif sum(best[:3]) > 1.02 * total + 3:             # far above the continuous duration: look wider
             wide = _two_sided(S, vs, ve, lim, ts, _wide_pairs(centers, total), top + int(total) + 17)
             if wide is not None and sum(wide[:3]) < sum(best[:3]):
