@@ -185,10 +185,9 @@ def _build_pairs(starts, ladder: bool) -> Pairs:
     if ladder:
         out_a.append(_LADDER_A)
         out_d.append(_LADDER_D)
-    da, dd = np.concatenate(out_a), np.concatenate(out_d)
-    _, first = np.unique(da * (int(dd.max()) + 1) + dd, return_index=True)   # drop repeats (the blocks
-    first.sort()                    # overlap: ~1/3 of a set); the search takes the first best pair and a
-    return _as_pairs(da[first], dd[first])   # repeat scores as its first copy: the same result
+    if len(out_a) == 1:
+        return _as_pairs(out_a[0], out_d[0])
+    return _as_pairs(np.concatenate(out_a), np.concatenate(out_d))
 
 
 def _wide_pairs(centers, total: float) -> Pairs:
