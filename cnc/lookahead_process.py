@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import multiprocessing
 import os
+import time
 import warnings
 from collections import deque
 from typing import Iterable, Iterator
@@ -27,6 +28,7 @@ from cnc.config import Machine
 from cnc.gcode import Diagnostics, iter_items, read_lines
 from cnc.lookahead import Lookahead, PlanError, Planned
 from cnc.spans import Hold, Span, iter_spans
+from cnc.speculate import STRETCH, Speculator
 
 BATCH = 256                   # committed items per message
 # The default (``worth_it``): programs of MIN_BYTES .. MAX_BYTES. Below, the fork and the parent's second
@@ -35,6 +37,15 @@ BATCH = 256                   # committed items per message
 # Medians of three tools/bench_post.py --jobs 1 2 runs.
 MIN_BYTES = 64 * 1024
 MAX_BYTES = 4 * 1024 * 1024
+# The parent plans stretches ahead of the child in its spare time (cnc.speculate) for `exact` programs up to
+# this size: it holds the whole cut program for that (about 64 bytes per byte of G-code: 12 MB for
+# LHchips4's 190 KB, <= 64 MB here).
+SPECULATE_MAX_BYTES = 1024 * 1024
+HINTED = 0.1                  # the child's time on a span planned ahead, relative (LHchips4: 0.10 s / 1.1 s)
+OWN_MARGIN = 1.2              # the parent's remaining work is counted this much higher (its end: writers)
+MEASURE_SPANS = 256           # the parent plans ahead freely until the child has committed this many
+HINT_POLL = 16                # the child takes the parent's results in every this many spans it cuts
+PIPE_BYTES = 1 << 20          # pipe capacity asked for (Linux): a busy reader does not stall the writer
 
 
 _disabled = False
@@ -70,11 +81,20 @@ def worth_it(path: str) -> bool:
         return False
 
 
-def _plan_child(conn, path: str, machine: Machine, method: str, lenient: bool) -> None:
-    """The child: read, cut and plan ``path``; send batches of (index, profile) / (-1, Planned) / a Hold's
-    (index, None), then ("done", statistics) or ("error", exception)."""
+def _widen(conn) -> None:
+    """Ask for a PIPE_BYTES pipe behind ``conn`` (Linux F_SETPIPE_SZ); elsewhere, or refused, it stays."""
     try:
-        items = iter_items(read_lines(path), machine, file=path, lenient=lenient, diagnostics=Diagnostics())
+        import fcntl
+        fcntl.fcntl(conn.fileno(), fcntl.F_SETPIPE_SZ, PIPE_BYTES)
+    except (ImportError, AttributeError, OSError):
+        pass
+
+
+def _plan_child(conn, source, machine: Machine, method: str, hints=None) -> None:
+    """The child: plan the cut items ``source()`` gives; send batches of (index, profile) / (-1, Planned) /
+    a Hold's (index, None), then ("done", statistics) or ("error", exception). ``hints``: a connection the
+    parent sends scheduler results on (cnc.speculate), taken in as they come."""
+    try:
         # id -> (index, item) of the cut items not yet committed; holding the item keeps its id unique
         index: dict[int, tuple[int, Span | Hold]] = {}
         order: deque[int] = deque()
@@ -83,11 +103,13 @@ def _plan_child(conn, path: str, machine: Machine, method: str, lenient: bool) -
             for k, x in enumerate(stream):
                 index[id(x)] = (k, x)
                 order.append(id(x))
+                if hints is not None and k % HINT_POLL == 0:
+                    _take_hints(hints, la)
                 yield x
 
         la = Lookahead(machine, method)
         batch: list = []
-        for item in la.run(numbered(iter_spans(items, machine, []))):
+        for item in la.run(numbered(source())):
             x = item if isinstance(item, Hold) else item.span
             hit = index.get(id(x))
             if hit is not None and hit[1] is x:
@@ -100,13 +122,23 @@ def _plan_child(conn, path: str, machine: Machine, method: str, lenient: bool) -
                 conn.send(batch)
                 batch = []
         conn.send(batch)
-        conn.send(("done", {"repairs": la.repairs, "splits": la.splits, "schedules": la.schedules}))
+        conn.send(("done", {"repairs": la.repairs, "splits": la.splits, "schedules": la.schedules,
+                               "hinted": la.hinted}))
     except KeyboardInterrupt:                      # Ctrl-C reaches both processes: the parent reports it
         pass
     except BaseException as exc:                   # noqa: BLE001 - every failure is reported to the parent
         _report_error(conn, exc)
     finally:
         conn.close()
+
+
+def _take_hints(hints, la: Lookahead) -> None:
+    """Learn every batch of results waiting on ``hints`` (the parent's; a closed pipe ends them)."""
+    try:
+        while hints.poll():
+            la.learn(hints.recv())
+    except (OSError, EOFError):
+        pass
 
 
 def _report_error(conn, exc: BaseException) -> None:
@@ -122,26 +154,74 @@ def _report_error(conn, exc: BaseException) -> None:
             continue
 
 
-def plan_in_child(path: str, machine: Machine, method: str, lenient: bool, lookahead: Lookahead):
+def speculates(path: str, method: str) -> bool:
+    """True when the parent plans ahead for the child (cnc.speculate): `exact`, up to SPECULATE_MAX_BYTES."""
+    try:
+        return method == "exact" and os.path.getsize(path) <= SPECULATE_MAX_BYTES
+    except OSError:
+        return False
+
+
+class Cut:
+    """A program cut whole (``Pipeline`` does so before the fork when the parent speculates): its items and
+    the failure (bad input) that ended the cut, if any; ``replay`` gives the items, then raises it."""
+
+    def __init__(self, spans: Iterable[Span | Hold]) -> None:
+        self.items: list[Span | Hold] = []
+        self.failure: BaseException | None = None
+        try:
+            self.items.extend(spans)
+        except Exception as exc:                   # noqa: BLE001 - raised again in its place by replay
+            self.failure = exc
+
+    def replay(self) -> Iterator[Span | Hold]:
+        yield from self.items
+        if self.failure is not None:
+            raise self.failure
+
+
+def plan_in_child(path: str, machine: Machine, method: str, lenient: bool, lookahead: Lookahead,
+                  cut: Cut | None = None):
     """Start the child planning ``path``; returns ``pair(spans)``, the generator of its committed items paired
     with the parent's own cut ``spans`` (``iter_spans`` of the same program). The child's statistics are
     copied to ``lookahead`` (repairs, splits, schedules) at the end. Start it before any thread of the
-    parent (a progress bar): the child is forked."""
+    parent (a progress bar): the child is forked.
+
+    ``cut``: the program already cut whole by the parent; the child plans those items (the fork copies them)
+    and the parent, while it waits, plans ahead for it (cnc.speculate): the items are the same. None: the
+    child reads and cuts ``path`` itself."""
+    if cut is None:
+        def source() -> Iterator[Span | Hold]:
+            items = iter_items(read_lines(path), machine, file=path, lenient=lenient, diagnostics=Diagnostics())
+            return iter_spans(items, machine, [])
+    else:
+        source = cut.replay
+    speculate = cut is not None and cut.failure is None
     ctx = multiprocessing.get_context("fork")
     recv, send = ctx.Pipe(duplex=False)
-    proc = ctx.Process(target=_plan_child, args=(send, path, machine, method, lenient), daemon=True)
+    hints_in, hints_out = ctx.Pipe(duplex=False) if speculate else (None, None)
+    for c in (send, hints_out):
+        if c is not None:
+            _widen(c)
+    proc = ctx.Process(target=_plan_child, args=(send, source, machine, method, hints_in), daemon=True)
     with warnings.catch_warnings():      # Python >= 3.12 warns of fork with (numpy's idle) threads
         warnings.simplefilter("ignore", DeprecationWarning)
         proc.start()
     send.close()
+    if hints_in is not None:
+        hints_in.close()
+    ahead = _Ahead(cut.items, machine, method, hints_out) if speculate else None
 
     def pair(spans: Iterable[Span | Hold]) -> Iterator[Planned | Hold]:
         own = iter(spans)
         k_next = 0
+        pending: deque = deque()
         try:
             while True:
                 try:
-                    msg = recv.recv()
+                    if ahead is not None:
+                        ahead.work(recv, pending, k_next)
+                    msg = pending.popleft() if pending else recv.recv()
                 except EOFError:
                     raise PlanError("the look-ahead process ended without a result") from None
                 if type(msg) is tuple:
@@ -163,10 +243,71 @@ def plan_in_child(path: str, machine: Machine, method: str, lenient: bool, looka
                         if k_next - 1 == k:
                             break
                     yield y if x is None else Planned(y, x)
+                    if ahead is not None:
+                        ahead.passed += 1
         finally:
             if proc.is_alive():
                 proc.terminate()
             proc.join()
             recv.close()
+            if hints_out is not None:
+                hints_out.close()
 
     return pair
+
+
+class _Ahead:
+    """The parent's planning ahead (cnc.speculate) between the child's messages.
+
+    Free while the parent waits for the child; with messages waiting (interpolation to do) only while the
+    estimates say the parent still finishes first: the parent's remaining work (its measured time per
+    item, times the items left) plus the next stretch against the child's (its measured time per span
+    over the spans not planned ahead, HINTED of it over those that are)."""
+
+    def __init__(self, items, machine: Machine, method: str, hints) -> None:
+        self.n = len(items)
+        self.spec = Speculator(items, machine, method, hints.send)
+        self.frontier = 0          # highest span index the child has committed (in the messages read)
+        self.t0, self.cpu0 = time.perf_counter(), time.process_time()
+        self.spent = 0.0           # s of CPU, planning ahead
+        self.passed = 0            # items passed on to the interpolator
+
+    def work(self, recv, pending: deque, k_next: int) -> None:
+        """Read every waiting message into ``pending``; plan ahead while it pays."""
+        if self.spec is None:
+            return
+        try:
+            while True:
+                while recv.poll():
+                    msg = recv.recv()
+                    pending.append(msg)
+                    if type(msg) is tuple:              # the child is done
+                        self.spec = None
+                        return
+                    for k, _ in reversed(msg):
+                        if k >= 0:
+                            self.frontier = max(self.frontier, k)
+                            break
+                if pending and not self._pays(k_next):
+                    return
+                t = time.process_time()
+                more = self.spec.step(self.frontier)
+                self.spent += time.process_time() - t
+                if not more:
+                    self.spec = None
+                    return
+        except (OSError, EOFError):            # the child has finished (or gone): nothing to plan for
+            self.spec = None
+
+    def _pays(self, k_next: int) -> bool:
+        spec, frontier = self.spec, self.frontier
+        if frontier < MEASURE_SPANS:
+            return True                        # the child's pace is not known yet
+        c_child = (time.perf_counter() - self.t0) / frontier
+        ahead = self.n - spec.end              # spans planned ahead (whole stretches counted)
+        c_ahead = self.spent / ahead if ahead else c_child
+        own = time.process_time() - self.cpu0 - self.spent       # s, the parent's own work so far
+        c_own = own / self.passed if self.passed else 0.5 * c_ahead
+        child = (max(spec.end - frontier, 0) + HINTED * ahead) * c_child
+        parent = (self.n - k_next) * c_own * OWN_MARGIN
+        return parent + STRETCH * c_ahead < child - (1.0 - HINTED) * STRETCH * c_child

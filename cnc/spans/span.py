@@ -39,6 +39,10 @@ class Hold:
     line: int = 0
 
 
+_ONE_LINE = np.ones(1, dtype=bool)
+_ONE_LINE.flags.writeable = False
+
+
 class Span:
     """Pieces (segment, s0, s1) traversed with one profile; ``v_max`` and ``end_limit`` in mm/s.
 
@@ -71,20 +75,24 @@ class Span:
     def _setup(self, segments: list, s0: np.ndarray, lens: np.ndarray, v_max: float, end_limit: float,
                rapid: bool, line: int, lines: tuple[np.ndarray, np.ndarray] | None) -> None:
         self.segments, self.s0, self.lens = segments, s0, lens
-        self.cum = np.concatenate([[0.0], np.cumsum(lens)])
-        self._length = float(self.cum[-1])
+        if len(segments) == 1:                 # most spans of CAM output: the same values, fewer numpy calls
+            self._length = float(lens[0])
+            self.cum = np.array((0.0, self._length))
+        else:
+            self.cum = np.concatenate([[0.0], np.cumsum(lens)])
+            self._length = float(self.cum[-1])
         self.v_max, self.end_limit = float(v_max), float(end_limit)
         self.rapid, self.line = bool(rapid), int(line)
         if lines is not None:
             self.curved = False
-            self._line_mask = np.ones(len(segments), dtype=bool)
+            self._line_mask = _ONE_LINE if len(segments) == 1 else np.ones(len(segments), dtype=bool)
             self._p0, self._dir = lines
-        else:
-            kinds = [getattr(g, "kind", "line") for g in segments]
-            self.curved = "nurbs" in kinds
-            self._line_mask = np.fromiter((k == "line" for k in kinds), dtype=bool, count=len(kinds))
-            self._p0 = self._dir = None
-        #: every piece is a line: ``point`` is evaluated elementwise in closed form
+            self.lines_only = True         # every piece is a line: ``point`` is elementwise, in closed form
+            return
+        kinds = [getattr(g, "kind", "line") for g in segments]
+        self.curved = "nurbs" in kinds
+        self._line_mask = np.fromiter((k == "line" for k in kinds), dtype=bool, count=len(kinds))
+        self._p0 = self._dir = None
         self.lines_only = bool(self._line_mask.all())
 
     @property
