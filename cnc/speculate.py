@@ -23,9 +23,10 @@ from cnc.config import Machine
 from cnc.lookahead import Lookahead, PlanError
 from cnc.spans import Hold, Span
 
-STRETCH = 256        # spans per speculative stretch
+STRETCH = 256        # spans per speculative stretch, at most ...
+MIN_STRETCH = 96     # ... and at least (shorter as the real look-ahead comes closer)
 SEARCH = 32          # the stretch starts at the lowest break limit among this many spans before its target
-LEAD = 3             # ... and only while the real look-ahead is at least LEAD stretches before that start
+LEAD = 2             # ... and only while the real look-ahead is at least LEAD stretches before that start
 
 
 class Speculator:
@@ -39,6 +40,7 @@ class Speculator:
         self.lookahead.fresh = []
         self.end = len(spans)          # the next stretch ends here (it runs on past it by ``_overlap``)
         self._run = None               # the current stretch's plan (a generator of committed items)
+        self._at = 0                   # index of the span the current stretch has planned up to
         self.stretches = 0             # statistics: stretches started
 
     def step(self, frontier: int) -> bool:
@@ -51,11 +53,15 @@ class Speculator:
             k, v0 = start
             stop = self._overlap(self.end)
             self._run = self.lookahead.run(self.spans[k:stop], start_velocity=v0)
-            self.end = k
+            self.end = self._at = k
             self.stretches += 1
+        elif frontier >= self._at:                 # the real look-ahead has caught up: it is faster
+            self._run = None
+            return False
         try:
             if next(self._run, None) is None:
                 self._run = None
+            self._at += 1
         except PlanError:                          # a start velocity guessed wrong: drop the stretch
             self._run = None
         fresh = self.lookahead.fresh
@@ -66,9 +72,11 @@ class Speculator:
 
     def _start(self, frontier: int) -> tuple[int, float] | None:
         """(index, start velocity) of the next stretch: the break point with the lowest limit among the
-        SEARCH spans before end - STRETCH (a point after a Hold starts at rest), or None."""
-        target = self.end - STRETCH
-        if target - frontier < LEAD * STRETCH:
+        SEARCH spans before end - size (a point after a Hold starts at rest), or None when the real
+        look-ahead is less than LEAD stretches from there."""
+        size = max(MIN_STRETCH, min(STRETCH, (self.end - frontier) // (LEAD + 2)))
+        target = self.end - size
+        if target - frontier < LEAD * size:
             return None
         best = None
         for i in range(target, max(target - SEARCH, 1), -1):

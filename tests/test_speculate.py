@@ -17,7 +17,7 @@ from cnc.lookahead import Lookahead, PlanError
 from cnc.plan import Limits, schedule
 from cnc.post import Pipeline
 from cnc.spans import Hold, iter_spans
-from cnc.speculate import LEAD, STRETCH, Speculator
+from cnc.speculate import LEAD, MIN_STRETCH, STRETCH, Speculator
 
 
 def contour(n: int, holds: bool = False) -> list[str]:
@@ -117,8 +117,15 @@ def test_no_stretch_the_real_look_ahead_would_reach_first():
     m = Machine()
     items = cut(contour(1500), m)
     spec = Speculator(items, m, "exact", lambda r: None)
-    assert spec._start(frontier=len(items) - (LEAD + 1) * STRETCH + 1) is None
-    assert not spec.step(frontier=len(items))
+    n = len(items)
+    assert spec._start(frontier=n - (LEAD + 1) * MIN_STRETCH + 1) is None
+    k, _ = spec._start(frontier=n - (LEAD + 1) * MIN_STRETCH - 1)       # shorter stretches near the end
+    assert n - MIN_STRETCH - 32 < k <= n - MIN_STRETCH
+    assert not spec.step(frontier=n)
+    spec = Speculator(items, m, "exact", lambda r: None)
+    assert spec.step(frontier=0) and spec.stretches == 1
+    assert not spec.step(frontier=spec._at)            # caught up: the rest of the stretch is abandoned
+    assert spec._run is None
 
 
 def test_a_stretch_that_fails_is_dropped():

@@ -253,11 +253,19 @@ def s_many(profiles: Sequence[Profile]) -> tuple[np.ndarray, np.ndarray, np.ndar
     anchor = np.where(np.arange(PHASES) >= ANCHOR_END, ends, ends - counts)
     n = ends[:, -1]
     g = np.repeat(np.arange(m), n)
-    k = np.arange(g.size) - np.repeat(np.cumsum(n) - n, n) + 1
-    idx = np.minimum((ends[g] <= k[:, None]).sum(axis=1), PHASES - 1)      # searchsorted(ends, k, "right")
-    x = (k - anchor[g, idx]) * scal[g, 5]
-    c = state[g, idx]
-    out = c[:, 0] + x * (c[:, 1] + x * (c[:, 2] / 2.0 + x * jerk[g, idx] / 6.0))
-    last = k == n[g]
-    out[last] = scal[g[last], 2]                     # the known end state, to the bit
+    first = np.cumsum(n) - n                         # each profile's first row
+    k = np.arange(g.size) - np.repeat(first, n) + 1
+    # searchsorted(ends, k, "right") clipped to the last phase, row by row: phase i holds the periods
+    # k = ends[i-1] .. ends[i]-1, so the phases repeated by their counts are k = 0 .. n-1; shifted by one
+    # row (k = 1 .. n), with the last phase at k = n
+    by_phase = np.repeat(np.tile(np.arange(PHASES), m), counts.ravel())
+    flat = np.empty(g.size, dtype=np.int64)          # phase index + PHASES * profile, for 1-D gathers
+    flat[:-1] = by_phase[1:]
+    ends_at = (first + n - 1)[n > 0]
+    flat[ends_at] = PHASES - 1
+    flat += g * PHASES
+    x = (k - anchor.ravel()[flat]) * scal[g, 5]
+    c = state.reshape(-1, 3)[flat]
+    out = c[:, 0] + x * (c[:, 1] + x * (c[:, 2] / 2.0 + x * jerk.ravel()[flat] / 6.0))
+    out[ends_at] = scal[g[ends_at], 2]               # the known end state, to the bit
     return g, k, out
