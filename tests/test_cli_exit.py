@@ -31,7 +31,7 @@ def test_post_output_and_printout_survive_the_fast_exit(tmp_path):
     csv = (tmp_path / "out" / "setpoints.csv").read_text().splitlines()
     assert rep["periods"] + 1 == len(z["counts"]) == len(csv) - 1          # every row written, to the end
     assert np.array_equal(z["position"][-1], [10.0, 10.0, 0.0])                 # the program's end point
-    assert np.array_equal(z["counts"][-1], np.rint(z["position"][-1] * Machine().counts_per_mm))
+    assert np.array_equal(z["counts"][-1], np.rint(z["position"][-1] * np.array(Machine().axes.counts_per_mm)))
 
 
 def test_post_exit_status_is_kept(tmp_path):
