@@ -11,6 +11,11 @@ look-ahead itself changed (split, merged or capped by a repair; 78 of LHchips4's
 parent pairs each index with its own span of that index. The result is the serial pipeline's exactly
 (tests/test_lookahead_process.py compares the two bit for bit).
 
+For `exact` programs of up to SPECULATE_MAX_BYTES the parent cuts the program whole *before* the fork
+(``Cut``; the child inherits the spans and reads nothing) and, in the time it would wait for the child,
+plans the program's last stretches ahead of it (``_Ahead``, cnc.speculate); the child learns those
+scheduler results (``Lookahead.learn``), which cannot change its plan.
+
 Errors come back as they are: bad input (``InputError``) or a planning failure (``PlanError``) raised in
 the child is raised again in the parent; a child that dies without a word is a ``PlanError``.
 """
