@@ -49,7 +49,7 @@ SPECULATE_MAX_BYTES = 1024 * 1024
 HINTED = 0.1                  # the child's time on a span planned ahead, relative (LHchips4: 0.10 s / 1.1 s)
 OWN_MARGIN = 1.2              # the parent's remaining work is counted this much higher (its end: writers)
 MEASURE_SPANS = 256           # the parent plans ahead freely until the child has committed this many
-HINT_POLL = 16                # the child takes the parent's results in every this many spans it cuts
+HINT_POLL = 16                # the child takes the parent's results in every this many spans it plans
 PIPE_BYTES = 1 << 20          # pipe capacity asked for (Linux): a busy reader does not stall the writer
 
 

@@ -121,14 +121,17 @@ class Pipeline:
         """The setpoint stream (parse, cut, plan and interpolate lazily; the plan in a second process when
         ``two_processes``: the same stream)."""
         child = None
+        fork = self.two_processes() and Path(self.file).is_file()
+        whole = fork and lookahead_process.speculates(self.file, self.method)
+        if fork and not whole:                   # forked before the progress bar (a thread) starts
+            child = lookahead_process.plan_in_child(self.file, self.machine, self.method, self.lenient,
+                                                    self.lookahead)
         items = iter_items(self._source_lines(), self.machine, file=self.file, lenient=self.lenient,
                            diagnostics=self.diagnostics)
         spans = iter_spans(items, self.machine, self.warnings)
-        if self.two_processes() and Path(self.file).is_file():      # forked before the progress bar starts
-            cut = None
-            if lookahead_process.speculates(self.file, self.method):
-                cut = lookahead_process.Cut(spans)
-                spans = cut.replay()
+        if whole:                                # cut whole first (the bar has closed with it), then forked
+            cut = lookahead_process.Cut(spans)
+            spans = cut.replay()
             child = lookahead_process.plan_in_child(self.file, self.machine, self.method, self.lenient,
                                                     self.lookahead, cut)
         planned = self._count_holds(child(spans) if child is not None else self.lookahead.run(spans))
