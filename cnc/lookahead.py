@@ -83,6 +83,11 @@ class Planned:
     profile: Profile
 
 
+def break_limit(before: Span, after: Span) -> float:
+    """Velocity limit (mm/s) at the break point between two spans: the junction's and both spans' v_max."""
+    return min(before.end_limit, before.v_max, after.v_max)
+
+
 def stop_distance(v: float, a: float, j: float) -> float:
     """Braking distance (mm) of a continuous jerk-limited stop from v (mm/s) with a, j limits."""
     if v <= 0:
@@ -352,7 +357,7 @@ class Lookahead:
         for i, sp in enumerate(spans):
             if i + 1 < len(spans):
                 nxt = spans[i + 1]
-                lim.append(min(sp.end_limit, sp.v_max, nxt.v_max, caps.get(id(nxt), math.inf)))
+                lim.append(min(break_limit(sp, nxt), caps.get(id(nxt), math.inf)))
         lim.append(0.0)
         return lim
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 from typing import Callable, Sequence
 
 from cnc.config import Machine
-from cnc.lookahead import Lookahead, PlanError
+from cnc.lookahead import Lookahead, PlanError, break_limit
 from cnc.spans import Hold, Span
 
 STRETCH = 256        # spans per speculative stretch, at most ...
@@ -83,7 +83,7 @@ class Speculator:
             a, b = self.spans[i - 1], self.spans[i]
             if isinstance(b, Hold):
                 continue
-            v = 0.0 if isinstance(a, Hold) else min(a.end_limit, a.v_max, b.v_max)
+            v = 0.0 if isinstance(a, Hold) else break_limit(a, b)
             if best is None or v < best[1]:
                 best = (i, v)
             if v == 0.0:
