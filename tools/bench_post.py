@@ -8,6 +8,11 @@ Each post runs in its own subprocess (`python -m cnc post ... -o TMP`, files wri
 them) and its peak memory is that child's ru_maxrss. Wall time is the child's whole run (interpreter
 start, import, parse, plan, interpolate, write). The reference run in the same process is an empty
 `python -c "import cnc.post"` (startup + import), reported beside it.
+
+The package is byte-compiled first (``compileall``, into cnc/**/__pycache__, as ``pip install`` does for a
+regular install and Python does on a package's first import): where PYTHONDONTWRITEBYTECODE is set (this
+VM sets it), Python would otherwise compile every cnc module again on every start (~50-60 ms). The
+reference import is timed before and after, and both are printed.
 Targets (issue 4 §6): >= 300x real time on programs with >= 60 s of machine time; < 1 GiB peak for the
 1,000,000-line program.
 """
@@ -15,6 +20,7 @@ Targets (issue 4 §6): >= 300x real time on programs with >= 60 s of machine tim
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import math
 import os
@@ -92,6 +98,12 @@ def bench(program: Path, outdir: Path, repeat: int = 1, jobs: int | None = None)
             "limits_held": rep["limits_held"]}
 
 
+def reference(repeat: int = 5) -> tuple[float, int]:
+    """Median wall (s) and peak RSS (bytes) of ``python -c 'import cnc.post'`` (interpreter start + import)."""
+    runs = [run_child([sys.executable, "-c", "import cnc.post"])[:2] for _ in range(repeat)]
+    return statistics.median(r[0] for r in runs), int(statistics.median(r[1] for r in runs))
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="skip the generated 1,000,000-line program")
@@ -115,8 +127,12 @@ def main(argv: list[str] | None = None) -> int:
             n = generate_million(big)
             print(f"generated {big.name}: {n} lines", file=sys.stderr)
             programs.append(big)
-        ref_wall, ref_rss, _ = run_child([sys.executable, "-c", "import cnc.post"])
-        print(f"reference: python -c 'import cnc.post': {ref_wall:.3f} s wall, {ref_rss / 2 ** 20:.0f} MiB peak\n")
+        before = reference()
+        compileall.compile_dir(ROOT / "cnc", quiet=1)
+        ref_wall, ref_rss = reference()
+        print(f"reference: python -c 'import cnc.post': {ref_wall:.3f} s wall, {ref_rss / 2 ** 20:.0f} MiB peak "
+              f"(before byte-compiling cnc: {before[0]:.3f} s; PYTHONDONTWRITEBYTECODE="
+              f"{os.environ.get('PYTHONDONTWRITEBYTECODE', 'unset')})\n")
         print("| program | jobs | lines | periods | machine time (s) | wall (s) | post (s) | setpoints/s | real-time factor "
               "(wall / post only) | peak memory (MiB) | npz (MiB) | spans | rounding error (mm) | limits held |")
         print("|" + "---|" * 14)
