@@ -15,9 +15,10 @@ accumulated rounded increments, so the increments always sum to the final positi
   scheduled (the rounding error shows in s), positions are evaluated at the span's own arc length clipped
   to [0, length], so the residual appears as a jump at the next span's start.
 
-Runs of spans of a single line (most spans of a CAM polyline) are interpolated together, up to a chunk of
-rows at a time (``Interpolator._lines``, with ``cnc.plan.profile.s_many``): the same floating-point
-operations as span by span, so the same rows to the bit (tests/test_fastpaths.py).
+Runs of spans of line pieces (most spans of a CAM polyline: one line, or a few merged) are interpolated
+together, up to a chunk of rows at a time (``Interpolator._lines``, with ``cnc.plan.profile.s_many``): the
+same floating-point operations as span by span, so the same rows and the same chord error to the bit
+(tests/test_fastpaths.py).
 
 Output is a stream of ``SetpointChunk`` s of at most ``CHUNK_ROWS`` rows. Units: mm, s.
 """
@@ -54,6 +55,41 @@ def chord_deviation(a: np.ndarray, b: np.ndarray, m: np.ndarray) -> np.ndarray:
     t = np.clip(t, 0.0, 1.0)
     r = w - t[:, None] * d
     return np.sqrt(np.einsum("ij,ij->i", r, r))
+
+
+def _one_line(s_geo, g, seg_len, s0, piece, p0, p1) -> np.ndarray:
+    """Positions (n, 3) mm of rows on spans of one line (span g of each row): ``Span.point`` ->
+    ``Line.point``, the piece's arc length on its line, clipped to the line, then the blend."""
+    u = np.minimum(np.maximum(np.minimum(np.maximum(s_geo, 0.0), piece[g]) + s0[g], 0.0), seg_len[g])
+    t = (u / seg_len[g])[:, None]
+    return (1.0 - t) * p0[g] + t * p1[g]
+
+
+class _Pieces:
+    """The line pieces of several spans (``Span.line_pieces``) in padded tables: ``point(r, s)`` is
+    ``spans[r].point(s)`` row by row, the same operations (the piece found as ``searchsorted(cum, s,
+    'right') - 1``, clipped, then p0 + d * local)."""
+
+    def __init__(self, spans: list[Span]) -> None:
+        parts = [sp.line_pieces() for sp in spans]
+        count = np.array([p[1].size for p in parts], dtype=np.int64)
+        self.cum = np.full((len(parts), int(count.max()) + 1), np.inf)
+        for i, p in enumerate(parts):
+            self.cum[i, :p[0].size] = p[0]
+        self.last = count - 1
+        self.first = np.cumsum(count) - count            # each span's first piece in the flat arrays
+        self.lens = np.concatenate([p[1] for p in parts])
+        self.s0 = np.concatenate([p[2] for p in parts])
+        self.p0 = np.concatenate([p[3] for p in parts])
+        self.d = np.concatenate([p[4] for p in parts])
+
+    def point(self, r: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Positions (n, 3) mm at arc lengths s (mm) of spans r (rows of the table)."""
+        cum = self.cum[r]
+        idx = np.minimum(np.maximum((cum <= s[:, None]).sum(axis=1) - 1, 0), self.last[r])
+        flat = self.first[r] + idx
+        local = np.minimum(np.maximum(s - cum[np.arange(s.size), idx], 0.0), self.lens[flat]) + self.s0[flat]
+        return self.p0[flat] + self.d[flat] * local[:, None]
 
 
 class Interpolator:
@@ -167,27 +203,36 @@ class Interpolator:
         self.k += n
 
     def _batchable(self, item: Planned) -> bool:
-        """A span of one non-empty Line on a grid profile of at most ``chunk_rows`` periods (``_lines``)."""
+        """A span of line pieces on a grid profile of at most ``chunk_rows`` periods (``_lines``): one
+        non-empty ``Line``, or several line pieces (``Span.lines_only``)."""
         sp, prof = item.span, item.profile
-        return (len(sp.segments) == 1 and type(sp.segments[0]) is Line and sp.segments[0].length > 0.0
-                and prof.grid and prof.periods <= self.chunk_rows)
+        if not prof.grid or prof.periods > self.chunk_rows:
+            return False
+        if len(sp.segments) == 1:
+            return type(sp.segments[0]) is Line and sp.segments[0].length > 0.0
+        return sp.lines_only
 
     def _lines(self, batch: list[Planned]) -> Iterator[SetpointChunk]:
-        """``_span`` for a run of single-line spans at once: the same rows, to the bit (``s_many`` is
-        ``s_at``; positions are ``Line.point`` of the same clipped arc lengths, operation for operation)."""
+        """``_span`` for a run of spans of line pieces at once: the same rows, to the bit (``s_many`` is
+        ``s_at``; positions are ``Line.point`` / ``Span.point`` of the same clipped arc lengths, operation
+        for operation; the chord error of the spans of several pieces as ``_chord_error`` takes it)."""
         g, k, s_loc = s_many([it.profile for it in batch])
         m = len(batch)
-        seg_len, s0, piece, span_len = (np.empty(m) for _ in range(4))
-        p0, p1 = np.empty((m, 3)), np.empty((m, 3))
+        seg_len, s0, piece, span_len = np.ones(m), np.zeros(m), np.zeros(m), np.empty(m)
+        p0, p1 = np.zeros((m, 3)), np.zeros((m, 3))
         k_base, s_base = np.empty(m, dtype=np.int64), np.empty(m)
         periods = np.array([it.profile.periods for it in batch], dtype=np.int64)
         last_row = np.cumsum(periods) - 1
-        ends, s_ends = [], []
+        ends, s_ends, several = [], [], []
         for i, it in enumerate(batch):
             sp = it.span
-            seg = sp.segments[0]
-            seg_len[i], s0[i], piece[i], span_len[i] = seg.length, sp.s0[0], sp.lens[0], sp.length
-            p0[i], p1[i] = seg.coords
+            span_len[i] = sp.length
+            if len(sp.segments) == 1:
+                seg = sp.segments[0]
+                seg_len[i], s0[i], piece[i] = seg.length, sp.s0[0], sp.lens[0]
+                p0[i], p1[i] = seg.coords
+            else:
+                several.append(i)
             n = it.profile.periods              # the running state, span by span as _span keeps it
             k_base[i], s_base[i] = self.k, self.s
             self.k += n
@@ -198,10 +243,21 @@ class Interpolator:
         s_geo = np.clip(s_loc, 0.0, span_len[g])
         snap = (k == periods[g]) & (np.abs(s_loc - span_len[g]) <= END_SNAP_MM)
         s_geo[snap] = span_len[g[snap]]          # a span's last setpoint is its end point exactly
-        # Span.point -> Line.point: the piece's arc length on its line, clipped to the line, then the blend
-        u = np.minimum(np.maximum(np.minimum(np.maximum(s_geo, 0.0), piece[g]) + s0[g], 0.0), seg_len[g])
-        t = (u / seg_len[g])[:, None]
-        pos = (1.0 - t) * p0[g] + t * p1[g]
+        if not several:
+            pos = _one_line(s_geo, g, seg_len, s0, piece, p0, p1)
+        else:
+            pos = np.empty((g.size, 3))
+            table = _Pieces([batch[i].span for i in several])
+            row_of = np.full(m, -1, dtype=np.int64)
+            row_of[several] = np.arange(len(several))
+            r = row_of[g]
+            one, many = np.flatnonzero(r < 0), np.flatnonzero(r >= 0)
+            if one.size:
+                pos[one] = _one_line(s_geo[one], g[one], seg_len, s0, piece, p0, p1)
+            rm, gm = r[many], g[many]
+            pos[many] = table.point(rm, s_geo[many])
+            if self.chord:
+                self._batch_chord_error(pos, s_loc, k, many, rm, span_len[gm], table)
         if pos.shape[0]:
             self.position = pos[-1].copy()
         yield from self._add(k_base[g] + k, s_base[g] + s_loc, pos)
@@ -209,9 +265,22 @@ class Interpolator:
         self.span_length.extend(span_len.tolist())
         self.span_s_end.extend(s_ends)
 
+    def _batch_chord_error(self, pos: np.ndarray, s_loc: np.ndarray, k: np.ndarray, rows: np.ndarray,
+                           pieces_row: np.ndarray, length: np.ndarray, table: "_Pieces") -> None:
+        """``_chord_error`` of the batch rows ``rows`` (of spans of several pieces, their rows in ``table``):
+        each chord runs from the row before (the previous span's last row, or the position before the
+        batch) and its path point is taken at the middle of the profile's s (from 0 at a span's start)."""
+        before = np.where(k[rows] == 1, 0.0, s_loc[rows - 1])
+        mid = np.clip(0.5 * (before + s_loc[rows]), 0.0, length)
+        mid_pos = table.point(pieces_row, mid)
+        pl = np.vstack([self.position[None, :], pos])
+        dev = chord_deviation(pl[rows], pl[rows + 1], mid_pos)
+        if dev.size:
+            self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
+
     def run(self, planned: Iterable[Planned | Hold]) -> Iterator[SetpointChunk]:
-        """Setpoint chunks for rows k = 0..N (row 0: the start position). Runs of single-line spans are
-        interpolated together (``_lines``), at most ``chunk_rows`` periods at a time."""
+        """Setpoint chunks for rows k = 0..N (row 0: the start position). Runs of spans of line pieces
+        are interpolated together (``_lines``), at most ``chunk_rows`` periods at a time."""
         yield from self._add(np.array([0]), np.array([0.0]), self.start[None, :].copy())
         batch: list[Planned] = []
         rows = 0

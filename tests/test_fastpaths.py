@@ -386,7 +386,8 @@ def test_s_many_is_s_at_of_each_profile_to_the_bit(seed):
 
 def line_program(seed: int, n: int = 400) -> list[str]:
     """Short polyline moves with corners (many single-line spans), some long lines (more periods than a
-    chunk), a few arcs and multi-line spans, a dwell: every branch of the interpolator's run."""
+    chunk), a few arcs, multi-line spans (collinear, and bent: with a chord error), a dwell: every branch
+    of the interpolator's run."""
     rng = random.Random(seed)
     out, x, y = ["G21 G90 G17", "G0 X0 Y0", "G1 F1200"], 0.0, 0.0
     for i in range(n):
@@ -403,6 +404,11 @@ def line_program(seed: int, n: int = 400) -> list[str]:
             for _ in range(3):                             # collinear steps: one multi-line span
                 x += 0.2
                 out.append(f"G1 X{x:.4f} Y{y:.4f}")
+        elif r < 0.16:
+            for _ in range(3):                             # short bent steps, merged into a neighbour's span
+                x += 0.01
+                y += rng.uniform(-0.01, 0.01)
+                out.append(f"G1 X{x:.4f} Y{y:.4f}")
         else:
             x += rng.uniform(0.05, 1.0)
             y += rng.uniform(-0.3, 0.3)
@@ -412,7 +418,7 @@ def line_program(seed: int, n: int = 400) -> list[str]:
 
 
 @pytest.mark.parametrize("seed,chunk", [(1, 1000), (2, 65536), (3, 37)])
-def test_runs_of_single_line_spans_interpolate_as_span_by_span(seed, chunk):
+def test_runs_of_line_spans_interpolate_as_span_by_span(seed, chunk):
     from cnc.interpolate import Interpolator
     from cnc.lookahead import Lookahead
     from cnc.spans import Hold as HoldItem
@@ -433,10 +439,11 @@ def test_runs_of_single_line_spans_interpolate_as_span_by_span(seed, chunk):
     for name in ("span_end", "span_length", "span_s_end"):
         assert getattr(batched, name) == getattr(single, name), name
     assert np.array_equal(batched.position, single.position) and batched.k == single.k
-    assert batched.max_chord_error_mm == single.max_chord_error_mm
-    n_single = sum(1 for it in planned if not isinstance(it, HoldItem) and batched._batchable(it))
-    assert n_single > (100 if chunk >= 1000 else 5)       # the batched path did run
-    # independent truth: every setpoint of a single-line span lies on its line, at its s
+    assert batched.max_chord_error_mm == single.max_chord_error_mm > 0.0
+    spans = [it for it in planned if not isinstance(it, HoldItem) and batched._batchable(it)]
+    several = [it for it in spans if len(it.span.segments) > 1 and not it.span.straight]
+    assert len(spans) > (100 if chunk >= 1000 else 5) and len(several) >= 3    # the batched paths did run
+    # independent truth: every setpoint of a batched span lies on its polyline, at its s
     pos, s = np.concatenate([c.position for c in a]), np.concatenate([c.s for c in a])
     k0, s0 = 0, 0.0
     for it in planned:
@@ -445,10 +452,20 @@ def test_runs_of_single_line_spans_interpolate_as_span_by_span(seed, chunk):
             continue
         n = it.profile.periods
         if n and batched._batchable(it):
-            seg = it.span.segments[0]
-            st, en = np.array(seg.coords[0]), np.array(seg.coords[1])
-            u = np.clip(s[k0 + 1:k0 + n + 1] - s0, 0, it.span.length) + it.span.s0[0]
-            expect = st + (en - st) * (u / seg.length)[:, None]
-            assert np.abs(pos[k0 + 1:k0 + n + 1] - expect).max() <= 1e-9
+            local = np.clip(s[k0 + 1:k0 + n + 1] - s0, 0, it.span.length)
+            assert np.abs(pos[k0 + 1:k0 + n + 1] - on_pieces(it.span.pieces, local)).max() <= 1e-9
         k0 += n
         s0 = s[k0]
+
+
+def on_pieces(pieces, s: np.ndarray) -> np.ndarray:
+    """Points at arc lengths s along line pieces (segment, a, b): on the piece holding s, the segment's
+    start + (end - start) u / length at u = a + s - (the pieces before) (closed form, piece by piece)."""
+    out, before = np.full((s.size, 3), np.nan), 0.0
+    for i, (seg, a, b) in enumerate(pieces):
+        st, en = np.array(seg.coords[0]), np.array(seg.coords[1])
+        on = (s >= before) & ((s < before + (b - a)) | (i == len(pieces) - 1))
+        u = np.clip(a + s[on] - before, a, b)
+        out[on] = st + (en - st) * (u / seg.length)[:, None]
+        before += b - a
+    return out
