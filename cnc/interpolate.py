@@ -216,30 +216,29 @@ class Interpolator:
         """``_span`` for a run of spans of line pieces at once: the same rows, to the bit (``s_many`` is
         ``s_at``; positions are ``Line.point`` / ``Span.point`` of the same clipped arc lengths, operation
         for operation; the chord error of the spans of several pieces as ``_chord_error`` takes it)."""
+        spans = [it.span for it in batch]
         g, k, s_loc = s_many([it.profile for it in batch])
         m = len(batch)
-        seg_len, s0, piece, span_len = np.ones(m), np.zeros(m), np.zeros(m), np.empty(m)
+        periods = np.bincount(g, minlength=m)
+        span_len = np.array([sp.length for sp in spans])
+        # the running state, span by span as _span keeps it: k and s after each span (s sequentially summed,
+        # as cumsum does, from each span's last s_loc; a span of no periods adds nothing)
+        row_end = np.cumsum(periods)
+        k_base, k_end = self.k + (row_end - periods), self.k + row_end
+        last = s_loc[np.maximum(row_end - 1, 0)] if s_loc.size else np.zeros(m)
+        s_run = np.cumsum(np.concatenate(([self.s], np.where(periods > 0, last, 0.0))))
+        s_base = s_run[:-1]
+        self.k, self.s = int(k_end[-1]), float(s_run[-1])
+        several = [i for i, sp in enumerate(spans) if len(sp.segments) > 1]
+        one = [i for i, sp in enumerate(spans) if len(sp.segments) == 1] if several else range(m)
+        seg_len, s0, piece = np.ones(m), np.zeros(m), np.zeros(m)
         p0, p1 = np.zeros((m, 3)), np.zeros((m, 3))
-        k_base, s_base = np.empty(m, dtype=np.int64), np.empty(m)
-        periods = np.array([it.profile.periods for it in batch], dtype=np.int64)
-        last_row = np.cumsum(periods) - 1
-        ends, s_ends, several = [], [], []
-        for i, it in enumerate(batch):
-            sp = it.span
-            span_len[i] = sp.length
-            if len(sp.segments) == 1:
-                seg = sp.segments[0]
-                seg_len[i], s0[i], piece[i] = seg.length, sp.s0[0], sp.lens[0]
-                p0[i], p1[i] = seg.coords
-            else:
-                several.append(i)
-            n = it.profile.periods              # the running state, span by span as _span keeps it
-            k_base[i], s_base[i] = self.k, self.s
-            self.k += n
-            if n:
-                self.s += float(s_loc[last_row[i]])
-            ends.append(self.k)
-            s_ends.append(self.s)
+        if len(one):
+            ends = np.array([spans[i].segments[0].coords for i in one], dtype=np.float64).reshape(-1, 2, 3)
+            seg_len[one] = [spans[i].segments[0].length for i in one]
+            s0[one] = [spans[i].s0[0] for i in one]
+            piece[one] = [spans[i].lens[0] for i in one]
+            p0[one], p1[one] = ends[:, 0], ends[:, 1]
         s_geo = np.clip(s_loc, 0.0, span_len[g])
         snap = (k == periods[g]) & (np.abs(s_loc - span_len[g]) <= END_SNAP_MM)
         s_geo[snap] = span_len[g[snap]]          # a span's last setpoint is its end point exactly
@@ -261,9 +260,9 @@ class Interpolator:
         if pos.shape[0]:
             self.position = pos[-1].copy()
         yield from self._add(k_base[g] + k, s_base[g] + s_loc, pos)
-        self.span_end.extend(ends)             # after the rows, as _span records them
+        self.span_end.extend(k_end.tolist())   # after the rows, as _span records them
         self.span_length.extend(span_len.tolist())
-        self.span_s_end.extend(s_ends)
+        self.span_s_end.extend(s_run[1:].tolist())
 
     def _batch_chord_error(self, pos: np.ndarray, s_loc: np.ndarray, k: np.ndarray, rows: np.ndarray,
                            pieces_row: np.ndarray, length: np.ndarray, table: "_Pieces") -> None:

@@ -48,6 +48,9 @@ from cnc.spans import CAP_PERIODS, Hold, Span, curvature_velocity
 
 WINDOW_SPANS = 256          # spans held by the look-ahead at most
 MIN_WINDOW_SPANS = 8        # plan once the window holds this many spans and ...
+WINDOW_KEEPS = 8            # ... this many keep distances (the part after the last keep distance is planned
+#   again with the next window: 4 keeps re-planned a quarter, 8 an eighth; LHchips4: 11,066 -> 10,781
+#   scheduler calls, the same plan on every sample and corpus program)
 MAX_REPAIRS = 400           # repairs (merge / backtrack / split) per window before giving up
 V_MATCH = 1e-11             # mm/s, velocities this close meet at a split point (jerk error < 1e-5 mm/s^3)
 REL = 1e-9                  # relative tolerance of limit comparisons
@@ -430,7 +433,8 @@ class Lookahead:
         self._back = {k: v for k, v in self._back.items() if id(k[0]) in live}
 
     def _full(self, spans: list[Span], length: float) -> bool:
-        return len(spans) >= WINDOW_SPANS or (len(spans) >= MIN_WINDOW_SPANS and length >= 4 * self.keep)
+        return len(spans) >= WINDOW_SPANS or (len(spans) >= MIN_WINDOW_SPANS
+                                              and length >= WINDOW_KEEPS * self.keep)
 
     def run(self, stream: Iterable[Span | Hold], start_velocity: float = 0.0) -> Iterator[Planned | Hold]:
         """Committed profiles and holds, in program order; the stream ends at rest. ``start_velocity``

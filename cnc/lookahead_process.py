@@ -49,6 +49,7 @@ SPECULATE_MAX_BYTES = 1024 * 1024
 HINTED = 0.1                  # the child's time on a span planned ahead, relative (LHchips4: 0.10 s / 1.1 s)
 OWN_MARGIN = 1.2              # the parent's remaining work is counted this much higher (its end: writers)
 MEASURE_SPANS = 256           # the parent plans ahead freely until the child has committed this many
+LEAVE = 0.08                  # the last this fraction of the program's spans is not planned ahead (see _Ahead)
 HINT_POLL = 16                # the child takes the parent's results in every this many spans it plans
 PIPE_BYTES = 1 << 20          # pipe capacity asked for (Linux): a busy reader does not stall the writer
 
@@ -267,11 +268,16 @@ class _Ahead:
     Free while the parent waits for the child; with messages waiting (interpolation to do) only while the
     estimates say the parent still finishes first: the parent's remaining work (its measured time per
     item, times the items left) plus the next stretch against the child's (its measured time per span
-    over the spans not planned ahead, HINTED of it over those that are)."""
+    over the spans not planned ahead, HINTED of it over those that are).
+
+    The program's last LEAVE of spans is not planned ahead: the child passes a stretch planned ahead about
+    ten times faster than it plans, so the interpolator gets it all at once, and it takes it in while the
+    child plans that last part (LHchips4: the parent ended 0.10-0.15 s after the child without, 0.01 s
+    with 10 %)."""
 
     def __init__(self, items, machine: Machine, method: str, hints) -> None:
         self.n = len(items)
-        self.spec = Speculator(items, machine, method, hints.send)
+        self.spec = Speculator(items, machine, method, hints.send, leave=int(LEAVE * self.n))
         self.frontier = 0          # highest span index the child has committed (in the messages read)
         self.t0, self.cpu0 = time.perf_counter(), time.process_time()
         self.spent = 0.0           # s of CPU, planning ahead
@@ -309,10 +315,10 @@ class _Ahead:
         if frontier < MEASURE_SPANS:
             return True                        # the child's pace is not known yet
         c_child = (time.perf_counter() - self.t0) / frontier
-        ahead = self.n - spec.end              # spans planned ahead (whole stretches counted)
+        ahead = spec.top - spec.end            # spans planned ahead (whole stretches counted)
         c_ahead = self.spent / ahead if ahead else c_child
         own = time.process_time() - self.cpu0 - self.spent       # s, the parent's own work so far
         c_own = own / self.passed if self.passed else 0.5 * c_ahead
-        child = (max(spec.end - frontier, 0) + HINTED * ahead) * c_child
+        child = (max(spec.end - frontier, 0) + (self.n - spec.top) + HINTED * ahead) * c_child
         parent = (self.n - k_next) * c_own * OWN_MARGIN
         return parent + STRETCH * c_ahead < child - (1.0 - HINTED) * STRETCH * c_child

@@ -31,14 +31,17 @@ LEAD = 2             # ... and only while the real look-ahead is at least LEAD s
 
 class Speculator:
     """Plans stretches of ``spans`` (a whole program, cut) from the end backwards, one window per ``step``,
-    passing each batch of new scheduler results to ``send``."""
+    passing each batch of new scheduler results to ``send``. ``leave``: the program's last this many spans
+    are not planned ahead (the real look-ahead plans them while the interpolator takes in the stretches
+    planned ahead, which it gets all at once)."""
 
     def __init__(self, spans: Sequence[Span | Hold], machine: Machine, method: str,
-                 send: Callable[[list], None]) -> None:
+                 send: Callable[[list], None], leave: int = 0) -> None:
         self.spans, self.send = spans, send
         self.lookahead = Lookahead(machine, method)
         self.lookahead.fresh = []
-        self.end = len(spans)          # the next stretch ends here (it runs on past it by ``_overlap``)
+        self.top = max(len(spans) - max(int(leave), 0), 0)   # the last ``leave`` spans are left to the child
+        self.end = self.top            # the next stretch ends here (it runs on past it by ``_overlap``)
         self._run = None               # the current stretch's plan (a generator of committed items)
         self._at = 0                   # index of the span the current stretch has planned up to
         self.stretches = 0             # statistics: stretches started

@@ -128,6 +128,25 @@ def test_no_stretch_the_real_look_ahead_would_reach_first():
     assert spec._run is None
 
 
+def test_the_last_spans_left_to_the_real_look_ahead_are_not_planned_ahead():
+    m = Machine()
+    items = cut(contour(1500), m)
+    sent: list = []
+    leave = 300
+    spec = Speculator(items, m, "exact", sent.extend, leave=leave)
+    top = len(items) - leave
+    assert spec.top == spec.end == top
+    assert spec.step(frontier=0)
+    first_start, stop = spec.end, spec._overlap(top)
+    while spec._run is not None:
+        spec.step(frontier=0)
+    assert top - STRETCH - 32 < first_start <= top - STRETCH
+    # the first stretch plans up to its end, and past it only by the keep distance (its window's stop)
+    beyond = {key[0] for key, _ in sent} - {it.length for it in items[:stop] if not isinstance(it, Hold)}
+    assert not beyond and stop < len(items)
+    assert sum(it.length for it in items[top:stop]) < spec.lookahead.keep + items[stop - 1].length
+
+
 def test_a_stretch_that_fails_is_dropped():
     m = Machine()
     items = cut(contour(1500), m)

@@ -68,7 +68,7 @@ class Profile:
             counts=counts, durations=tuple([n * period for n in counts]), phase_jerks=paper_phase_jerks(j1, j2),
             v_start=float(v_start), v_peak=float(v_peak), v_end=float(v_end), length=float(length),
             period=float(period), limits=limits, method=method, requested_length=float(requested_length),
-            requested_v_end=float(requested_v_end), a_start=0.0, grid=True, a_end=0.0)
+            requested_v_end=float(requested_v_end), a_start=0.0, grid=True, a_end=0.0, periods=sum(counts))
         return self
 
     # ---- derived data -------------------------------------------------------------------------------
@@ -77,9 +77,9 @@ class Profile:
         """(J1, J2) with the paper's signs: phase 1 has jerk +J1, phase 7 has jerk +J2 (mm/s^3)."""
         return (self.phase_jerks[0], self.phase_jerks[6])
 
-    @property
+    @cached_property
     def periods(self) -> int:
-        """Number of interpolation periods (sum of counts)."""
+        """Number of interpolation periods (sum of counts; kept once computed: the pipeline asks often)."""
         return int(sum(self.counts))
 
     @property
