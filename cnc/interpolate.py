@@ -66,29 +66,34 @@ def _one_line(s_geo, g, seg_len, s0, piece, p0, p1) -> np.ndarray:
 
 
 class _Pieces:
-    """The line pieces of several spans (``Span.line_pieces``) in padded tables: ``point(r, s)`` is
-    ``spans[r].point(s)`` row by row, the same operations (the piece found as ``searchsorted(cum, s,
-    'right') - 1``, clipped, then p0 + d * local)."""
+    """The line pieces of several spans (``Span.line_pieces``) in flat arrays: ``point(r, s)`` is
+    ``spans[r].point(s)`` row by row, the same operations (the piece found by ``searchsorted(cum, s,
+    'right') - 1`` on the span's own cumulative lengths, clipped, then p0 + d * local)."""
 
     def __init__(self, spans: list[Span]) -> None:
         parts = [sp.line_pieces() for sp in spans]
+        self.cums = [p[0] for p in parts]
         count = np.array([p[1].size for p in parts], dtype=np.int64)
-        self.cum = np.full((len(parts), int(count.max()) + 1), np.inf)
-        for i, p in enumerate(parts):
-            self.cum[i, :p[0].size] = p[0]
         self.last = count - 1
         self.first = np.cumsum(count) - count            # each span's first piece in the flat arrays
+        self.cum = np.concatenate(self.cums)             # count + 1 entries a span
+        self.first_cum = self.first + np.arange(len(parts))
         self.lens = np.concatenate([p[1] for p in parts])
         self.s0 = np.concatenate([p[2] for p in parts])
         self.p0 = np.concatenate([p[3] for p in parts])
         self.d = np.concatenate([p[4] for p in parts])
 
     def point(self, r: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Positions (n, 3) mm at arc lengths s (mm) of spans r (rows of the table)."""
-        cum = self.cum[r]
-        idx = np.minimum(np.maximum((cum <= s[:, None]).sum(axis=1) - 1, 0), self.last[r])
+        """Positions (n, 3) mm at arc lengths s (mm) of spans r (indices into the spans given)."""
+        if not s.size:
+            return np.empty((0, 3))
+        idx = np.empty(s.size, dtype=np.int64)
+        cut = (np.flatnonzero(np.diff(r)) + 1).tolist()  # runs of rows of one span
+        for a, b in zip([0] + cut, cut + [s.size]):
+            idx[a:b] = np.searchsorted(self.cums[r[a]], s[a:b], side="right")
+        idx = np.minimum(np.maximum(idx - 1, 0), self.last[r])
         flat = self.first[r] + idx
-        local = np.minimum(np.maximum(s - cum[np.arange(s.size), idx], 0.0), self.lens[flat]) + self.s0[flat]
+        local = np.minimum(np.maximum(s - self.cum[self.first_cum[r] + idx], 0.0), self.lens[flat]) + self.s0[flat]
         return self.p0[flat] + self.d[flat] * local[:, None]
 
 

@@ -409,6 +409,11 @@ def line_program(seed: int, n: int = 400) -> list[str]:
                 x += 0.01
                 y += rng.uniform(-0.01, 0.01)
                 out.append(f"G1 X{x:.4f} Y{y:.4f}")
+        elif r < 0.17:
+            for j in range(80):                            # a gentle polyline curve: one span of many pieces
+                x += 0.1
+                y += 0.0004 * j
+                out.append(f"G1 X{x:.4f} Y{y:.4f}")
         else:
             x += rng.uniform(0.05, 1.0)
             y += rng.uniform(-0.3, 0.3)
@@ -442,7 +447,8 @@ def test_runs_of_line_spans_interpolate_as_span_by_span(seed, chunk):
     assert batched.max_chord_error_mm == single.max_chord_error_mm > 0.0
     spans = [it for it in planned if not isinstance(it, HoldItem) and batched._batchable(it)]
     several = [it for it in spans if len(it.span.segments) > 1 and not it.span.straight]
-    assert len(spans) > (100 if chunk >= 1000 else 5) and len(several) >= 3    # the batched paths did run
+    assert len(spans) > (100 if chunk >= 1000 else 5) and len(several) >= (3 if chunk >= 1000 else 1)   # batched
+    assert chunk < 1000 or max(len(it.span.segments) for it in several) >= 40
     # independent truth: every setpoint of a batched span lies on its polyline, at its s
     pos, s = np.concatenate([c.position for c in a]), np.concatenate([c.s for c in a])
     k0, s0 = 0, 0.0

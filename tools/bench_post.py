@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import compileall
+import importlib.util
 import json
 import math
 import os
@@ -127,12 +128,14 @@ def main(argv: list[str] | None = None) -> int:
             n = generate_million(big)
             print(f"generated {big.name}: {n} lines", file=sys.stderr)
             programs.append(big)
+        sources = sorted((ROOT / "cnc").rglob("*.py"))
+        uncached = sum(1 for f in sources if not os.path.exists(importlib.util.cache_from_source(str(f))))
         before = reference()
         compileall.compile_dir(ROOT / "cnc", quiet=1)
         ref_wall, ref_rss = reference()
         print(f"reference: python -c 'import cnc.post': {ref_wall:.3f} s wall, {ref_rss / 2 ** 20:.0f} MiB peak "
-              f"(before byte-compiling cnc: {before[0]:.3f} s; PYTHONDONTWRITEBYTECODE="
-              f"{os.environ.get('PYTHONDONTWRITEBYTECODE', 'unset')})\n")
+              f"(before byte-compiling cnc, {uncached} of {len(sources)} modules without bytecode: "
+              f"{before[0]:.3f} s; PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', 'unset')})\n")
         print("| program | jobs | lines | periods | machine time (s) | wall (s) | post (s) | setpoints/s | real-time factor "
               "(wall / post only) | peak memory (MiB) | npz (MiB) | spans | rounding error (mm) | limits held |")
         print("|" + "---|" * 14)
