@@ -3,7 +3,7 @@ its scheduler results computed.
 
 When ``cnc post`` plans in a second process (``cnc.lookahead_process``) the parent, which interpolates, waits
 for the child's plan about 40 % of the time. In that time a ``Speculator`` plans the program's last
-stretches, from the end backwards, each with a look-ahead of its own started at a break point with a low
+stretches (but for the last few spans, ``leave``: cnc.lookahead_process.LEAVE), from the end backwards, each with a look-ahead of its own started at a break point with a low
 limit at that limit (the velocity the real plan most likely passes it with), and sends every scheduler
 result it computes to the child, which ``learn`` s them (``Lookahead.learn``).
 
