@@ -251,7 +251,7 @@ class Interpolator:
             pos = _one_line(s_geo, g, seg_len, s0, piece, p0, p1)
         else:
             pos = np.empty((g.size, 3))
-            table = _Pieces([batch[i].span for i in several])
+            table = _Pieces([spans[i] for i in several])
             row_of = np.full(m, -1, dtype=np.int64)
             row_of[several] = np.arange(len(several))
             r = row_of[g]

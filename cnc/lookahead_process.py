@@ -272,8 +272,8 @@ class _Ahead:
 
     The program's last LEAVE of spans is not planned ahead: the child passes a stretch planned ahead about
     ten times faster than it plans, so the interpolator gets it all at once, and it takes it in while the
-    child plans that last part (LHchips4: the parent ended 0.10-0.15 s after the child without, 0.01 s
-    with 10 %)."""
+    child plans that last part (LHchips4: the parent ended 0.08-0.15 s after the child without, 0.01-0.016 s
+    with 8 %)."""
 
     def __init__(self, items, machine: Machine, method: str, hints) -> None:
         self.n = len(items)

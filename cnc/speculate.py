@@ -3,9 +3,10 @@ its scheduler results computed.
 
 When ``cnc post`` plans in a second process (``cnc.lookahead_process``) the parent, which interpolates, waits
 for the child's plan about 40 % of the time. In that time a ``Speculator`` plans the program's last
-stretches (but for the last few spans, ``leave``: cnc.lookahead_process.LEAVE), from the end backwards, each with a look-ahead of its own started at a break point with a low
-limit at that limit (the velocity the real plan most likely passes it with), and sends every scheduler
-result it computes to the child, which ``learn`` s them (``Lookahead.learn``).
+stretches (but for the last few spans, ``leave``: cnc.lookahead_process.LEAVE), from the end backwards,
+each with a look-ahead of its own started at a break point with a low limit at that limit (the velocity
+the real plan most likely passes it with), and sends every scheduler result it computes to the child,
+which ``learn`` s them (``Lookahead.learn``).
 
 Nothing of the plan depends on it. A scheduler result is a pure function of its key (span length,
 v_start, v_end, v_max; the machine and the method are the child's), so a result taken from the parent is
