@@ -298,11 +298,23 @@ class _Cutter:
             elif len(self.segs) >= MAX_PIECES:
                 out += self.close(l0 if i == 0 else float(limit[i - 1]))
             k = min(breaks[nb], i + MAX_PIECES - len(self.segs))
-            self._extend(run, i, k, lengths, ends, tan, f)
+            if not self.segs and k == i + 1 == breaks[nb] < n:
+                out.append(self._one_line(run, i, lengths, ends, tan, f, float(limit[i])))
+            else:
+                self._extend(run, i, k, lengths, ends, tan, f)
             i = k
         self.last, self.last_v, self.last_line = run[-1], feeds[-1], True
         self.last_end = (tuple(tan[-1].tolist()), 0.0)
         return out
+
+    @staticmethod
+    def _one_line(run: list[Line], i: int, lengths: np.ndarray, ends: np.ndarray, tan: np.ndarray,
+                  feeds: np.ndarray, limit: float) -> Span:
+        """The span of line run[i] alone, between two breaks of the run: what ``_extend`` (on an empty open
+        span) and ``close`` at the next break make of it, without the open span's bookkeeping."""
+        seg = run[i]
+        return Span.of_arrays([seg], np.zeros(1), lengths[i:i + 1], float(feeds[i]), limit, seg.rapid, seg.line,
+                              (ends[i:i + 1, 0], tan[i:i + 1]))
 
     def _extend(self, run: list[Line], i: int, k: int, lengths: np.ndarray, ends: np.ndarray,
                 tan: np.ndarray, feeds: np.ndarray) -> None:
@@ -412,18 +424,20 @@ def _merge_short(stream: Iterable[Span | Hold], motion: Motion) -> Iterator[Span
     ts = motion.period_s
     prev: Span | None = None
     prev_start = 0.0                 # limit at prev's start break point
+    known = None                     # _short(prev, prev_start), when the last step computed it
     for x in stream:
         if isinstance(x, Hold):
             if prev is not None:
                 yield prev
                 prev = None
-            prev_start = 0.0
+            prev_start, known = 0.0, None
             yield x
             continue
         if prev is None:
             prev = x
             continue
-        short_prev, short_x = _short(prev, prev_start, ts), _short(x, prev.end_limit, ts)
+        short_prev = _short(prev, prev_start, ts) if known is None else known
+        short_x = _short(x, prev.end_limit, ts)
         if prev.end_limit > 0 and (short_prev or short_x) \
                 and len(prev.segments) + len(x.segments) <= MAX_PIECES:
             cap = min(prev.v_max, x.v_max, prev.end_limit)
@@ -432,11 +446,11 @@ def _merge_short(stream: Iterable[Span | Hold], motion: Motion) -> Iterator[Span
             for done in parts[:-1]:
                 yield done
                 prev_start = done.end_limit
-            prev = parts[-1]
+            prev, known = parts[-1], None
             continue
         yield prev
         prev_start = prev.end_limit
-        prev = x
+        prev, known = x, short_x
     if prev is not None:
         yield prev
 
