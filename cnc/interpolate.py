@@ -194,10 +194,15 @@ class Interpolator:
         else:
             pos, mid_pos = span.point(s_geo), span.point(mid)
         pl = np.vstack([p_prev[None, :], pos])
-        dev = chord_deviation(pl[:-1], pl[1:], mid_pos)
+        self._record_chords(pl[:-1], pl[1:], mid_pos)
+        return pos
+
+    def _record_chords(self, a: np.ndarray, b: np.ndarray, mid_pos: np.ndarray) -> None:
+        """Raise ``max_chord_error_mm`` to the largest deviation of the path points ``mid_pos`` from the
+        chords a-b (mm)."""
+        dev = chord_deviation(a, b, mid_pos)
         if dev.size:
             self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
-        return pos
 
     def _hold(self, hold: Hold) -> Iterator[SetpointChunk]:
         n = hold.periods
@@ -255,9 +260,9 @@ class Interpolator:
             row_of = np.full(m, -1, dtype=np.int64)
             row_of[several] = np.arange(len(several))
             r = row_of[g]
-            one, many = np.flatnonzero(r < 0), np.flatnonzero(r >= 0)
-            if one.size:
-                pos[one] = _one_line(s_geo[one], g[one], seg_len, s0, piece, p0, p1)
+            single_rows, many = np.flatnonzero(r < 0), np.flatnonzero(r >= 0)
+            if single_rows.size:
+                pos[single_rows] = _one_line(s_geo[single_rows], g[single_rows], seg_len, s0, piece, p0, p1)
             rm, gm = r[many], g[many]
             pos[many] = table.point(rm, s_geo[many])
             if self.chord:
@@ -278,9 +283,7 @@ class Interpolator:
         mid = np.clip(0.5 * (before + s_loc[rows]), 0.0, length)
         mid_pos = table.point(pieces_row, mid)
         pl = np.vstack([self.position[None, :], pos])
-        dev = chord_deviation(pl[rows], pl[rows + 1], mid_pos)
-        if dev.size:
-            self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
+        self._record_chords(pl[rows], pl[rows + 1], mid_pos)
 
     def run(self, planned: Iterable[Planned | Hold]) -> Iterator[SetpointChunk]:
         """Setpoint chunks for rows k = 0..N (row 0: the start position). Runs of spans of line pieces
