@@ -367,9 +367,8 @@ def test_one_ramp_search_against_brute_force(seed):
         if shape not in ("accel", "decel"):
             continue
         sums = [centers[0] + centers[1]]                          # the ramp-length centre, as search uses
-        top = int(sums[0]) + 2 * exact.HALF + 8 + exact._LADDER_TOP
-        got = exact._one_sided(S, vs, ve, TABLE1, ts, sums, top)
-        parts = sorted(set(exact._singles(sums)[1].tolist()))
+        got = exact._one_sided(S, vs, ve, TABLE1, ts, sums)
+        parts = sorted(set(exact.one_sided_lengths(sums)))
         want = brute_force_one_ramp(S, vs, ve, TABLE1, ts, parts)
         if got is None:
             assert want == -math.inf

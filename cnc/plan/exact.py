@@ -42,6 +42,7 @@ Units: mm, s, mm/s, mm/s^2, mm/s^3.
 from __future__ import annotations
 
 import math
+from bisect import bisect_left
 from typing import NamedTuple
 
 import numpy as np
@@ -73,20 +74,31 @@ def capacity(d: np.ndarray, lim: Limits, ts: float) -> np.ndarray:
     return np.where(d >= 2, best, 0.0)
 
 
-_CAP_CACHE: dict[tuple[float, float, float], np.ndarray] = {}
+_CAP_CACHE: dict[tuple[float, float, float], tuple[list[float], np.ndarray]] = {}
 
 
-def capacity_table(size: int, lim: Limits, ts: float) -> np.ndarray:
-    """capacity(0 .. size-1) with SLACK, cached per (a_max, j_max, Ts)."""
+def _capacities(size: int, lim: Limits, ts: float) -> tuple[list[float], np.ndarray]:
+    """capacity(0 .. size-1) with SLACK, as a list and as an array, cached per (a_max, j_max, Ts).
+    Non-decreasing in d (more periods never change the velocity less): the search's bounds rely on it, so
+    it is checked once per table."""
     key = (lim.a_max, lim.j_max, ts)
-    tab = _CAP_CACHE.get(key)
-    if tab is None or tab.size < size:
-        n = max(size, 2 * (tab.size if tab is not None else 1024))
-        tab = capacity(np.arange(n), lim, ts) * (1.0 + SLACK)
+    hit = _CAP_CACHE.get(key)
+    if hit is None or len(hit[0]) < size:
+        n = max(size, 2 * (len(hit[0]) if hit is not None else 1024))
+        arr = capacity(np.arange(n), lim, ts) * (1.0 + SLACK)
+        if (np.diff(arr) < 0).any():
+            raise AssertionError(f"ramp capacity not monotone for {lim}, Ts={ts}")
+        arr.flags.writeable = False
+        hit = (arr.tolist(), arr)
         if len(_CAP_CACHE) > 64:
             _CAP_CACHE.clear()
-        _CAP_CACHE[key] = tab
-    return tab
+        _CAP_CACHE[key] = hit
+    return hit
+
+
+def capacity_table(size: int, lim: Limits, ts: float) -> list[float]:
+    """capacity(0 .. size-1) with SLACK as a list of floats (the search reads single entries)."""
+    return _capacities(size, lim, ts)[0]
 
 
 def split(d: int, dv: float, lim: Limits, ts: float) -> int:
@@ -138,8 +150,6 @@ def _as_pairs(da: np.ndarray, dd: np.ndarray) -> Pairs:
 
 _LADDER_TOP = int(LADDER[-1]) + 1
 _LADDER_PAIRS = _as_pairs(_LADDER_A, _LADDER_D)
-_ONE_OFF = np.concatenate([np.arange(SMALL.size), SMALL.size + np.arange(2 * HALF)])
-_ONE_BLOCK = np.repeat([0, 1], [SMALL.size, 2 * HALF])
 
 
 def _start(center: float) -> int:
@@ -174,7 +184,6 @@ def _read_only(x):
     return x
 
 _PAIR_CACHE: dict = {}      # candidate arrays by part starts (pure integers; never written to by callers)
-_SINGLE_CACHE: dict = {}
 
 
 def _build_pairs(starts, ladder: bool) -> Pairs:
@@ -205,21 +214,6 @@ def _wide_pairs(centers, total: float) -> Pairs:
     return _as_pairs(a, d)
 
 
-def _singles(centers) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Part lengths for a one-sided profile: SMALL and a window around each centre, each length twice (once
-    for a pure ACC, once for a pure DEC) as (floats, ints, is-ACC mask); cached by the window starts."""
-    key = tuple(_start(c) for c in centers)
-    hit = _SINGLE_CACHE.get(key)
-    if hit is None:
-        if len(_SINGLE_CACHE) >= _CACHE_SIZE:
-            _SINGLE_CACHE.clear()
-        parts = [_ONE_OFF + np.array([int(SMALL[0]), st - SMALL.size])[_ONE_BLOCK] for st in key]
-        d = np.tile(parts[0] if len(parts) == 1 else np.concatenate(parts), 2)
-        acc = np.arange(d.size) < d.size // 2
-        hit = _SINGLE_CACHE[key] = _read_only((d.astype(float), d, acc))
-    return hit
-
-
 def _min_cruise(q: np.ndarray, base: np.ndarray, hi: np.ndarray):
     """Fewest n4 >= 0 with vc = q / (base + 2 n4) <= hi (hi > 0; q = 2S/Ts - vs Da - ve Dd, mm/s periods).
 
@@ -233,7 +227,7 @@ def _two_sided(S, vs, ve, lim, ts, pairs, top):
 
     Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (REFERENCE §1.1)."""
     DA, DD, FA, FD, base = pairs
-    cap = capacity_table(top, lim, ts)
+    cap = _capacities(top, lim, ts)[1]
     c1, c2 = cap[DA], cap[DD]
     lo = np.maximum(np.maximum(vs - c1, ve - c2) - SLACK * lim.v_max, 0.0)
     hi = np.minimum(np.minimum(vs + c1, ve + c2), lim.v_max * (1 + SLACK))
@@ -254,7 +248,7 @@ def _free_end(S, vs, ve, lim, ts, pairs, top):
     only lower w (a span too short to reach ve gains nothing from cruising). ``pairs``: ``_pairs`` of
     the centres without the ladder (the search's)."""
     DA, DD, FA, FD, m = pairs
-    cap = capacity_table(top, lim, ts)
+    cap = _capacities(top, lim, ts)[1]
     c1, c2 = cap[DA], cap[DD]
     q = (2.0 * S / ts) - vs * FA
     c2d, dm = c2 * FD, FD + m
@@ -268,35 +262,63 @@ def _free_end(S, vs, ve, lim, ts, pairs, top):
     return float(min(w[i], ve)), int(DA[i]), int(DD[i]), 0, float(lo[i])
 
 
-def _one_sided(S, vs, ve, lim, ts, centers, top):
+def one_sided_lengths(sums) -> list[int]:
+    """Ramp lengths of a one-sided profile: SMALL (2..5) and a 2*HALF window around each continuous ramp
+    length (periods)."""
+    out = []
+    for c in sums:
+        out += [2, 3, 4, 5] + list(range(_start(c), _start(c) + 2 * HALF))
+    return out
+
+
+def _one_sided(S, vs, ve, lim, ts, sums):
     """Best pure-ACC or pure-DEC profile with v_end' <= ve: (v_end', D, n4, is_acc) or None.
 
     ACC: ramp vs -> v_end' over D periods, then n4 periods of cruise at v_end'. DEC: n4 periods of cruise at
     vs, then a ramp to v_end'. Both are one ramp and one cruise (compact form, REFERENCE §1.1):
     2S/Ts = vs a + v_end' b with (a, b) = (D, D + 2 n4) for ACC and (D + 2 n4, D) for DEC, so v_end' falls
     as n4 grows and the fewest n4 with v_end' <= hi is n4 >= (2S/Ts - (vs + hi) D) / (2 x), x = hi (ACC) or
-    vs (DEC). Both kinds are searched in one pass (each part length twice); the best v_end' wins (tie:
-    fewer periods)."""
-    d, di, acc = _singles(centers)
+    vs (DEC). Ramp lengths: ``one_sided_lengths(sums)``, all ACC first, then all DEC; the best v_end' wins
+    (tie: fewer periods; exact tie: the first). A length is skipped when its bound v_end' <= (2S/Ts - vs D)
+    / D (n4 >= 0) cannot beat the best so far."""
+    lengths = one_sided_lengths(sums)
     vmax = lim.v_max
-    c = capacity_table(top, lim, ts)[di]
+    size = 1 + max(lengths)
+    cap = capacity_table(size, lim, ts)
     hi_v = ve + SNAP * vmax
+    kinds = (True, False)
     if vs * ts * 1e12 <= S:                  # no DEC: it needs vs > 0, a cruise at vs < 1e12 periods
         if vs <= 0.0 and ve <= 0.0:
             return None
-        half = d.size // 2
-        d, c, acc = d[:half], c[:half], acc[:half]
-    lo = np.maximum((vs - c) - SLACK * vmax, np.where(acc, 0.0, -SNAP * vmax))
-    hi = np.minimum(vs + c, np.where(acc, min(vmax * (1 + SLACK), hi_v), hi_v))
+        kinds = (True,)
+    hi_acc = min(vmax * (1 + SLACK), hi_v)
+    lo_dec = -SNAP * vmax
     q = 2.0 * S / ts
-    n4 = np.maximum(np.ceil((q - (vs + hi) * d) / (2.0 * np.where(acc, hi, vs)) - 1e-9), 0.0)
-    n2 = n4 + n4
-    w = (q - vs * np.where(acc, d, d + n2)) / np.where(acc, d + n2, d)
-    key = np.where((w >= lo) & (w <= hi), w - 1e-12 * vmax * (d + n4), -np.inf)
-    i = int(key.argmax())
-    if key[i] == -np.inf:
-        return None
-    return float(w[i]), int(d[i]), int(n4[i]), bool(acc[i])
+    slack = SLACK * vmax
+    best_key, best = -math.inf, None
+    for acc in kinds:
+        for d in lengths:
+            c = cap[d]
+            hi = vs + c
+            top = hi_acc if acc else hi_v
+            if top < hi:
+                hi = top
+            if hi <= best_key or (q - vs * d) / d <= best_key:
+                continue
+            n4 = math.ceil((q - (vs + hi) * d) / (2.0 * (hi if acc else vs)) - 1e-9)
+            if n4 < 0:
+                n4 = 0
+            n2 = n4 + n4
+            w = (q - vs * d) / (d + n2) if acc else (q - vs * (d + n2)) / d
+            lo = (vs - c) - slack
+            floor = 0.0 if acc else lo_dec
+            if lo < floor:
+                lo = floor
+            if lo <= w <= hi:
+                key = w - 1e-12 * vmax * (d + n4)
+                if key > best_key:
+                    best_key, best = key, (w, d, n4, acc)
+    return best
 
 
 def min_distance(vs: float, t: float, lim: Limits) -> float:
@@ -308,11 +330,11 @@ def min_distance(vs: float, t: float, lim: Limits) -> float:
     return vs * t - lim.j_max * t ** 3 / 6.0
 
 
-def _ramp_distances(vs: float, u: np.ndarray, lim: Limits) -> np.ndarray:
-    """Vectorized continuous ramp distance (mm) from vs down to u (mm/s): (vs + u)/2 * duration."""
+def _ramp_distance_down(vs: float, u: float, lim: Limits) -> float:
+    """Continuous ramp distance (mm) from vs down to u <= vs (mm/s): (vs + u)/2 * duration."""
     d = vs - u
     knee = lim.a_max * lim.a_max / lim.j_max
-    dur = np.where(d < knee, 2.0 * np.sqrt(np.maximum(d, 0.0) / lim.j_max), d / lim.a_max + lim.a_max / lim.j_max)
+    dur = 2.0 * math.sqrt(max(d, 0.0) / lim.j_max) if d < knee else d / lim.a_max + lim.a_max / lim.j_max
     return 0.5 * (vs + u) * dur
 
 
@@ -338,21 +360,25 @@ def _off_grid_check(S: float, vs: float, lim: Limits, ts: float) -> bool:
     velocity u >= u_N = max(0, vs - 2C(N)) and S <= N Ts min(v_max, vs + 2C(N)), S >= N Ts u. Reaching u costs
     at least the continuous ramp distance vs -> u (also when reached through two ramps), which is unimodal
     in u, so over u in [u_N, min(vs, S / (N Ts))] its minimum sits at an end. For N >= N0 (2 C(N0) >= vs) the
-    same holds with u in [0, S / (N0 Ts)]."""
+    same holds with u in [0, S / (N0 Ts)]. The first N that may work ends the check."""
     slack = S * (1 + 1e-12)
     if vs <= 0.0 or ramp_distance(vs, 0.0, lim) <= slack:
         return False                                   # long enough to stop: some large N may work
     cap = capacity_table(4096, lim, ts)
-    n0 = int(np.searchsorted(cap, 0.5 * vs))
-    if n0 >= cap.size or ramp_distance(vs, min(vs, S / (n0 * ts)), lim) <= slack:
+    n0 = bisect_left(cap, 0.5 * vs)
+    if n0 >= len(cap) or ramp_distance(vs, min(vs, S / (n0 * ts)), lim) <= slack:
         return False                                   # some N >= n0 may work
-    n = np.arange(2, n0 + 1)
-    c2 = 2.0 * cap[2:n0 + 1]
-    u_lo = np.maximum(vs - c2, 0.0)
-    u_hi = np.minimum(vs, S / (n * ts))
-    reach = np.minimum(_ramp_distances(vs, u_lo, lim), _ramp_distances(vs, u_hi, lim)) <= slack
-    ok = (n * ts * u_lo <= slack) & (S <= n * ts * np.minimum(lim.v_max, vs + c2) * (1 + 1e-12)) & reach
-    return not bool(ok.any())
+    for n in range(2, n0 + 1):
+        c2 = 2.0 * cap[n]
+        u_lo = vs - c2
+        if u_lo < 0.0:
+            u_lo = 0.0
+        if n * ts * u_lo > slack or S > n * ts * min(lim.v_max, vs + c2) * (1 + 1e-12):
+            continue
+        u_hi = min(vs, S / (n * ts))
+        if min(_ramp_distance_down(vs, u_lo, lim), _ramp_distance_down(vs, u_hi, lim)) <= slack:
+            return False
+    return True
 
 
 def _unreachable(S: float, vs: float, ve: float, lim: Limits) -> bool:
@@ -456,7 +482,7 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
                      _jerk(vc - ve, n7, dd, ts), vc, ve)
     # v_end cannot be reached exactly: the best reachable v_end' <= v_end (never negative)
     options = []
-    one = _one_sided(S, vs, ve, lim, ts, sorted({a + d for a, d in centers}), top)
+    one = _one_sided(S, vs, ve, lim, ts, sorted({a + d for a, d in centers}))
     if one is not None:
         w, d, n4, is_acc = one
         options.append((w, -(d + n4), (d, n4, 0, w) if is_acc else (0, n4, d, vs)))
