@@ -1,4 +1,4 @@
-"""Every command the README shows is run here, so the README cannot rot.
+"""Every command the README and the documents in docs/ show is run here, so they cannot rot.
 
 - ```sh blocks: run from the repository root, line by line, with bash; the exit status must be 0 unless the
   line ends with ``# exit N``. A leading ``pip install ... &&`` is dropped (the test environment is installed
@@ -11,6 +11,8 @@
   two lines in the background, the third in the foreground, on a free port instead of the one shown.
 - ```python blocks: each is run as a script.
 - The ```toml block of the machine configuration must parse to exactly the built-in defaults.
+- A command that names ``../shared`` (the development data) is skipped where that directory is absent.
+- The README is for users: it does not refer to the development data or to the project's own bookkeeping.
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ from netutil import free_port, wait_listening
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
+DOCS = (README, *sorted((ROOT / "docs").glob("*.md")))
+SHARED = ROOT.parent / "shared"
 FENCE = re.compile(r"^```([a-z-]+)\n(.*?)^```", re.S | re.M)
 SMOKE = {   # benchmark -> small-size arguments (same code path, seconds instead of minutes)
     "tools/bench_scheduler.py": "-n 300 --ref-n 0",
@@ -42,29 +46,29 @@ SMOKE = {   # benchmark -> small-size arguments (same code path, seconds instead
 }
 
 
-def _blocks(kind: str) -> list[str]:
-    return [body for k, body in FENCE.findall(README.read_text(encoding="utf-8")) if k == kind]
+def _blocks(kind: str, files: tuple[Path, ...] = (README,)) -> list[str]:
+    return [body for f in files for k, body in FENCE.findall(f.read_text(encoding="utf-8")) if k == kind]
 
 
-def _lines(kind: str) -> list[str]:
+def _lines(kind: str, files: tuple[Path, ...] = (README,)) -> list[str]:
     out = []
-    for body in _blocks(kind):
+    for body in _blocks(kind, files):
         out += [ln.strip() for ln in body.splitlines() if ln.strip() and not ln.strip().startswith("#")]
     return out
 
 
 def _commands() -> list[tuple[str, int]]:
     cmds: list[tuple[str, int]] = []
-    for line in _lines("sh"):
+    for line in _lines("sh", DOCS):
         line = re.sub(r"^pip install [^&]*&&\s*", "", line)
         if line.startswith(("pip install", "python3 -m venv", "pytest")):
             continue
         m = re.search(r"#\s*exit\s+(\d+)\s*$", line)
         cmds.append((line[:m.start()].strip(), int(m.group(1))) if m else (line, 0))
-    for line in _lines("sh-bench"):
+    for line in _lines("sh-bench", DOCS):
         tool = line.split()[1]
         cmds.append((f"python {tool} {SMOKE.get(tool, '--unknown-benchmark')}", 0))
-    for line in _lines("sh-host"):
+    for line in _lines("sh-host", DOCS):
         if line.startswith("cnc "):
             cmds.append((line.replace("--interface socketcan", "--interface virtual"), 0))
     return cmds
@@ -79,8 +83,15 @@ def test_readme_has_the_two_setup_commands():
 
 
 def test_every_benchmark_shown_has_a_smoke_size():
-    for line in _lines("sh-bench"):
+    for line in _lines("sh-bench", DOCS):
         assert line.split()[1] in SMOKE, line
+
+
+def test_readme_is_for_users():
+    text = README.read_text(encoding="utf-8")
+    for pattern in (r"\.\./shared", r"REFERENCE", r"\bissue \d", r"\bseed\b(?!=)", r"Table 1",
+                    r"\bsession\b", r"\b20\d\d-\d\d-\d\d\b"):
+        assert not re.search(pattern, text), pattern
 
 
 def test_machine_config_block_is_the_defaults():
@@ -116,6 +127,8 @@ NEEDS_SHARED = ("tools/make_butterfly.py", "tools/make_samples.py")   # they (re
 def test_readme_command_runs(command, expected):
     if any(tool in command for tool in NEEDS_SHARED) and not BUTTERFLY_JSON.is_file():
         pytest.skip("../shared/data/butterfly.json is absent")
+    if "../shared" in command and not SHARED.is_dir():
+        pytest.skip("../shared is absent")
     before = _outputs()
     try:
         proc = subprocess.run(["bash", "-c", command], cwd=ROOT, env=_env(), capture_output=True, text=True,
@@ -158,9 +171,9 @@ def test_readme_remote_commands_run():
             shutil.rmtree(path) if path.is_dir() else path.unlink()
 
 
-@pytest.mark.parametrize("index", range(len(_blocks("python"))))
+@pytest.mark.parametrize("index", range(len(_blocks("python", DOCS))))
 def test_readme_python_block_runs(index):
-    code = _blocks("python")[index]
+    code = _blocks("python", DOCS)[index]
     proc = subprocess.run([sys.executable, "-c", code], cwd=ROOT, env=_env(), capture_output=True, text=True,
                           timeout=120, stdin=subprocess.DEVNULL)
     assert proc.returncode == 0, (code, proc.stdout[-2000:], proc.stderr[-3000:])
