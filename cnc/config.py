@@ -1,4 +1,5 @@
-"""Machine configuration: TOML (stdlib ``tomllib``), defaults equal to the seed's Table 1.
+"""Machine configuration: TOML (stdlib ``tomllib``), defaults equal to the machine of
+the paper the scheduler follows (Table 1 of He et al. 2023; see docs/design.md).
 
 Every key, its unit and its default are listed in ``DEFAULT_TOML`` below and in the README.
 Unknown keys are errors (a typo must not silently fall back to a default).
@@ -54,7 +55,7 @@ G30 = [0.0, 0.0, 0.0]                 # G30 home position
 
 @dataclass(frozen=True)
 class Motion:
-    """Motion limits and tolerances (Table 1 of the seed paper by default)."""
+    """Motion limits and tolerances (by default the paper's Table 1 machine: 1 ms, 100 mm/s, 1000 mm/s^2, ...)."""
 
     period_s: float = 0.001
     arc_length_tolerance_mm: float = 1e-6

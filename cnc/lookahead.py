@@ -49,8 +49,7 @@ from cnc.spans import CAP_PERIODS, Hold, Span, curvature_velocity
 WINDOW_SPANS = 256          # spans held by the look-ahead at most
 MIN_WINDOW_SPANS = 8        # plan once the window holds this many spans and ...
 WINDOW_KEEPS = 8            # ... this many keep distances (the part after the last keep distance is planned
-#   again with the next window: 4 keeps re-planned a quarter, 8 an eighth; LHchips4: 11,066 -> 10,781
-#   scheduler calls, the same plan on every sample and corpus program)
+#   again with the next window, so 8 keep distances re-plan about an eighth of the window)
 MAX_REPAIRS = 400           # repairs (merge / backtrack / split) per window before giving up
 V_MATCH = 1e-11             # mm/s, velocities this close meet at a split point (jerk error < 1e-5 mm/s^3)
 REL = 1e-9                  # relative tolerance of limit comparisons
@@ -58,7 +57,7 @@ TURN_SLACK = 1.1            # slack of the per-period tangent-turn check (kinks 
 V_FLOOR = 1e-3              # mm/s, lowest span v_max the curvature check sets
 SPLIT_NEAR_FACTOR = 1.25    # the capped piece reaches this many times the violation's distance from its end
 # The integer-period reach (one 0.2-0.5 ms scheduler call) is skipped where the continuous reach (4 us)
-# is at least REACH_FACTOR * limit + REACH_MARGIN: measured on 4000 random spans (Table 1, S 0.01-30 mm,
+# is at least REACH_FACTOR * limit + REACH_MARGIN: on random spans (default limits, S 0.01-30 mm,
 # v 0.1-100 mm/s) the integer reach falls short of the continuous one by at most 21 % below 5 mm/s and
 # 10 % above, so it still exceeds the limit there. A miss would cost one repair, never safety.
 # `exact` plans with a_max (1 - 1e-7) and J_max (1 - 1e-5): the report's finite differences of the float64

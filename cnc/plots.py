@@ -1,7 +1,7 @@
 """Plots of a posted program (matplotlib, Agg backend, imported lazily; the optional ``plot`` extra).
 
 ``profile.png``: feedrate, acceleration and jerk from finite differences of s against time, span ends
-marked, limits drawn (like the seed's Figs. 4-5). ``path.png``: the toolpath coloured by feedrate.
+marked, limits drawn (like the paper's Figs. 4-5). ``path.png``: the toolpath coloured by feedrate.
 Long programs are decimated for drawing (min/max envelope per pixel column), never for the figures.
 """
 

@@ -4,7 +4,7 @@ Both collect control points already converted to machine coordinates (mm) by the
 every rule as the blocks arrive, raising :class:`Fault` naming the rule; the interpreter adds the line and
 column. Knots and weights are unitless (never scaled by G20).
 
-Fanuc G06.2 (REFERENCE section 4)::
+Fanuc G06.2::
 
     G06.2 [P<rank>] K<knot> [X Y Z] [R<weight>] [F]     first block (no point: current position)
     K<knot> X Y Z [R<weight>]                             one block per further control point

@@ -16,9 +16,9 @@ cancellation (``spiral_length``: a sum of positive terms, ~1 ulp, for any r' != 
 - near-circular spirals (ratio = min(r0, r1) / |r1 - r0| >= 10; CAM output that rounds radii gives >= 1000):
   Newton on the closed form from the inverse of the linearised speed. That guess is off by ~0.04 sweep /
   ratio^2 and each step roughly squares the relative error (times ~0.3 / ratio), so 2 steps (1 from
-  ratio 1000) end at rounding level: measured against mpmath, <= 5e-16 * sweep;
+  ratio 1000) end at rounding level: within 5e-16 * sweep of a 40-digit mpmath inverse;
 - strongly spiral arcs: the adaptive Gauss-Legendre table of cnc.geometry.arclength, built on first use,
-  with Newton refinement (positions measured within 3e-15 * length of the mpmath inverse).
+  with Newton refinement (positions within 3e-15 * length of the mpmath inverse).
 """
 
 from __future__ import annotations

@@ -155,7 +155,7 @@ class Nurbs:
         """Parameter u (n,) at arc lengths ``s`` (mm, clipped to [0, length]).
 
         Hermite first guess on the table (within ~1e-7 mm) and one Newton step: S(param(s)) = s to
-        rounding level (measured 6e-14 mm on the butterfly), well inside ``tolerance``.
+        rounding level, well inside ``tolerance``.
         """
         return self._table.param(clip_lengths(s, self.length), self.speed, newton_steps=1)
 

@@ -4,7 +4,7 @@
     prof = schedule(length, v_start, v_end, Limits(v_max=100, a_max=1000, j_max=30000), 0.001)
 
 Methods: ``exact`` (default; rounding eliminated, every limit held — see cnc/plan/exact.py), ``he2023``
-(the seed paper), ``du2015`` and ``naive`` (baselines). Units: mm, s, mm/s, mm/s^2, mm/s^3.
+(the scheme of He et al. 2023, see docs/design.md), ``du2015`` and ``naive`` (baselines). Units: mm, s, mm/s, mm/s^2, mm/s^3.
 """
 
 from .errors import InfeasibleSpan

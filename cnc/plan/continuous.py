@@ -1,4 +1,4 @@
-"""The continuous reference: the standard jerk-limited 7-phase S-curve (seed paper §2, Eqs. 1-4).
+"""The continuous reference: the standard jerk-limited 7-phase S-curve (He et al. 2023, §2, Eqs. 1-4).
 
 No period grid here: phase durations are real numbers. Every shape is produced —
 

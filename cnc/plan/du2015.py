@@ -1,4 +1,4 @@
-"""Method `du2015`: baseline after Du, Huang & Zhu 2015 (the seed paper's ref. [16]).
+"""Method `du2015`: baseline after Du, Huang & Zhu 2015 (ref. [16] of He et al. 2023).
 
 Every phase of the continuous S-curve is rounded *up* to whole periods and the jerks are recomputed
 so that each part keeps its velocity change (v_start -> v_peak -> v_end):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 
 class InfeasibleSpan(ValueError):
-    """No integer-period profile exists for this span (REFERENCE §1.2: e.g. v_start = 80, v_end = 70 mm/s
+    """No integer-period profile exists for this span (e.g. v_start = 80, v_end = 70 mm/s
     over 0.05 mm, which would last less than one period at any admissible speed).
 
     The look-ahead must never produce such a span: merge it into a neighbour."""

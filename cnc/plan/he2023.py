@@ -1,12 +1,12 @@
-"""Method `he2023`: the seed paper's scheme, faithfully (He & Yang 2023, §3).
+"""Method `he2023`: the paper's scheme, faithfully (He et al. 2023, §3).
 
 1. The continuous S-curve (cnc.plan.continuous) gives T1..T7.
 2. Eq. 5 time rounding: n1 = n3 = ceil(T1/Ts), n7 = n5 = ceil(T7/Ts), n2, n4, n6 = round(T/Ts)
    (round half up; a 1e-9 guard absorbs float noise such as T/Ts = 5.0000000001).
 3. Jerk recalculation from constant displacement + velocity continuity, three situations:
    (1) with cruise (Eq. 12), (2) ACC + DEC only (Eq. 15), (3) pure ACC or pure DEC (Eqs. 16-18, the end
-   velocity changes). Eqs. 12 and 15 as printed have two errors (REFERENCE §1.1); the corrected forms
-   below are derived in tests/test_plan_he2023.py with sympy.
+   velocity changes). Eqs. 12 and 15 as printed have two errors (a term of J1's denominator and one of
+   J2's numerator); the corrected forms below are derived in tests/test_plan_he2023.py with sympy.
 
 Nothing is repaired: limit violations of the result are reported by ``Profile.violations`` (this is the
 baseline `exact` beats). Cases the paper does not cover are handled as documented in
@@ -25,8 +25,8 @@ GUARD = 1e-9     # periods: float noise allowed before ceil/round step up
 
 
 def jerks_two_part(S, vs, ve, T1, T2, T4, T6, T7):
-    """(J1, J2, vc) of situations (1) and (2) (T4 = 0): the corrected Eq. 12 / Eq. 15 in the compact form
-    of REFERENCE §1.1. Written in plain arithmetic so that sympy symbols work as arguments.
+    """(J1, J2, vc) of situations (1) and (2) (T4 = 0): the corrected Eq. 12 / Eq. 15 in compact form
+    (derived with sympy in tests/test_plan_he2023.py). Written in plain arithmetic so that sympy symbols work as arguments.
 
         J1 = [2S - vs(4T1+2T2+2T4+T6+2T7) - ve(T6+2T7)] / [T1(T1+T2)(2T1+T2+2T4+T6+2T7)]
         J2 = [2S - vs(2T1+T2) - ve(2T1+T2+2T4+2T6+4T7)] / [T7(T7+T6)(2T1+T2+2T4+T6+2T7)]

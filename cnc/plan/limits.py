@@ -1,6 +1,6 @@
 """Kinematic limits of one span: the bounds every scheduled profile must respect.
 
-Units: v_max mm/s, a_max mm/s^2, j_max mm/s^3 (tangential limits, Table 1 of the seed paper:
+Units: v_max mm/s, a_max mm/s^2, j_max mm/s^3 (tangential limits; the paper's Table 1 machine:
 100 mm/s, 1000 mm/s^2, 30000 mm/s^3).
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-#: Relative tolerance of every limit check (REFERENCE/issue 3: "relative tolerance 1e-9").
+#: Relative tolerance of every limit check: float noise of the sampled polynomials stays far below it.
 LIMIT_RTOL = 1e-9
 
 

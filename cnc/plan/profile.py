@@ -1,6 +1,6 @@
 """Profile: one scheduled span as plain data, with an exact vectorized sampler and a limit check.
 
-A profile is the 7-phase S-curve of the seed paper (Eqs. 1-3). Phase i lasts ``durations[i]`` seconds and
+A profile is the 7-phase S-curve of He et al. 2023 (Eqs. 1-3). Phase i lasts ``durations[i]`` seconds and
 has the constant jerk ``phase_jerks[i]`` (mm/s^3); with the paper's signs (Eqs. 7-8) these are
 
     (+J1, 0, -J1, 0, -J2, 0, +J2)

@@ -12,7 +12,7 @@ from .validate import check_span
 
 METHODS = {
     "exact": schedule_exact,     # the default: zero rounding error, every limit held (cnc/plan/exact.py)
-    "he2023": schedule_he2023,   # the seed paper's scheme, Eq. 5 + corrected Eq. 12 (violations reported)
+    "he2023": schedule_he2023,   # the paper's scheme, Eq. 5 + corrected Eq. 12 (violations reported)
     "du2015": schedule_du2015,   # paper's ref. [16]: every phase rounded up, displacement residual
     "naive": schedule_naive,     # continuous profile sampled every Ts, last partial period cut off
 }

@@ -6,9 +6,9 @@ traverses with one S-curve profile. Spans end (break points) at:
 - program start and end, stops (M0/M1/M2/M30/M6) and dwells (G4): velocity 0, emitted as ``Hold``;
 - every junction under G61 exact stop: velocity 0;
 - feed changes and rapid/feed changes: velocity <= the lower of the two feeds;
-- non-tangent junctions (junction model below) and local NURBS curvature maxima above K_cr (REFERENCE §2).
+- non-tangent junctions (junction model below) and local NURBS curvature maxima above K_cr.
 
-Velocity limits at a break point of curvature k (radius rho = 1/k), REFERENCE §2, Table 1 symbols:
+Velocity limits at a break point of curvature k (radius rho = 1/k), in the paper's symbols:
 
     chord error          v <= (2/Ts) sqrt(2 rho delta - delta^2)
     normal acceleration  v <= sqrt(A_n rho)

@@ -1,6 +1,6 @@
 """Velocity limits at break points: curvature (chord error, normal acceleration and jerk) and junctions.
 
-REFERENCE §2 formulas and the junction model (see ``cnc.spans``). Units: mm, s, mm/s, 1/mm.
+The paper's break-point criteria and the junction model (see ``cnc.spans``). Units: mm, s, mm/s, 1/mm.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def curvature_velocity_at(k: float, motion: Motion) -> float:
 
 
 def critical_curvature(v: float, motion: Motion) -> float:
-    """K_cr (1/mm): curvatures above it limit the velocity below ``v`` (mm/s), REFERENCE §2."""
+    """K_cr (1/mm): curvatures above it limit the velocity below ``v`` (mm/s)."""
     d, ts = motion.chord_tolerance_mm, motion.period_s
     return min(8 * d / ((v * ts) ** 2 + 4 * d * d), motion.normal_acceleration_mm_s2 / v ** 2,
                math.sqrt(motion.normal_jerk_mm_s3 / v ** 3))
