@@ -1,11 +1,14 @@
-"""Machine configuration: TOML (stdlib ``tomllib``), defaults equal to the seed's Table 1.
+"""Machine configuration: TOML (stdlib ``tomllib``); built-in defaults 1 ms period, 100 mm/s, 1000 mm/s²,
+30000 mm/s³, 1 um chord tolerance.
 
-Every key, its unit and its default are listed in ``DEFAULT_TOML`` below and in the README.
-Unknown keys are errors (a typo must not silently fall back to a default).
+Every key, its unit and its default are listed in ``DEFAULT_TOML`` below and in the README; every number
+has a valid range (``RANGES``). Unknown keys and values outside their range are errors (a typo must not
+silently fall back to a default, nor a slip of the exponent run a program for ever).
 """
 
 from __future__ import annotations
 
+import re
 import tomllib
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -54,7 +57,7 @@ G30 = [0.0, 0.0, 0.0]                 # G30 home position
 
 @dataclass(frozen=True)
 class Motion:
-    """Motion limits and tolerances (Table 1 of the seed paper by default)."""
+    """Motion limits and tolerances (units mm, s; defaults: 1 ms, 1 um chord, 100 mm/s, 1000 mm/s², 30000 mm/s³)."""
 
     period_s: float = 0.001
     arc_length_tolerance_mm: float = 1e-6
@@ -107,6 +110,48 @@ def config_error(source: str, msg: str) -> InputError:
     return InputError(msg, file=source, line=0, col=0, rule="machine config")
 
 
+# Valid range (closed) of every number of [motion] and [axes], and the unit shown in the message.
+# period_s: 10 us is the shortest cycle of fieldbus servo drives (CiA 402 / EtherCAT); above 0.1 s a
+#   period moves 10 mm at 100 mm/s and whole-period S-curve phases no longer describe smooth motion
+#   (and 1e-9 s would mean 1e9 periods per second of motion).
+# tolerances: 1 nm is ~1e4 float64 ulps of a coordinate of 1 m; above 1 mm a "tolerance" is a shape change.
+# feeds 1 um/s .. 10 m/s, accelerations up to 100 g, jerks up to 1e9 mm/s³: the span of real machines.
+# counts_per_mm 1 .. 1e7 (1 mm .. 0.1 nm a count): counts of a 100 m travel stay exact in float64.
+RANGES: dict[str, dict[str, tuple[float, float, str]]] = {
+    "motion": {
+        "period_s": (1e-5, 0.1, "s"),
+        "arc_length_tolerance_mm": (1e-9, 0.1, "mm"),
+        "chord_tolerance_mm": (1e-6, 1.0, "mm"),
+        "max_feed_mm_s": (1e-3, 1e4, "mm/s"),
+        "rapid_feed_mm_s": (1e-3, 1e4, "mm/s"),
+        "tangential_acceleration_mm_s2": (1.0, 1e6, "mm/s²"),
+        "tangential_jerk_mm_s3": (10.0, 1e9, "mm/s³"),
+        "normal_acceleration_mm_s2": (1.0, 1e6, "mm/s²"),
+        "normal_jerk_mm_s3": (10.0, 1e9, "mm/s³"),
+        "arc_radius_tolerance_mm": (1e-6, 1.0, "mm"),
+        "arc_radius_tolerance_rel": (1e-9, 0.1, ""),
+    },
+    "axes": {
+        "counts_per_mm": (1.0, 1e7, "counts/mm"),
+        "min_mm": (-1e5, 1e5, "mm"),
+        "max_mm": (-1e5, 1e5, "mm"),
+        "start_mm": (-1e5, 1e5, "mm"),
+    },
+}
+
+
+def check_range(source: str, table: str, key: str, value: Any,
+                ranges: dict[str, dict[str, tuple[float, float, str]]] = RANGES) -> None:
+    """InputError unless ``value`` (a number or a list of them) lies in ``ranges[table][key]`` (if listed)."""
+    if key not in ranges.get(table, {}):
+        return
+    lo, hi, unit = ranges[table][key]
+    for x in value if isinstance(value, (list, tuple)) else (value,):
+        if not lo <= x <= hi:
+            raise config_error(source, f"[{table}] {key} = {x:g} is outside its valid range "
+                                       f"{lo:g} .. {hi:g}{' ' + unit if unit else ''}")
+
+
 
 def _vector(source: str, key: str, value: Any, n: int) -> tuple[float, ...]:
     if not isinstance(value, list) or len(value) != n or not all(
@@ -133,6 +178,7 @@ def _motion(source: str, table: dict[str, Any]) -> Motion:
     for key, value in table.items():
         if not isinstance(value, (int, float)) or isinstance(value, bool) or not value > 0:
             raise config_error(source, f"[motion] {key} must be a positive number, got {value!r}")
+        check_range(source, "motion", key, value)
         values[key] = float(value)
     return Motion(**values)
 
@@ -152,6 +198,7 @@ def _axes(source: str, table: dict[str, Any]) -> Axes:
     for key in ("counts_per_mm", "min_mm", "max_mm", "start_mm"):
         if key in table:
             values[key] = _vector(source, f"[axes] {key}", table[key], n)
+            check_range(source, "axes", key, values[key])
     axes = Axes(**values)
     if any(c <= 0 for c in axes.counts_per_mm):
         raise config_error(source, "[axes] counts_per_mm must be positive")
@@ -172,9 +219,28 @@ def load_machine(path: str | Path | None = None) -> Machine:
             data = tomllib.load(fh)
     except FileNotFoundError:
         raise config_error(source, "machine config file not found") from None
+    except IsADirectoryError:
+        raise config_error(source, "machine config is a directory, not a file") from None
+    except OSError as exc:
+        raise config_error(source, f"cannot read the machine config: {exc.strerror or exc}") from None
+    except UnicodeDecodeError as exc:
+        raise config_error(source, f"machine config is not UTF-8 text (byte {exc.start})") from None
     except tomllib.TOMLDecodeError as exc:
-        raise config_error(source, f"invalid TOML: {exc}") from None
+        at = re.search(r"\s*\(at line (\d+), column (\d+)\)$", str(exc))
+        line, col = (int(at[1]), int(at[2])) if at else (0, 0)
+        raise InputError(f"invalid TOML: {str(exc)[:at.start()] if at else exc}", file=source, line=line,
+                         col=col, rule="machine config") from None
     return machine_from_dict(data, source)
+
+
+def config_warnings(machine: Machine) -> list[str]:
+    """Settings that are valid one by one but cannot all hold together (the run goes on, measured)."""
+    out = []
+    m, count = machine.motion, 0.5 / min(machine.axes.counts_per_mm)
+    if m.chord_tolerance_mm < count:
+        out.append(f"chord_tolerance_mm = {m.chord_tolerance_mm:g} mm is below half a count ({count:g} mm): "
+                   "the counts the drives receive cannot hold it")
+    return out
 
 
 def machine_from_dict(data: dict[str, Any], source: str = "<dict>") -> Machine:

@@ -17,6 +17,7 @@ import io
 import os
 import shutil
 import sys
+import tempfile
 import time
 import zipfile
 from contextlib import contextmanager
@@ -220,27 +221,116 @@ class CsvStream:
         self.fh.close()
 
 
-@contextmanager
-def atomic_dir(outdir: Path):
-    """Yield a temporary sibling directory; rename it to ``outdir`` on success, remove it on error."""
-    outdir = Path(outdir)
-    outdir.parent.mkdir(parents=True, exist_ok=True)
-    tmp = outdir.parent / f".{outdir.name}.tmp-{os.getpid()}"
-    if tmp.exists():
-        shutil.rmtree(tmp)
-    tmp.mkdir()
+MARKER = ".cnc-post"          # in every output directory: "cnc-post 1", "cnc <version>", then the files
+MARKER_FORMAT = "cnc-post 1"
+
+
+OUTPUT_FILES = {"setpoints.npz", "report.json", "setpoints.csv", "profile.png", "path.png"}
+
+
+def is_post_output(d: Path) -> bool:
+    """True if directory ``d`` holds nothing but a ``cnc post`` output: its marker and the files it lists;
+    or, as versions before the marker wrote it, only post output files, among them its report.json."""
     try:
-        yield tmp
+        names = {e.name for e in os.scandir(d)}
+        if MARKER not in names:
+            return "report.json" in names and names <= OUTPUT_FILES and _is_report(d / "report.json")
+        lines = (d / MARKER).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError):
+        return False
+    return bool(lines) and lines[0] == MARKER_FORMAT and names <= set(lines[2:]) | {MARKER}
+
+
+def _is_report(path: Path) -> bool:
+    """True if ``path`` is a report.json written by ``cnc post``."""
+    import json
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and {"program", "method", "period_s", "limits_held"} <= set(data)
+
+
+def check_outdir(outdir: Path, *, force: bool = False, keep: Iterable[str | os.PathLike] = ()) -> None:
+    """InputError unless ``outdir`` may be created, or replaced: only a previous ``cnc post`` output is
+    replaced (any directory with ``force``), never a file, ``/``, the home directory, the current directory
+    or one of its ancestors, nor a directory holding one of the ``keep`` paths (the program posted)."""
+    where = str(outdir)
+    r, cwd = outdir.resolve(), Path.cwd().resolve()
+    if r == cwd or r in cwd.parents or r == Path.home().resolve():
+        what = "the current directory" if r == cwd else "the home directory" if r == Path.home().resolve() \
+            else "an ancestor of the current directory"
+        raise InputError(f"output directory refused: it is {what}, which is never replaced", file=where)
+    if outdir.is_symlink() or (outdir.exists() and not outdir.is_dir()):
+        raise InputError("output directory refused: the path exists and is not a directory "
+                         "(a file is never replaced)", file=where)
+    if not outdir.parent.is_dir():
+        raise InputError(f"output directory refused: its parent directory {outdir.parent} does not exist", file=where)
+    if any(r == Path(k).resolve() or r in Path(k).resolve().parents for k in keep):
+        raise InputError("output directory refused: it holds the program being posted", file=where)
+    if outdir.is_dir() and not force and not is_post_output(outdir):
+        try:
+            held = sorted(e.name for e in os.scandir(outdir))
+        except OSError as exc:
+            raise InputError(f"output directory cannot be read: {exc.strerror}", file=where) from None
+        if held:
+            shown = ", ".join(held[:3]) + (f" and {len(held) - 3} more" if len(held) > 3 else "")
+            raise InputError(f"output directory refused: it exists and is not a cnc post output (holds "
+                             f"{shown}); choose another directory, or --force to replace it", file=where)
+
+
+@contextmanager
+def atomic_dir(outdir: Path, *, force: bool = False, keep: Iterable[str | os.PathLike] = ()):
+    """Yield a new temporary sibling directory; on success it replaces ``outdir`` (allowed by
+    ``check_outdir``) by renames, on any error it is removed and ``outdir`` is left as it was."""
+    outdir = Path(outdir)
+    check_outdir(outdir, force=force, keep=keep)
+    try:
+        tmp = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.tmp-", dir=outdir.parent))
+    except OSError as exc:
+        raise InputError(f"cannot create the output directory: {exc.strerror}", file=str(outdir)) from None
+    try:
+        try:
+            yield tmp
+            check_outdir(outdir, force=force, keep=keep)      # again: it may have changed meanwhile
+            _swap_in(tmp, outdir)
+        except OSError as exc:
+            raise InputError(f"cannot write the output: {exc.strerror or exc}", file=str(outdir)) from None
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         raise
-    if outdir.exists():
-        old = outdir.parent / f".{outdir.name}.old-{os.getpid()}"
-        outdir.rename(old)
-        tmp.rename(outdir)
-        shutil.rmtree(old, ignore_errors=True)
-    else:
-        tmp.rename(outdir)
+
+
+def _swap_in(tmp: Path, outdir: Path) -> None:
+    """Rename ``tmp`` to ``outdir``; an existing ``outdir`` is renamed aside first, restored if that fails."""
+    if not outdir.exists():
+        os.rename(tmp, outdir)
+        return
+    old = Path(tempfile.mkdtemp(prefix=f".{outdir.name}.old-", dir=outdir.parent))
+    os.rename(outdir, old)                   # onto the empty directory just made
+    try:
+        os.rename(tmp, outdir)
+    except BaseException:
+        os.rename(old, outdir)
+        raise
+    shutil.rmtree(old, ignore_errors=True)
+
+
+def write_marker(d: Path, files: list[str]) -> None:
+    """The marker by which a later post recognises ``d`` as its own output (and may replace it)."""
+    from cnc import __version__
+    (d / MARKER).write_text("\n".join([MARKER_FORMAT, f"cnc {__version__}", *files]) + "\n", encoding="utf-8")
+
+
+def check_program(path: str | os.PathLike) -> None:
+    """InputError unless ``path`` is a readable file (the messages of ``cnc parse``)."""
+    if Path(path).is_dir():
+        raise InputError("cannot read the program: it is a directory", file=str(path), rule="readable file")
+    try:
+        open(path, "rb").close()
+    except OSError as exc:
+        raise InputError(f"cannot read the program: {exc.strerror or exc}", file=str(path),
+                         rule="readable file") from None
 
 
 def default_outdir(program: str | os.PathLike) -> Path:
@@ -293,17 +383,18 @@ def _report(pipe: Pipeline, stats: StreamStats, elapsed: float) -> Report:
 
 def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, machine: Machine,
                  method: str = "exact", plot: bool = False, csv: bool = False, lenient: bool = False,
-                 progress: bool = False, jobs: int | None = None) -> Report:
+                 progress: bool = False, jobs: int | None = None, force: bool = False) -> Report:
     """Post ``path`` into ``outdir`` (default ``<program>.post/``): setpoints.npz, report.json and,
-    on request, setpoints.csv, profile.png and path.png. Raises InputError for bad input (no output)."""
-    if not Path(path).is_file():
-        raise InputError("program file not found", file=str(path), line=0, col=0, rule="input file")
+    on request, setpoints.csv, profile.png and path.png, with the marker ``.cnc-post``. An existing
+    ``outdir`` is replaced only if it is a previous post output (any directory with ``force``; see
+    ``check_outdir``). Raises InputError for bad input (nothing written)."""
+    check_program(path)
     outdir = Path(outdir) if outdir is not None else default_outdir(path)
     if plot:
         from cnc import plots
         plots.require()
     pipe = Pipeline(path, machine, method, lenient, progress=progress, jobs=jobs)
-    with atomic_dir(outdir) as tmp:
+    with atomic_dir(outdir, force=force, keep=[path]) as tmp:
         npz = NpzStream(tmp, len(machine.axes.names))
         sinks: list = [npz]
         csvs = CsvStream(tmp / "setpoints.csv", tuple(machine.axes.names)) if csv else None
@@ -329,6 +420,7 @@ def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, mach
             "span_end": np.asarray(ip.span_end, dtype=np.int64),
             "span_length": np.asarray(ip.span_length, dtype=np.float64)})
         report.write(tmp / "report.json")
+        write_marker(tmp, files)
     report.outdir, report.files = outdir, files
     return report
 

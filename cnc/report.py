@@ -46,7 +46,7 @@ KEYS = {
     "axis_max_jerk_mm_s3": "mm/s^3 per axis, from position",
     "max_chord_error_mm": "mm, max distance of the path at mid arc length from the chord between setpoints",
     "limits": "limits used (mm/s, mm/s^2, mm/s^3, mm)",
-    "limits_held": "true if the tangential figures are within the limits (relative 1e-9 + fd_noise)",
+    "limits_held": "true if the tangential figures (relative 1e-9 + fd_noise) and the chord error are within the limits",
     "fd_noise": "float64 round-off bound of the finite differences of s (mm/s, mm/s^2, mm/s^3)",
     "final_position_mm": "mm per axis",
     "final_counts": "counts per axis",
@@ -171,6 +171,14 @@ def rounding_error(span_s_end: np.ndarray, span_length: np.ndarray, s_final: flo
     return float(max(np.abs(span_s_end - cum).max(), abs(s_final - cum[-1])))
 
 
+def chord_warning(max_chord_error: float, motion) -> list[str]:
+    """The warning (a list of 0 or 1) when the measured chord error (mm) exceeds the chord tolerance."""
+    if max_chord_error <= motion.chord_tolerance_mm * (1.0 + 1e-9):
+        return []
+    return [f"chord error {max_chord_error * 1e3:.4g} um exceeds chord_tolerance_mm = "
+            f"{motion.chord_tolerance_mm * 1e3:g} um: shorten [motion] period_s or raise the tolerance"]
+
+
 def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end: np.ndarray,
           span_length: np.ndarray, holds: int, max_chord_error: float, elapsed: float,
           warnings: list[str], repairs: int) -> Report:
@@ -189,7 +197,8 @@ def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end:
     tol = 1.0 + 1e-9
     held = (stats.v_max <= vmax * tol + noise[0] and stats.v_min >= -noise[0]
             and stats.a_max <= m.tangential_acceleration_mm_s2 * tol + noise[1]
-            and stats.j_max <= m.tangential_jerk_mm_s3 * tol + noise[2])
+            and stats.j_max <= m.tangential_jerk_mm_s3 * tol + noise[2]
+            and max_chord_error <= m.chord_tolerance_mm * tol)
     data = {
         "program": program, "method": method, "period_s": m.period_s, "axes": list(axes.names),
         "counts_per_mm": list(axes.counts_per_mm), "periods": int(periods), "cycle_time_s": cycle,
@@ -205,6 +214,6 @@ def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end:
         "final_position_mm": stats.last_position.tolist(), "final_counts": stats.last_counts.tolist(),
         "elapsed_s": elapsed, "real_time_factor": cycle / elapsed if elapsed > 0 else float("inf"),
         "setpoints_per_s": stats.rows / elapsed if elapsed > 0 else float("inf"),
-        "warnings": list(warnings), "repairs": int(repairs),
+        "warnings": list(warnings) + chord_warning(max_chord_error, m), "repairs": int(repairs),
     }
     return Report(data)

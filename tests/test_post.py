@@ -42,7 +42,7 @@ def test_cli_writes_exactly_the_listed_arrays(prog, tmp_path, capsys):
     assert main(["post", str(prog), "-o", str(out), "--csv"]) == 0
     summary = capsys.readouterr().out
     assert "rounding error" in summary and "mm/s^2" in summary and "limits held    yes" in summary
-    assert sorted(p.name for p in out.iterdir()) == ["report.json", "setpoints.csv", "setpoints.npz"]
+    assert sorted(p.name for p in out.iterdir()) == [".cnc-post", "report.json", "setpoints.csv", "setpoints.npz"]
     z = np.load(out / "setpoints.npz")
     assert sorted(z.files) == sorted(ARRAYS)
     for name, dtype in ARRAYS.items():
@@ -90,7 +90,7 @@ def test_default_outdir_and_plots(prog):
     assert main(["post", str(prog), "--plot"]) == 0
     out = prog.with_name("part.nc.post")
     names = sorted(p.name for p in out.iterdir())
-    assert names == ["path.png", "profile.png", "report.json", "setpoints.npz"]
+    assert names == [".cnc-post", "path.png", "profile.png", "report.json", "setpoints.npz"]
     assert (out / "profile.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # a second post replaces the directory atomically
     assert main(["post", str(prog), "--method", "du2015"]) == 0

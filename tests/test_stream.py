@@ -389,7 +389,8 @@ def test_high_resolution_needs_fd(mixed, tmp_path, capsys):
 
 @pytest.mark.parametrize("toml, message", [
     ("[bus]\nbitrat = 500000\n", "unknown key(s) in [bus]: bitrat"),
-    ("[bus]\nwindow = 200\n", "window must lie in 2 x status_every .. 127"),
+    ("[bus]\nwindow = 200\n", "window = 200 is outside its valid range 2 .. 127"),
+    ("[bus]\nwindow = 12\n", "window must lie in 2 x status_every .. 127"),
     ("[bus]\nnode_ids = [1, 1, 2]\n", "node_ids must be distinct"),
     ("[servo]\nfollowing_error_limit_mm = 5.0\n", "fit the int16 following-error field"),
     ("[servo]\nwatchdog_periods = 2.5\n", "watchdog_periods must be int"),
@@ -399,7 +400,7 @@ def test_bad_bus_config_is_input_error(mixed, tmp_path, capsys, toml, message):
     cfg.write_text(toml)
     assert run_cli(str(mixed), "--channel", chan(), "--machine", str(cfg)) == 1
     err = capsys.readouterr().err
-    assert f"{cfg}:0:0:" in err and message in err
+    assert err.startswith(f"cnc: {cfg}: ") and message in err
 
 
 @pytest.mark.parametrize("argv", [["--inject", "drop=2"], ["--inject", "bogus=0.1"], ["--log", "x.txt"],

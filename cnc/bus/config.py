@@ -31,7 +31,7 @@ from dataclasses import dataclass, fields
 from typing import Any
 
 from ..config import Machine
-from ..config import check_table
+from ..config import check_range, check_table
 from ..config import config_error as _err
 from .codec import FERR16_MAX
 
@@ -92,42 +92,66 @@ def _table(source: str, name: str, table: Any, cls: type) -> dict[str, Any]:
     return values
 
 
+# Valid range (closed) of every number of [bus] and [servo], with the unit shown in the message.
+# Bit rates: classic CAN runs 10 kbit/s .. 1 Mbit/s (ISO 11898), the FD data phase up to 8 Mbit/s.
+# window <= 127: the 8-bit sequence counter must tell ahead from behind. Timeouts 1 ms .. 60 s.
+# realtime_priority: the SCHED_FIFO priorities 1..99 (0 = off). The servo loop is a second-order
+# loop of 0.1 Hz .. 1 kHz, damping 0.05 .. 10 (below: it rings for ever; above: it barely moves).
+RANGES: dict[str, dict[str, tuple[float, float, str]]] = {
+    "bus": {
+        "bitrate": (10_000, 1_000_000, "bit/s"),
+        "data_bitrate": (10_000, 8_000_000, "bit/s"),
+        "node_ids": (1, 127, ""),
+        "status_every": (1, 63, "periods"),
+        "window": (2, 127, "periods"),
+        "ack_timeout_s": (1e-3, 60.0, "s"),
+        "enable_timeout_s": (1e-3, 60.0, "s"),
+        "settle_periods": (0, 10_000_000, "periods"),
+        "prefill_periods": (0, 10_000_000, "periods"),
+        "low_water_periods": (0, 10_000_000, "periods"),
+        "flow_watchdog_s": (1e-3, 60.0, "s"),
+        "realtime_priority": (0, 99, ""),
+    },
+    "servo": {
+        "natural_frequency_hz": (0.1, 1000.0, "Hz"),
+        "damping": (0.05, 10.0, ""),
+        "velocity_feedforward": (0.0, 1.0, ""),
+        "following_error_limit_mm": (1e-6, 1000.0, "mm"),
+        "watchdog_periods": (1, 1_000_000, "periods"),
+    },
+}
+
+
+def _checked(src: str, name: str, table: dict[str, Any], cls: type) -> dict[str, Any]:
+    values = _table(src, name, table, cls)
+    for key, value in values.items():
+        check_range(src, name, key, value, RANGES)
+    return values
+
+
 def bus_config(machine: Machine) -> BusConfig:
     """Parse and validate ``[bus]`` (InputError naming the machine file on a bad value)."""
     src = machine.source
-    cfg = BusConfig(**_table(src, "bus", machine.extra.get("bus", {}), BusConfig))
+    cfg = BusConfig(**_checked(src, "bus", machine.extra.get("bus", {}), BusConfig))
     n = len(machine.axes.names)
     if "node_ids" not in machine.extra.get("bus", {}):
         cfg = BusConfig(**{**cfg.__dict__, "node_ids": tuple(range(1, n + 1))})
     if len(cfg.node_ids) != n:
         raise _err(src, f"[bus] node_ids needs one id per axis ({n}), got {list(cfg.node_ids)}")
-    if len(set(cfg.node_ids)) != n or any(not 1 <= i <= 127 for i in cfg.node_ids):
+    if len(set(cfg.node_ids)) != n:
         raise _err(src, f"[bus] node_ids must be distinct CANopen node ids 1..127, got {list(cfg.node_ids)}")
-    for key in ("bitrate", "data_bitrate", "status_every", "ack_timeout_s", "enable_timeout_s",
-                "flow_watchdog_s"):
-        if not getattr(cfg, key) > 0:
-            raise _err(src, f"[bus] {key} must be positive")
-    if not 0 <= cfg.realtime_priority <= 99:
-        raise _err(src, "[bus] realtime_priority must lie in 0..99 (0 = no SCHED_FIFO)")
-    for key in ("settle_periods", "prefill_periods", "low_water_periods"):
-        if getattr(cfg, key) < 0:
-            raise _err(src, f"[bus] {key} must not be negative")
-    if not 2 * cfg.status_every <= cfg.window <= 127:
+    if not 2 * cfg.status_every <= cfg.window:
         raise _err(src, f"[bus] window must lie in 2 x status_every .. 127 periods (8-bit sequence "
                         f"counter), got window={cfg.window}, status_every={cfg.status_every}")
+    if cfg.fd and cfg.data_bitrate < cfg.bitrate:
+        raise _err(src, f"[bus] data_bitrate ({cfg.data_bitrate}) must not be below bitrate ({cfg.bitrate})")
     return cfg
 
 
 def servo_config(machine: Machine) -> ServoConfig:
     """Parse and validate ``[servo]``; the following-error limit must fit the int16 STATUS field."""
     src = machine.source
-    cfg = ServoConfig(**_table(src, "servo", machine.extra.get("servo", {}), ServoConfig))
-    if not cfg.natural_frequency_hz > 0 or not cfg.damping > 0:
-        raise _err(src, "[servo] natural_frequency_hz and damping must be positive")
-    if not 0.0 <= cfg.velocity_feedforward <= 1.0:
-        raise _err(src, "[servo] velocity_feedforward must lie in 0..1")
-    if cfg.watchdog_periods < 1:
-        raise _err(src, "[servo] watchdog_periods must be at least 1")
+    cfg = ServoConfig(**_checked(src, "servo", machine.extra.get("servo", {}), ServoConfig))
     limit = cfg.following_error_limit_mm * max(machine.axes.counts_per_mm)
     if not 0 < limit <= FERR16_MAX:
         raise _err(src, f"[servo] following_error_limit_mm = {cfg.following_error_limit_mm} is "

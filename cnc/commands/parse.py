@@ -3,18 +3,22 @@
 from __future__ import annotations
 
 import argparse
+import sys
 from collections import Counter
 
-from cnc.config import load_machine
+from cnc.commands import NO_MOTION, add_machine_argument, machine as load_machine
 from cnc.gcode import Program, parse_file
 from cnc.geometry import Dwell, Stop
 
 HELP = "parse a G-code program and print a segment summary (counts, length, bounding box, feeds)"
+DESCRIPTION = ("Read a G-code program and print what it describes: the moves by kind, path length, bounding "
+               "box, feeds, dwells, stops and warnings. Nothing is written. A program without any move or "
+               "dwell (empty, or only comments) is accepted with a warning.")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("program", help="G-code file (UTF-8)")
-    parser.add_argument("--machine", metavar="FILE", help="machine configuration TOML (default: built-in)")
+    parser.add_argument("program", metavar="PROGRAM", help="G-code file (UTF-8)")
+    add_machine_argument(parser)
     parser.add_argument("--lenient", action="store_true",
                         help="unknown M codes and feed moves before any F word become warnings")
 
@@ -67,4 +71,6 @@ def run(args: argparse.Namespace) -> int:
     machine = load_machine(args.machine)
     program = parse_file(args.program, machine, lenient=args.lenient)
     print("\n".join(summary(program)))
+    if all(isinstance(it, Stop) for it in program.items):
+        print(f"cnc: {args.program}: {NO_MOTION}", file=sys.stderr)
     return 0

@@ -6,7 +6,16 @@ import argparse
 import sys
 from pathlib import Path
 
+from cnc.commands import machine as load_machine
+from cnc.errors import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+
 HELP = "post every program in DIR(s) and compare with the committed <program>.golden.json"
+DESCRIPTION = ("Post every program (*.nc *.ngc *.gcode *.tap) in each DIR and compare its figures and "
+               "setpoint digest with the committed PROGRAM.golden.json beside it; nothing is written "
+               "unless --update.")
+EXITS = (EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_INTERRUPTED)
+EXIT_NOTES = {EXIT_OK: "every part as its golden (or accepted with --update)",
+              EXIT_INPUT: "a part differs from its golden, failed or was refused; or a bad DIR or --machine"}
 
 METHODS = ("exact", "he2023", "du2015", "naive")
 
@@ -26,22 +35,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="directories of programs (*.nc *.ngc *.gcode *.tap); default gcode_samples/")
     parser.add_argument("--update", action="store_true",
                         help="write the goldens of new and changed parts (atomically)")
-    parser.add_argument("--method", choices=METHODS, default="exact", help="scheduling method (default exact)")
+    parser.add_argument("--method", choices=METHODS, default="exact", metavar="METHOD",
+                        help="scheduler: exact (default), he2023, du2015, naive")
     parser.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="parts posted in N processes")
     parser.add_argument("--stream", action="store_true",
                         help="also stream each part to the simulated drives; require exact final positions")
     parser.add_argument("--allow-refused", action="store_true",
                         help="programs refused as unsupported are not failures")
-    parser.add_argument("--machine", type=Path, metavar="FILE",
+    parser.add_argument("--machine", metavar="FILE",
                         help="machine TOML for every part (default: <stem>.machine.toml beside it, "
                              "else the built-in defaults)")
 
 
 def run(args: argparse.Namespace) -> int:
     from ..regress import regress
+    if args.machine is not None:
+        load_machine(args.machine)            # a bad --machine is one error, not a failure of every part
     dirs = args.dirs or [Path("gcode_samples")]
     outcome = regress(dirs, update=args.update, method=args.method, jobs=args.jobs, stream=args.stream,
-                      allow_refused=args.allow_refused, machine_file=args.machine)
+                      allow_refused=args.allow_refused,
+                      machine_file=Path(args.machine) if args.machine is not None else None)
     print(outcome.table)
     if outcome.exit_code:
         print("cnc regress: differences or failures (see above); "

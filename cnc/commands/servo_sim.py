@@ -1,7 +1,6 @@
 """``cnc servo-sim``: the simulated servo drives as their own process on any python-can bus.
 
 Prints every state change and, at exit (idle timeout or Ctrl-C), each drive's final position.
-Exit status 0, or 3 when a drive ends in FAULT.
 """
 
 from __future__ import annotations
@@ -10,16 +9,25 @@ import argparse
 import dataclasses
 import sys
 
-from cnc.config import load_machine
+from cnc.commands import add_machine_argument, machine as load_machine
+from cnc.commands.stream import add_bus_arguments
+from cnc.errors import EXIT_BUS, EXIT_FAULT, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 
 HELP = "run simulated CiA 402 servo drives on a CAN bus; print state changes and final positions"
+DESCRIPTION = ("Run simulated CiA 402 servo drives on a CAN bus, as their own process, for 'cnc stream "
+               "--no-servo' to drive. Prints every state change and, at exit (--timeout or Ctrl-C), each "
+               "drive's final position.")
+EXITS = (EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_FAULT, EXIT_BUS)
+EXIT_NOTES = {EXIT_OK: "ended (idle timeout or Ctrl-C) with no drive in FAULT",
+              EXIT_FAULT: "a drive ended in FAULT", EXIT_INPUT: "bad machine file"}
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--interface", default="virtual", help="python-can interface (default: virtual)")
-    parser.add_argument("--channel", default="vcan0", help="python-can channel (default: vcan0)")
-    parser.add_argument("--axes", default=None, help="axes to simulate, e.g. X,Y,Z (default: all machine axes)")
-    parser.add_argument("--machine", default=None, help="machine TOML ([bus], [servo], axes, start position)")
+    add_bus_arguments(parser)
+    parser.add_argument("--axes", default=None, metavar="AXES",
+                        help="axes to simulate, e.g. X,Y,Z (default: all machine axes)")
+    add_machine_argument(parser, "machine configuration TOML: [bus], [servo], axes, start position "
+                                 "(default: built-in)")
     parser.add_argument("--fd", action="store_true", help="expect CAN FD setpoint frames")
     parser.add_argument("--timeout", type=float, default=None, metavar="S",
                         help="exit after S seconds without any frame (default: run until Ctrl-C)")
@@ -65,4 +73,4 @@ def run(args: argparse.Namespace) -> int:
         faulted |= d.state is State.FAULT
         print(f"{a} node {d.node_id}: final position {d.actual} counts ({mm:.4f} mm), following error "
               f"{d.following_error}, state {d.state.name}, fault {d.fault.name}, periods {d.periods}", flush=True)
-    return 3 if faulted else 0
+    return EXIT_FAULT if faulted else EXIT_OK

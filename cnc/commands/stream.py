@@ -1,8 +1,8 @@
 """``cnc stream PROGRAM``: post a program and stream its setpoints over CAN to servo drives, verified to the count.
 
-Exit status: 0 every drive reports exactly the planned final counts and no fault; 1 bad input (program, machine
-config, bus overload, increments that do not fit); 2 usage error; 3 a drive fault was detected; 4 the stream
-failed otherwise (drive not responding, not at the start position, not settled, counts differ).
+Order: options and machine file; the whole program read, parsed and cut into spans (nothing is sent yet);
+the bus opened and its load checked; then planning, interpolation and streaming run together. A program
+that fails the check moves nothing. Exit statuses: see ``EXITS`` and ``cnc stream --help``.
 """
 
 from __future__ import annotations
@@ -19,30 +19,40 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import can
 
-from cnc.config import Machine, load_machine
-from cnc.errors import InputError
+from cnc.commands import NO_MOTION, add_machine_argument, machine as load_machine
+from cnc.config import Machine
+from cnc.errors import (EXIT_BUS, EXIT_FAILED, EXIT_FAULT, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE,
+                        BusUnavailable, InputError)
 
 HELP = "stream a program's per-period increments over CAN to (simulated) servo drives and verify the final counts"
-
-EXIT_FAULT = 3
-EXIT_FAILED = 4
+DESCRIPTION = (
+    "Stream a program's per-period axis increments over a CAN bus to servo drives (by default simulated "
+    "ones in this process) and check that every drive ends exactly at the planned counts.\n\n"
+    "Order: (1) the options and the machine file are checked; (2) the whole program is read, parsed and "
+    "cut into spans -- nothing is sent yet, so a program with an error anywhere moves nothing; (3) the bus "
+    "is opened and its load checked; (4) the drives are enabled, and planning, interpolation and "
+    "streaming run together. A program without motion is accepted with a warning and nothing is sent.")
+EXITS = (EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_FAULT, EXIT_FAILED, EXIT_BUS, EXIT_INTERRUPTED)
+EXIT_NOTES = {EXIT_OK: "every drive reports exactly the planned final counts, no fault",
+              EXIT_INPUT: "bad input (program, machine file, --json/--log path), bus overload, increments "
+                          "that do not fit their field, no admissible motion; nothing moved"}
 LOG_SUFFIXES = (".log", ".asc", ".blf")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("program", help="G-code program (.nc, .ngc, ...)")
-    parser.add_argument("--interface", default="virtual", help="python-can interface (default: virtual)")
-    parser.add_argument("--channel", default="vcan0", help="python-can channel (default: vcan0)")
-    parser.add_argument("--bitrate", type=int, default=None,
+    parser.add_argument("program", metavar="PROGRAM", help="G-code program (.nc, .ngc, ...)")
+    add_bus_arguments(parser)
+    parser.add_argument("--bitrate", type=int, default=None, metavar="BIT_S",
                         help="bit rate, bit/s (default: [bus] bitrate = 1000000)")
     parser.add_argument("--fd", action="store_true", help="CAN FD setpoint frames (int32 increments)")
     parser.add_argument("--realtime", action="store_true",
                         help="pace one period per Ts against absolute deadlines; report lateness")
     parser.add_argument("--log", default=None, metavar="FILE",
                         help="record the traffic (python-can logger by suffix: .log candump, .asc, .blf)")
-    parser.add_argument("--machine", default=None, help="machine TOML (default: Table 1 of the seed paper)")
+    add_machine_argument(parser)
     from cnc.post import METHODS
-    parser.add_argument("--method", default="exact", choices=METHODS, help="scheduler of cnc post (default: exact)")
+    parser.add_argument("--method", default="exact", choices=METHODS, metavar="METHOD",
+                        help="scheduler of cnc post: exact (default), he2023, du2015, naive")
     parser.add_argument("--lenient", action="store_true", help="unknown M codes become warnings")
     parser.add_argument("--no-servo", action="store_true",
                         help="do not start the in-process simulated drives (cnc servo-sim or real drives)")
@@ -50,6 +60,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="fault injection per setpoint frame: drop=P,corrupt=P,duplicate=P,delay=P[,seed=N]")
     parser.add_argument("--json", default=None, metavar="FILE",
                         help="where to write the figures (default: stream.json beside PROGRAM)")
+
+
+def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
+    """``--interface NAME`` and ``--channel NAME`` (shared with ``cnc servo-sim``)."""
+    parser.add_argument("--interface", default="virtual", metavar="NAME",
+                        help="python-can interface: virtual (default), socketcan, remote, ...")
+    parser.add_argument("--channel", default="vcan0", metavar="NAME",
+                        help="python-can channel, e.g. vcan0 or ws://127.0.0.1:PORT/ (default: vcan0)")
 
 
 def _usage(parser_prog: str, msg: str) -> int:
@@ -75,7 +93,55 @@ def open_bus(interface: str, channel: str, bitrate: int | None, fd: bool) -> can
         kwargs["fd"] = True
     if bitrate is not None and interface not in ("virtual", "remote", "socketcan"):
         kwargs["bitrate"] = bitrate
-    return can.Bus(**kwargs)
+    try:
+        return can.Bus(**kwargs)
+    except (can.CanError, OSError, ValueError, ImportError) as exc:
+        raise BusUnavailable(f"cannot open the CAN bus: {_bus_reason(interface, exc)}",
+                             file=f"{interface}:{channel}") from None
+
+
+def _bus_reason(interface: str, exc: BaseException) -> str:
+    """Why ``can.Bus`` failed, in words (with the likely cause where the error alone does not say it)."""
+    text = getattr(exc, "strerror", None) or str(exc) or type(exc).__name__
+    if isinstance(exc, OSError) and exc.errno == 97 and interface == "socketcan":   # EAFNOSUPPORT
+        return f"{text}: this kernel has no SocketCAN (use --interface virtual)"
+    if isinstance(exc, ConnectionRefusedError):
+        return f"{text}: no server listens at this address"
+    return text
+
+
+def check_output_file(path: str | None, option: str) -> None:
+    """InputError unless ``path`` (of ``option``) can be written: its directory exists, it is no directory."""
+    if path is None:
+        return
+    p = Path(path)
+    if p.is_dir():
+        raise InputError(f"{option}: is a directory, not a file", file=path)
+    if not p.parent.is_dir():
+        raise InputError(f"{option}: directory {p.parent} does not exist", file=path)
+    if not os.access(p.parent, os.W_OK):
+        raise InputError(f"{option}: directory {p.parent} is not writable", file=path)
+
+
+def check_whole(program: str, machine: Machine, lenient: bool) -> int:
+    """Read, parse and cut the whole program, keeping nothing (InputError at the first bad line): the
+    number of items that move or wait (0: no motion)."""
+    from cnc.gcode import Diagnostics, iter_items, read_lines
+    from cnc.geometry import Stop
+    from cnc.post import check_program
+    from cnc.spans import iter_spans
+    check_program(program)
+    moving = 0
+
+    def counted(items):
+        nonlocal moving
+        for it in items:
+            moving += not isinstance(it, Stop)
+            yield it
+    items = iter_items(read_lines(program), machine, file=program, lenient=lenient, diagnostics=Diagnostics())
+    for _ in iter_spans(counted(items), machine, []):
+        pass
+    return moving
 
 
 def run(args: argparse.Namespace) -> int:
@@ -95,8 +161,16 @@ def run(args: argparse.Namespace) -> int:
         return _usage(prog, "--bitrate must be positive")
     machine = _machine(args)
     bcfg = bus_config(machine)
+    out = Path(args.json) if args.json else Path(args.program).parent / "stream.json"
+    check_output_file(args.log, "--log")
+    check_output_file(str(out), "--json")
+    if not check_whole(args.program, machine, args.lenient):       # before anything is sent
+        print(f"cnc: {args.program}: {NO_MOTION}; nothing streamed", file=sys.stderr)
+        return EXIT_OK
+    from cnc.lookahead import PlanError
     from cnc.post import iter_setpoints
     header, chunks = iter_setpoints(args.program, machine, method=args.method, lenient=args.lenient)
+    where = (f"--bitrate {args.bitrate}" if args.bitrate is not None else args.machine or "[bus] defaults")
     bus = open_bus(args.interface, args.channel, bcfg.bitrate, bcfg.fd)
     node = None
     try:
@@ -109,15 +183,18 @@ def run(args: argparse.Namespace) -> int:
             try:
                 controller.preflight(header)
             except BusLoadError as exc:
-                raise InputError(str(exc), file=machine.source, rule="bus load") from None
+                raise InputError(str(exc), file=where, rule="bus load") from None
             except (FieldOverflow, StreamError) as exc:
-                raise InputError(str(exc), file=machine.source, rule="setpoint field width") from None
+                raise InputError(str(exc), file=args.machine or "machine defaults",
+                                 rule="setpoint field width") from None
             try:
                 result = controller.stream(header, chunks)
             except BusLoadError as exc:
-                raise InputError(str(exc), file=machine.source, rule="bus load") from None
+                raise InputError(str(exc), file=where, rule="bus load") from None
             except FieldOverflow as exc:
                 raise InputError(str(exc), file=args.program, rule="setpoint field width") from None
+            except PlanError as exc:
+                raise InputError(f"planning failed: {exc}", file=args.program) from None
         for text in dict.fromkeys(str(w.message) for w in caught):
             print(f"cnc stream: warning: {text}", file=sys.stderr)
     finally:
@@ -128,7 +205,6 @@ def run(args: argparse.Namespace) -> int:
     data = result.to_dict()
     data.update(program=str(args.program), interface=args.interface, channel=args.channel,
                 in_process_servo=node is not None, log=args.log)
-    out = Path(args.json) if args.json else Path(args.program).parent / "stream.json"
     _write_json(out, data)
     print(summary(result, args))
     print(f"figures: {out}")
@@ -139,8 +215,12 @@ def run(args: argparse.Namespace) -> int:
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
     tmp = path.with_name(f".{path.name}.tmp{os.getpid()}")
-    tmp.write_text(json.dumps(data, indent=2) + "\n")
-    os.replace(tmp, path)
+    try:
+        tmp.write_text(json.dumps(data, indent=2) + "\n")
+        os.replace(tmp, path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise InputError(f"--json: cannot write: {exc.strerror or exc}", file=str(path)) from None
 
 
 def summary(result: Any, args: argparse.Namespace) -> str:
