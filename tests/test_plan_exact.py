@@ -312,6 +312,26 @@ def test_fewest_periods_against_brute_force(seed):
         assert best is None          # reduced end velocity only when ve cannot be reached exactly
 
 
+def test_periods_never_below_the_continuous_bound():
+    """The continuous S-curve is time-optimal under the same limits, so no integer-period profile reaching
+    ve is shorter than ceil(T_continuous / Ts); most spans meet the bound or exceed it by one period."""
+    rng = np.random.default_rng(41)
+    gaps = []
+    for _ in range(300):
+        S, vs, ve = 10 ** rng.uniform(-1, 2.7), rng.uniform(0, 100), rng.uniform(0, 100)
+        cont = continuous_profile(S, vs, ve, TABLE1)
+        if cont.shape in ("accel", "decel"):
+            continue
+        try:
+            prof = schedule(S, vs, ve, TABLE1, 0.001)
+        except InfeasibleSpan:
+            continue
+        if prof.v_end == ve:
+            gaps.append(prof.periods - math.ceil(cont.duration / 0.001 - 1e-9))
+    assert len(gaps) > 150 and min(gaps) >= 0
+    assert np.mean(np.array(gaps) <= 1) > 0.95
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_unreachable_bound_against_brute_force(seed):
     """Spans the bound calls too short to reach ve > vs (even with a dip) have no profile reaching ve in
@@ -327,8 +347,8 @@ def test_unreachable_bound_against_brute_force(seed):
         hits += 1
         assert brute_force_min_periods(S, vs, ve, TABLE1, ts) is None
         _, centers, total = exact._part_lengths(S, vs, ve, TABLE1, ts)
-        for pairs in (exact._pairs([centers], ladder=True), exact._wide_pairs([centers], total)):
-            assert exact._two_sided(S, vs, ve, TABLE1, ts, pairs, int(total) + 400) is None
+        for pairs in (exact._pairs([centers], TABLE1, ts, ladder=True), exact._wide_pairs([centers], total, TABLE1, ts)):
+            assert exact._two_sided(S, vs, ve, TABLE1, ts, pairs) is None
     assert hits >= 5
 
 

@@ -51,18 +51,19 @@ def continuous_reference(cases: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def time_method(method: str, cases: np.ndarray, repeats: int = 3) -> float:
-    """Microseconds of CPU time per schedule() call (infeasible spans included), best of `repeats`
+    """Microseconds of CPU time per schedule() call (infeasible spans included), median of `repeats`
     passes (process_time: other processes on the machine do not count)."""
-    best = math.inf
+    rows = [(float(S), float(vs), float(ve)) for S, vs, ve in cases]
+    passes = []
     for _ in range(repeats):
         t0 = time.process_time()
-        for S, vs, ve in cases:
+        for S, vs, ve in rows:
             try:
                 schedule(S, vs, ve, TABLE1, TS, method)
             except InfeasibleSpan:
                 pass
-        best = min(best, time.process_time() - t0)
-    return best / len(cases) * 1e6
+        passes.append(time.process_time() - t0)
+    return float(np.median(passes)) / len(cases) * 1e6
 
 
 def evaluate(method: str, cases: np.ndarray, T: np.ndarray, reach: np.ndarray) -> dict:
@@ -106,8 +107,8 @@ def ruckig_eval(cases: np.ndarray, T: np.ndarray, reach: np.ndarray) -> dict | N
     inp.duration_discretization = DurationDiscretization.Discrete
     n = len(cases)
     periods, off, neg, failed = np.full(n, -1), np.zeros(n), np.zeros(n, bool), 0
-    elapsed = math.inf
-    for _ in range(3):
+    passes = []
+    for _ in range(5):
         t0, failed = time.process_time(), 0
         for i, (S, vs, ve) in enumerate(cases):
             inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [vs], [0.0]
@@ -116,7 +117,8 @@ def ruckig_eval(cases: np.ndarray, T: np.ndarray, reach: np.ndarray) -> dict | N
                 failed += 1
                 continue
             periods[i] = round(traj.duration / TS)
-        elapsed = min(elapsed, (time.process_time() - t0) / n * 1e6)
+        passes.append((time.process_time() - t0) / n * 1e6)
+    elapsed = float(np.median(passes))
     for i, (S, vs, ve) in enumerate(cases):            # second pass: inspect phases (not timed)
         if periods[i] < 0:
             continue
@@ -195,7 +197,7 @@ def main(argv: list[str] | None = None) -> int:
         print("\n(ruckig not installed: pip install '.[bench]')")
     exact_us = timing["exact"]
     ref = "" if rk is None else f"; Ruckig {1e6 / rk['us']:,.0f}/s, exact/Ruckig time ratio {exact_us / rk['us']:.1f}"
-    print(f"\nexact: {1e6 / exact_us:,.0f} schedules/s on one core (CPU time, best of 5 passes over "
+    print(f"\nexact: {1e6 / exact_us:,.0f} schedules/s on one core (CPU time, median of 5 passes over "
           f"{len(timing_cases)} spans{ref}).")
     if args.ref_n:
         print(f"\nREFERENCE §1.2 repeated ({args.ref_n} spans, vs, ve ~ U[0, 100], S ~ U[0.5, 200] mm):\n")

@@ -18,7 +18,8 @@ velocity is monotone inside each part, so every limit reduces to an interval for
     max(vs - C(Da), ve - C(Dd), 0) <= vc <= min(vs + C(Da), ve + C(Dd), v_max).
 
 For each candidate (Da, Dd) — windows around the continuous part lengths, swapped, merged with a
-short bump/dip, all evaluated at once with numpy — the fewest cruise periods n4 meeting the upper bound
+short bump/dip, a few hundred pairs evaluated at once with numpy, their capacities computed once per
+candidate set and limits — the fewest cruise periods n4 meeting the upper bound
 follow in closed form; the feasible pair with the fewest periods wins (tie: longest ramps, least jerk).
 A second, wider pass runs when no pair fits or the best is far above the continuous duration. Inside a
 part the split n1/n2 is the one with the least jerk that keeps |a| <= a_max. Shape changes fall out
@@ -133,23 +134,43 @@ _LADDER_A, _LADDER_D = (x.ravel() for x in np.meshgrid(LADDER, LADDER, indexing=
 
 
 class Pairs(NamedTuple):
-    """Candidate part lengths (Da, Dd) in periods: ints to index the capacity table, the same values as
-    floats for the arithmetic (converted once, not in every operation; int -> float is exact here)."""
+    """Candidate part lengths (Da, Dd) in periods with what the search computes from them alone, for one
+    set of limits and Ts: ints to index the capacity table, the same values as floats for the arithmetic
+    (int -> float is exact here), and the capacities of both parts (computed once, not in every call)."""
 
     da: np.ndarray          # int
     dd: np.ndarray          # int
     fa: np.ndarray          # float, == da
     fd: np.ndarray          # float, == dd
     base: np.ndarray        # float, Da + Dd
+    c1: np.ndarray          # mm/s, capacity C(Da)
+    c2: np.ndarray          # mm/s, capacity C(Dd)
+    tie: np.ndarray         # (1 - 1e-7) (Da + Dd): the key's tie term (long ramps first)
+    c2d: np.ndarray         # C(Dd) Dd
+    dm: np.ndarray          # Dd + Da + Dd
 
 
-def _as_pairs(da: np.ndarray, dd: np.ndarray) -> Pairs:
+def _as_pairs(da: np.ndarray, dd: np.ndarray, lim: Limits, ts: float) -> Pairs:
     fa, fd = da.astype(float), dd.astype(float)
-    return Pairs(da, dd, fa, fd, fa + fd)
+    base = fa + fd
+    cap = _capacities(1 + max(int(da.max()), int(dd.max())), lim, ts)[1]
+    c1, c2 = cap[da], cap[dd]
+    out = Pairs(da, dd, fa, fd, base, c1, c2, (1.0 - 1e-7) * base, c2 * fd, fd + base)
+    for a in out:
+        a.flags.writeable = False
+    return out
 
 
 _LADDER_TOP = int(LADDER[-1]) + 1
-_LADDER_PAIRS = _as_pairs(_LADDER_A, _LADDER_D)
+
+
+def _ladder_pairs(lim: Limits, ts: float) -> Pairs:
+    """LADDER x LADDER as Pairs for these limits and Ts (cached)."""
+    key = ("ladder", lim.a_max, lim.j_max, ts)
+    hit = _PAIR_CACHE.get(key)
+    if hit is None:
+        hit = _PAIR_CACHE[key] = _as_pairs(_LADDER_A, _LADDER_D, lim, ts)
+    return hit
 
 
 def _start(center: float) -> int:
@@ -157,36 +178,31 @@ def _start(center: float) -> int:
     return max(2, int(center) - HALF + 1)
 
 
-def _pairs(centers, ladder: bool = True) -> Pairs:
+def _pairs(centers, lim: Limits, ts: float, ladder: bool = True) -> Pairs:
     """Candidate (Da, Dd) pairs (whole periods) for each continuous centre (da, dd):
     both parts near the continuous ones, the parts swapped (the velocity change made by the other part),
     and one part merged (the whole change in one part, plus a short bump or dip of SMALL periods).
     The set of one centre is mirror-symmetric, so with the centres of the span and of its reversal
     schedule(S, a, b) and schedule(S, b, a) search mirrored candidates (time-reversal symmetry).
-    ``ladder`` adds LADDER x LADDER (dips/bumps the centres miss, e.g. vs = ve = v_max)."""
+    ``ladder`` adds LADDER x LADDER (dips/bumps the centres miss, e.g. vs = ve = v_max). Cached by the
+    part starts, ``ladder``, a_max, j_max and Ts (everything the arrays depend on)."""
     starts = tuple([(_start(da_c), _start(dd_c), _start(da_c + dd_c)) for da_c, dd_c in centers])
-    key = (starts, ladder)
+    key = (starts, ladder, lim.a_max, lim.j_max, ts)
     hit = _PAIR_CACHE.get(key)
     if hit is None:
         if len(_PAIR_CACHE) >= _CACHE_SIZE:
             _PAIR_CACHE.clear()
-        hit = _PAIR_CACHE[key] = _read_only(_build_pairs(starts, ladder))
+        hit = _PAIR_CACHE[key] = _build_pairs(starts, ladder, lim, ts)
     return hit
 
 
 _CACHE_SIZE = 4096
 
 
-def _read_only(x):
-    """Freeze cached candidate arrays (a tuple of arrays or one array) so no caller can alter them."""
-    for a in (x if isinstance(x, tuple) else (x,)):
-        a.flags.writeable = False
-    return x
-
 _PAIR_CACHE: dict = {}      # candidate arrays by part starts (pure integers; never written to by callers)
 
 
-def _build_pairs(starts, ladder: bool) -> Pairs:
+def _build_pairs(starts, ladder: bool, lim: Limits, ts: float) -> Pairs:
     s, out_a, out_d = int(SMALL[0]), [], []
     for a, d, m in starts:
         out_a.append(_OFF_A + np.array([a, d, m, s])[_BLOCK])
@@ -195,11 +211,11 @@ def _build_pairs(starts, ladder: bool) -> Pairs:
         out_a.append(_LADDER_A)
         out_d.append(_LADDER_D)
     if len(out_a) == 1:
-        return _as_pairs(out_a[0], out_d[0])
-    return _as_pairs(np.concatenate(out_a), np.concatenate(out_d))
+        return _as_pairs(out_a[0], out_d[0], lim, ts)
+    return _as_pairs(np.concatenate(out_a), np.concatenate(out_d), lim, ts)
 
 
-def _wide_pairs(centers, total: float) -> Pairs:
+def _wide_pairs(centers, total: float, lim: Limits, ts: float) -> Pairs:
     """Second-pass pairs for spans whose first-pass optimum is far above the continuous duration: one
     part of total-8 .. total+16 periods (it makes nearly the whole velocity change) against a short or
     window-sized other part (LADDER, 2..9, the part windows), both orders, plus LADDER x LADDER."""
@@ -211,7 +227,7 @@ def _wide_pairs(centers, total: float) -> Pairs:
     big = np.arange(max(2, int(total) - 8), int(total) + 17)
     a = np.concatenate([np.repeat(big, short.size), np.tile(short, big.size), _LADDER_A])
     d = np.concatenate([np.tile(short, big.size), np.repeat(big, short.size), _LADDER_D])
-    return _as_pairs(a, d)
+    return _as_pairs(a, d, lim, ts)
 
 
 def _min_cruise(q: np.ndarray, base: np.ndarray, hi: np.ndarray):
@@ -222,36 +238,31 @@ def _min_cruise(q: np.ndarray, base: np.ndarray, hi: np.ndarray):
     return n4, q / (base + (n4 + n4))
 
 
-def _two_sided(S, vs, ve, lim, ts, pairs, top):
+def _two_sided(S, vs, ve, lim, ts, pairs):
     """Best (Da, Dd, n4, vc) reaching ve exactly (fewest periods; tie: longest ramps, least jerk), or None.
 
     Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (REFERENCE §1.1)."""
-    DA, DD, FA, FD, base = pairs
-    cap = _capacities(top, lim, ts)[1]
-    c1, c2 = cap[DA], cap[DD]
+    DA, DD, FA, FD, base, c1, c2, tie = pairs[:8]
     lo = np.maximum(np.maximum(vs - c1, ve - c2) - SLACK * lim.v_max, 0.0)
     hi = np.minimum(np.minimum(vs + c1, ve + c2), lim.v_max * (1 + SLACK))
     q = (2.0 * S / ts) - (vs * FA + ve * FD)
     n4, vc = _min_cruise(q, base, hi)
-    key = np.where((vc >= lo) & (vc <= hi), n4 + (1.0 - 1e-7) * base, np.inf)   # periods, tie: long ramps
+    key = np.where((vc >= lo) & (vc <= hi), n4 + tie, np.inf)   # periods, tie: long ramps
     i = int(key.argmin())
     if key[i] == np.inf:
         return None
     return int(DA[i]), int(DD[i]), int(n4[i]), float(vc[i])
 
 
-def _free_end(S, vs, ve, lim, ts, pairs, top):
+def _free_end(S, vs, ve, lim, ts, pairs):
     """Both parts, no cruise, end velocity w <= ve free: best (w, Da, Dd, 0, vc) or None.
 
     For fixed counts, 2S/Ts = vs Da + vc M + w Dd (M = Da + Dd) is linear: w falls as vc rises, so the
     largest w takes the smallest vc in the interval allowed by every limit (closed form). A cruise would
     only lower w (a span too short to reach ve gains nothing from cruising). ``pairs``: ``_pairs`` of
     the centres without the ladder (the search's)."""
-    DA, DD, FA, FD, m = pairs
-    cap = _capacities(top, lim, ts)[1]
-    c1, c2 = cap[DA], cap[DD]
+    DA, DD, FA, FD, m, c1, c2, _, c2d, dm = pairs
     q = (2.0 * S / ts) - vs * FA
-    c2d, dm = c2 * FD, FD + m
     lo = np.maximum(np.maximum(vs - c1, 0.0), np.maximum((q - c2d) / dm, (q - ve * FD) / m))
     hi = np.minimum(np.minimum(vs + c1, lim.v_max * (1 + SLACK)), (q + c2d) / dm)
     w = (q - lo * m) / FD
@@ -463,14 +474,13 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
         centers.append(_part_lengths(S, ve, vs, lim, ts)[1][::-1])
         if abs(centers[1][0] - centers[0][0]) + abs(centers[1][1] - centers[0][1]) < 0.5:
             centers.pop()
-    top = max(int(max([a + d for a, d in centers])) + 2 * HALF + 8, _LADDER_TOP)
-    pairs = _pairs(centers, ladder=False)
-    best = None if _unreachable(S, vs, ve, lim) else _two_sided(S, vs, ve, lim, ts, pairs, top)
+    pairs = _pairs(centers, lim, ts, ladder=False)
+    best = None if _unreachable(S, vs, ve, lim) else _two_sided(S, vs, ve, lim, ts, pairs)
     if shape in ("cruise", "peak"):
         if best is None:                                   # dips the centres miss (vs ~ ve ~ v_max)
-            best = _two_sided(S, vs, ve, lim, ts, _LADDER_PAIRS, top)
+            best = _two_sided(S, vs, ve, lim, ts, _ladder_pairs(lim, ts))
         elif sum(best[:3]) > 1.02 * total + 3:             # far above the continuous duration: look wider
-            wide = _two_sided(S, vs, ve, lim, ts, _wide_pairs(centers, total), top + int(total) + 17)
+            wide = _two_sided(S, vs, ve, lim, ts, _wide_pairs(centers, total, lim, ts))
             if wide is not None and sum(wide[:3]) < sum(best[:3]):
                 best = wide
     if cruise is not None and (best is None or cruise <= best[0] + best[1] + best[2]):
@@ -487,7 +497,7 @@ def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int |
         w, d, n4, is_acc = one
         options.append((w, -(d + n4), (d, n4, 0, w) if is_acc else (0, n4, d, vs)))
     reached = any(o[0] >= ve - SNAP * lim.v_max for o in options)     # nothing can beat v_end itself
-    if not reached and (free := _free_end(S, vs, ve, lim, ts, pairs, top)) is not None:
+    if not reached and (free := _free_end(S, vs, ve, lim, ts, pairs)) is not None:
         w, da, dd, n4, vc = free
         options.append((w, -(da + dd + n4), (da, n4, dd, vc)))
     if options:
