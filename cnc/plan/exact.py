@@ -371,7 +371,8 @@ def _off_grid_check(S: float, vs: float, lim: Limits, ts: float) -> bool:
     velocity u >= u_N = max(0, vs - 2C(N)) and S <= N Ts min(v_max, vs + 2C(N)), S >= N Ts u. Reaching u costs
     at least the continuous ramp distance vs -> u (also when reached through two ramps), which is unimodal
     in u, so over u in [u_N, min(vs, S / (N Ts))] its minimum sits at an end. For N >= N0 (2 C(N0) >= vs) the
-    same holds with u in [0, S / (N0 Ts)]. The first N that may work ends the check."""
+    same holds with u in [0, S / (N0 Ts)]. N Ts min(v_max, vs + 2C(N)) grows with N, so the N too short to
+    cover S are skipped by bisection; the first N that may work ends the check."""
     slack = S * (1 + 1e-12)
     if vs <= 0.0 or ramp_distance(vs, 0.0, lim) <= slack:
         return False                                   # long enough to stop: some large N may work
@@ -379,7 +380,14 @@ def _off_grid_check(S: float, vs: float, lim: Limits, ts: float) -> bool:
     n0 = bisect_left(cap, 0.5 * vs)
     if n0 >= len(cap) or ramp_distance(vs, min(vs, S / (n0 * ts)), lim) <= slack:
         return False                                   # some N >= n0 may work
-    for n in range(2, n0 + 1):
+    lo, hi = 2, n0 + 1                    # the first n in [2, n0] with S <= n Ts min(...) (or n0 + 1)
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if S > mid * ts * min(lim.v_max, vs + 2.0 * cap[mid]) * (1 + 1e-12):
+            lo = mid + 1
+        else:
+            hi = mid
+    for n in range(lo, n0 + 1):
         c2 = 2.0 * cap[n]
         u_lo = vs - c2
         if u_lo < 0.0:
