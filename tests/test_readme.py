@@ -106,6 +106,20 @@ def test_machine_config_block_is_the_defaults():
     assert set(data["servo"]) == set(ServoConfig.__dataclass_fields__)
 
 
+def test_machine_config_block_states_the_valid_ranges():
+    """Each key with a valid range says it ("range LO .. HI"), equal to the ranges the loader enforces."""
+    from cnc.bus.config import RANGES as BUS_RANGES
+    from cnc.config import RANGES
+    ranges, shown, table = {**RANGES, **BUS_RANGES}, {}, None
+    for line in _blocks("toml")[0].splitlines():
+        if m := re.match(r"^\[(\w+)\]", line):
+            table = m.group(1)
+        elif m := re.match(r"^(\w+) = .*# .*range (\S+) \.\. (\S+)$", line):
+            shown[(table, m.group(1))] = (float(m.group(2)), float(m.group(3)))
+    expected = {(tab, key): (lo, hi) for tab, keys in ranges.items() for key, (lo, hi, _) in keys.items()}
+    assert shown == expected
+
+
 def _env() -> dict[str, str]:
     env = dict(os.environ)
     env["PATH"] = str(Path(sys.executable).parent) + os.pathsep + env.get("PATH", "")
