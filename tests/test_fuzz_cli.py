@@ -5,20 +5,9 @@ Every case must keep the rules a user relies on: no traceback, an exit status th
 failure printed as exactly one line starting ``cnc: ``, no file beside the program changed, an end within
 the time limit. The cases are derandomized, so the suite is repeatable; the tool explores further.
 
-Known open problems, left out of the generator here (``--safe``) until their owners fix them; the tool
-without ``--safe`` still produces them. Reproducers, from a scratch directory:
-
-- ``printf '\\xff' > m.toml; cnc parse gcode_samples/butterfly.nc --machine m.toml``: UnicodeDecodeError
-  traceback from ``cnc/config.py`` load_machine (any command).
-- ``mkdir m.d; cnc parse gcode_samples/butterfly.nc --machine m.d``: IsADirectoryError traceback from
-  ``cnc/config.py`` load_machine (any command).
-- ``mkdir d; echo x > d/keep.txt; cnc post gcode_samples/helical_bore.nc -o d``: ``d/keep.txt`` is deleted;
-  ``-o FILE`` moves FILE aside; ``-o .`` ends in an OSError traceback from ``cnc/post.py`` atomic_dir.
-- ``cnc stream gcode_samples/helical_bore.nc --json /nonexistent/s.json`` (FileNotFoundError) and
-  ``--json DIR`` (IsADirectoryError): tracebacks from ``cnc/commands/stream.py`` _write_json.
-- ``printf '[servo]\\nunknown_key = 1\\n' > m.toml; cnc stream gcode_samples/helical_bore.nc --machine m.toml``:
-  the error line is followed by python-can's "VirtualBus was not properly shut down" (the drives' bus is
-  opened before the [servo] table is checked, and not closed).
+The generator includes odd machine values (zero, negative, tiny, huge, NaN, wrong types), machine files
+that are directories or not UTF-8, output directories holding a user's file, ``-o`` naming a file or ``.``,
+and ``--json`` paths in missing or unwritable places.
 """
 
 from __future__ import annotations
@@ -46,13 +35,13 @@ def _check(case: fuzz_cli.Case) -> fuzz_cli.Outcome:
 
 
 @settings(SUITE, max_examples=150)
-@given(fuzz_cli.cases(FILES, ("parse", "post"), risky=False))
+@given(fuzz_cli.cases(FILES, ("parse", "post"), risky=True))
 def test_parse_and_post_never_crash(case):
     _check(case)
 
 
 @settings(SUITE, max_examples=30)
-@given(fuzz_cli.cases(FILES, ("stream",), risky=False))
+@given(fuzz_cli.cases(FILES, ("stream",), risky=True))
 def test_stream_never_crashes(case):
     _check(case)
 

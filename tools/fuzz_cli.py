@@ -5,7 +5,7 @@ Every case runs ``cnc.cli.main`` in this process with stdout and stderr captured
 rules a user relies on:
 
 - no traceback: no exception escapes ``main`` and none is printed (threads included);
-- the exit status is one the command documents (parse, post: 0 1 2; stream: 0 1 2 3 4);
+- the exit status is one the command documents (parse, post: 0 1 2; stream: 0 to 5);
 - a failure (status 1) prints exactly one line starting ``cnc: `` (warnings aside), a usage error
   (status 2) ends with argparse's ``... error: ...`` line;
 - the files beside the program (the program itself, a user's file) are still there, unchanged;
@@ -50,10 +50,10 @@ from hypothesis import strategies as st
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "gcode_samples"
 CORPUS = ROOT.parent / "shared" / "gcode_corpus"
-EXIT_CODES = {"parse": {0, 1, 2}, "post": {0, 1, 2}, "stream": {0, 1, 2, 3, 4}}
+EXIT_CODES = {"parse": {0, 1, 2}, "post": {0, 1, 2}, "stream": {0, 1, 2, 3, 4, 5}}   # as each --help lists
 BUDGET_ROWS = {"parse": None, "post": 100_000, "stream": 3_000}   # periods a case may plan to
 KEEP = b"a user's file that no command may touch\n"
-WARNING = re.compile(r"^cnc( [a-z-]+)?: warning: ")
+WARNING = re.compile(r"^cnc(?: [a-z-]+)?: (?:.*: )?warning: ")
 
 # -- programs ---------------------------------------------------------------------------------------------
 
@@ -182,8 +182,8 @@ def machine_text(default: str, key_index: int, value: str, extra: str) -> str:
 def machines(risky: bool) -> st.SearchStrategy[object]:
     """None (built-in), a TOML text (bytes), or a path kind: 'missing', 'directory'.
 
-    ``risky`` adds odd values (zero, negative, tiny, huge, NaN, wrong types) and the inputs of the known open
-    problems the suite leaves out (tests/test_fuzz_cli.py lists them)."""
+    ``risky`` adds odd values (zero, negative, tiny, huge, NaN, wrong types), a file that is not UTF-8, a
+    directory, and an unknown key in the table the drives read."""
     from cnc.config import DEFAULT_TOML
     default = DEFAULT_TOML + "\n[servo]\ndamping = 1.0\n[bus]\nbitrate = 1000000\nwindow = 64\n"
     values = SANE_VALUES + (ODD_VALUES if risky else [])
@@ -412,8 +412,8 @@ def judge(case: Case, rc: int | None, stderr: str, escaped: BaseException | None
         if lines and re.match(r"^(cnc|usage)", lines[0]) and "error: " in lines[-1]:
             return Outcome("usage", rc, stderr)
         return Outcome("usage error without an 'error:' line", rc, stderr)
-    if rc in (3, 4):
-        if "--inject" in case.options:
+    if rc in (3, 4, 5):
+        if rc != 5 and "--inject" in case.options:
             return Outcome("ok: drive fault detected", rc, stderr)
         return Outcome(f"stream ended with status {rc} on the virtual bus without --inject", rc, stderr)
     if len(lines) != 1:
@@ -464,7 +464,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("-n", type=int, default=10_000, help="cases (default 10000)")
     ap.add_argument("--commands", default="parse,post,stream", help="comma-separated (default: all three)")
     ap.add_argument("--safe", action="store_true",
-                    help="leave out odd machine values and risky output paths (what the test suite runs)")
+                    help="leave out odd machine values and risky output and --json paths")
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds per case (default 60)")
     ap.add_argument("--save", type=Path, default=None, metavar="DIR", help="write the smallest case of each failure")
     args = ap.parse_args(argv)
