@@ -6,8 +6,8 @@ rules a user relies on:
 
 - no traceback: no exception escapes ``main`` and none is printed (threads included);
 - the exit status is one the command documents (parse, post: 0 1 2; stream: 0 to 5);
-- a failure (status 1) prints exactly one line starting ``cnc: `` (warnings aside), a usage error
-  (status 2) ends with argparse's ``... error: ...`` line;
+- a failure (status 1) prints exactly one line starting ``cnc: `` (warnings aside), of bounded length and
+  without a meaningless ``:0:0:`` position; a usage error (status 2) ends with an ``... error: ...`` line;
 - the files beside the program (the program itself, a user's file) are still there, unchanged;
 - a case ends within ``--timeout`` seconds.
 
@@ -18,7 +18,7 @@ case whose program plans to more periods than the command's budget is skipped (c
 ~10^4 cases takes minutes. Usage::
 
     python tools/fuzz_cli.py                 # 10,000 cases
-    python tools/fuzz_cli.py -n 500 --save /tmp/fuzz-failures
+    python tools/fuzz_cli.py -n 500 --seed 1 --save /tmp/fuzz-failures
 
 prints the number of cases per command, the outcomes, and each kind of failure with its count and the
 smallest case found (``--save DIR`` writes each such case's files and argv there). Exit status 1 if any
@@ -44,6 +44,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Iterator
 
+import hypothesis
 from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
@@ -53,6 +54,7 @@ CORPUS = ROOT.parent / "shared" / "gcode_corpus"
 EXIT_CODES = {"parse": {0, 1, 2}, "post": {0, 1, 2}, "stream": {0, 1, 2, 3, 4, 5}}   # as each --help lists
 BUDGET_ROWS = {"parse": None, "post": 100_000, "stream": 3_000}   # periods a case may plan to
 KEEP = b"a user's file that no command may touch\n"
+MAX_MESSAGE = 400     # characters of a failure line: echoed source text is cut, paths are not
 WARNING = re.compile(r"^cnc(?: [a-z-]+)?: (?:.*: )?warning: ")
 
 # -- programs ---------------------------------------------------------------------------------------------
@@ -421,17 +423,17 @@ def judge(case: Case, rc: int | None, stderr: str, escaped: BaseException | None
     if not lines[0].startswith("cnc: "):
         return Outcome("failure line does not start with 'cnc: '", rc, stderr)
     if ":0:0:" in lines[0]:
-        return Outcome("error: message carries ':0:0:'", rc, stderr)
-    if len(lines[0]) > 400:
-        return Outcome("error: message longer than 400 characters", rc, stderr)
+        return Outcome("failure line carries a meaningless ':0:0:'", rc, stderr)
+    if len(lines[0]) > MAX_MESSAGE:
+        return Outcome(f"failure line longer than {MAX_MESSAGE} characters", rc, stderr)
     return Outcome("error", rc, stderr)
 
 
 # -- the run ----------------------------------------------------------------------------------------------
 
 def fuzz(n: int, commands: tuple[str, ...], risky: bool, timeout: float,
-         on_outcome=None) -> list[tuple[Case, Outcome]]:
-    """Run ``n`` hypothesis-generated cases; every (case, outcome) pair, in order."""
+         on_outcome=None, seed: int | None = None) -> list[tuple[Case, Outcome]]:
+    """Run ``n`` hypothesis-generated cases (repeatable with ``seed``); every (case, outcome) pair, in order."""
     results: list[tuple[Case, Outcome]] = []
     files = seed_programs()
 
@@ -444,7 +446,7 @@ def fuzz(n: int, commands: tuple[str, ...], risky: bool, timeout: float,
         if on_outcome is not None:
             on_outcome(len(results), case, outcome)
 
-    one()
+    (one if seed is None else hypothesis.seed(seed)(one))()
     return results
 
 
@@ -465,6 +467,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--commands", default="parse,post,stream", help="comma-separated (default: all three)")
     ap.add_argument("--safe", action="store_true",
                     help="leave out odd machine values and risky output and --json paths")
+    ap.add_argument("--seed", type=int, default=None, help="repeat the cases of this seed")
     ap.add_argument("--timeout", type=float, default=60.0, help="seconds per case (default 60)")
     ap.add_argument("--save", type=Path, default=None, metavar="DIR", help="write the smallest case of each failure")
     args = ap.parse_args(argv)
@@ -474,7 +477,7 @@ def main(argv: list[str] | None = None) -> int:
         if i % 500 == 0:
             print(f"  {i} cases", file=sys.stderr, flush=True)
 
-    results = fuzz(args.n, commands, not args.safe, args.timeout, progress)
+    results = fuzz(args.n, commands, not args.safe, args.timeout, progress, args.seed)
     per_command = Counter(c.command for c, _ in results)
     kinds = Counter((c.command, o.kind if o.failed else o.kind.split(":")[0]) for c, o in results)
     print(f"cases: {len(results)} ({', '.join(f'{k} {v}' for k, v in sorted(per_command.items()))})")
