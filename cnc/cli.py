@@ -14,6 +14,7 @@ import importlib
 import importlib.metadata
 import os
 import sys
+import textwrap
 
 from . import errors
 from .errors import InputError, one_line
@@ -49,10 +50,21 @@ def version() -> str:
 
 
 def exit_epilog(module) -> str:
-    """The ``exit status:`` paragraph of a command's ``--help``."""
+    """The ``exit status:`` paragraph of a command's ``--help`` (one code a line, wrapped under its text)."""
     notes = {**EXIT_MEANING, **getattr(module, "EXIT_NOTES", {})}
     codes = getattr(module, "EXITS", DEFAULT_EXITS)
-    return "exit status:\n" + "\n".join(f"  {c:<3}  {notes[c]}" for c in codes)
+    return "exit status:\n" + "\n".join(
+        textwrap.fill(notes[c], 79, initial_indent=f"  {c:<3}  ", subsequent_indent=" " * 7) for c in codes)
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Wraps a description paragraph by paragraph; the exit-status epilog is printed as built."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if text.startswith("exit status:"):
+            return text
+        return "\n\n".join(textwrap.fill(" ".join(p.split()), width, initial_indent=indent,
+                                         subsequent_indent=indent) for p in text.split("\n\n"))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -70,7 +82,7 @@ def build_parser() -> argparse.ArgumentParser:
             raise
         p = sub.add_parser(name.replace("_", "-"), help=module.HELP,
                            description=getattr(module, "DESCRIPTION", module.HELP[:1].upper() + module.HELP[1:] + "."),
-                           epilog=exit_epilog(module), formatter_class=argparse.RawDescriptionHelpFormatter)
+                           epilog=exit_epilog(module), formatter_class=_HelpFormatter)
         module.add_arguments(p)
         p.set_defaults(_run=module.run)
         parser.subcommands[p.prog.split()[-1]] = p

@@ -235,10 +235,20 @@ def is_post_output(d: Path) -> bool:
         names = {e.name for e in os.scandir(d)}
         if MARKER not in names:
             return "report.json" in names and names <= OUTPUT_FILES and _is_report(d / "report.json")
+    except OSError:
+        return False
+    return not _foreign(d, names)
+
+
+def _foreign(d: Path, names: set[str]) -> set[str]:
+    """The entries of ``d`` (``names``) that its marker does not list (all of them without a valid marker)."""
+    try:
         lines = (d / MARKER).read_text(encoding="utf-8").splitlines()
     except (OSError, UnicodeDecodeError):
-        return False
-    return bool(lines) and lines[0] == MARKER_FORMAT and names <= set(lines[2:]) | {MARKER}
+        return names
+    if not lines or lines[0] != MARKER_FORMAT:
+        return names
+    return names - set(lines[2:]) - {MARKER}
 
 
 def _is_report(path: Path) -> bool:
@@ -270,9 +280,10 @@ def check_outdir(outdir: Path, *, force: bool = False, keep: Iterable[str | os.P
         raise InputError("output directory refused: it holds the program being posted", file=where)
     if outdir.is_dir() and not force and not is_post_output(outdir):
         try:
-            held = sorted(e.name for e in os.scandir(outdir))
+            names = {e.name for e in os.scandir(outdir)}
         except OSError as exc:
             raise InputError(f"output directory cannot be read: {exc.strerror}", file=where) from None
+        held = sorted(_foreign(outdir, names) or names)
         if held:
             shown = ", ".join(held[:3]) + (f" and {len(held) - 3} more" if len(held) > 3 else "")
             raise InputError(f"output directory refused: it exists and is not a cnc post output (holds "
