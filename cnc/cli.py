@@ -20,8 +20,6 @@ from . import errors
 from .errors import InputError, one_line
 
 COMMANDS = ("parse", "post", "stream", "servo_sim", "regress")
-FAST_EXIT = ("post",)     # commands after which the ``cnc`` process ends without the interpreter's teardown
-_ended: str | None = None   # the command ``main`` last ran
 
 DESCRIPTION = ("Turn G-code programs into exact, jerk-limited motion: per-period axis setpoints written to "
                "files (post) or streamed over a CAN bus to servo drives (stream).")
@@ -99,9 +97,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    global _ended
     args = parse_args(argv)
-    _ended = args.command
     try:
         return int(args._run(args) or 0)
     except InputError as exc:
@@ -121,17 +117,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:
-    """The ``cnc`` command (console script, ``python -m cnc``): ``main``, then the exit status.
-
-    After ``cnc post`` the process ends with ``os._exit`` once stdout and stderr are flushed: its files are
-    renamed into place and no thread or child process is left, so freeing the interpreter's objects (the
-    cut program, the scheduler's caches) would only add time."""
-    rc = main()
-    if _ended in FAST_EXIT:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(rc)
-    sys.exit(rc)
+    """The ``cnc`` command (console script, ``python -m cnc``): ``main``, then its exit status."""
+    sys.exit(main())
 
 
 if __name__ == "__main__":

@@ -96,7 +96,7 @@ class Machine:
     offsets: dict[str, tuple[float, float, float]] = field(
         default_factory=lambda: {k: _zero3() for k in WORK_OFFSETS + ("G28", "G30")})
     tools: dict[int, float] = field(default_factory=dict)
-    source: str = "<defaults>"
+    source: str = "built-in machine defaults"
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -149,7 +149,14 @@ def check_range(source: str, table: str, key: str, value: Any,
     for x in value if isinstance(value, (list, tuple)) else (value,):
         if not lo <= x <= hi:
             raise config_error(source, f"[{table}] {key} = {x:g} is outside its valid range "
-                                       f"{lo:g} .. {hi:g}{' ' + unit if unit else ''}")
+                                       f"{range_text(lo, hi, unit)}")
+
+
+def range_text(lo: float, hi: float, unit: str = "") -> str:
+    """``lo .. hi unit``, integers written out in full."""
+    def num(x: float) -> str:
+        return str(int(x)) if isinstance(x, int) else f"{x:g}"
+    return f"{num(lo)} .. {num(hi)}{' ' + unit if unit else ''}"
 
 
 

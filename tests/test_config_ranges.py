@@ -3,6 +3,7 @@ message; settings that cannot hold together are refused or warned about, never r
 
 from __future__ import annotations
 
+import re
 from pathlib import Path
 
 import pytest
@@ -54,7 +55,9 @@ def test_outside_the_range_is_refused_with_the_range(tmp_path, table, key, lo, h
         with pytest.raises(InputError) as info:
             load(tmp_path, f"[{table}]\n{toml_value(table, key, x)}\n")
         msg = str(info.value)
-        assert msg.startswith(f"{tmp_path / 'm.toml'}: [{table}] {key} = ") and f"{lo:g} .. {hi:g}" in msg, msg
+        assert msg.startswith(f"{tmp_path / 'm.toml'}: [{table}] {key} = "), msg
+        shown = re.search(r"valid range (\S+) \.\. (\S+)", msg)
+        assert (float(shown[1]), float(shown[2])) == (lo, hi), msg
         assert unit in msg
 
 

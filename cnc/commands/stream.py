@@ -146,7 +146,8 @@ def check_whole(program: str, machine: Machine, lenient: bool) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from cnc.bus import BusLoadError, BusLoadWarning, Controller, FieldOverflow, Injection, ServoNode, StreamError
-    from cnc.bus.config import bus_config
+    from cnc.bus.config import RANGES as BUS_RANGES, bus_config
+    from cnc.config import range_text
 
     prog = "cnc stream"
     injection = None
@@ -157,8 +158,9 @@ def run(args: argparse.Namespace) -> int:
             return _usage(prog, str(exc))
     if args.log is not None and Path(args.log).suffix.lower() not in LOG_SUFFIXES:
         return _usage(prog, f"--log FILE must end in {', '.join(LOG_SUFFIXES)}, got {args.log!r}")
-    if args.bitrate is not None and args.bitrate <= 0:
-        return _usage(prog, "--bitrate must be positive")
+    lo, hi, unit = BUS_RANGES["bus"]["bitrate"]
+    if args.bitrate is not None and not lo <= args.bitrate <= hi:
+        return _usage(prog, f"--bitrate must lie in {range_text(lo, hi, unit)}, got {args.bitrate}")
     machine = _machine(args)
     bcfg = bus_config(machine)
     out = Path(args.json) if args.json else Path(args.program).parent / "stream.json"
@@ -170,7 +172,7 @@ def run(args: argparse.Namespace) -> int:
     from cnc.lookahead import PlanError
     from cnc.post import iter_setpoints
     header, chunks = iter_setpoints(args.program, machine, method=args.method, lenient=args.lenient)
-    where = (f"--bitrate {args.bitrate}" if args.bitrate is not None else args.machine or "[bus] defaults")
+    where = (f"--bitrate {args.bitrate}" if args.bitrate is not None else machine.source)
     bus = open_bus(args.interface, args.channel, bcfg.bitrate, bcfg.fd)
     node = None
     try:
@@ -185,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
             except BusLoadError as exc:
                 raise InputError(str(exc), file=where, rule="bus load") from None
             except (FieldOverflow, StreamError) as exc:
-                raise InputError(str(exc), file=args.machine or "machine defaults",
+                raise InputError(str(exc), file=machine.source,
                                  rule="setpoint field width") from None
             try:
                 result = controller.stream(header, chunks)
