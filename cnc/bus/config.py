@@ -1,6 +1,6 @@
 """``[bus]`` and ``[servo]`` tables of the machine TOML (passed through in ``Machine.extra``).
 
-Defaults (every key optional; unknown keys are errors)::
+Defaults (every key optional; unknown keys and values outside ``RANGES`` are errors)::
 
     [bus]
     bitrate = 1000000          # bit/s, classic CAN nominal bit rate (also the FD arbitration rate)

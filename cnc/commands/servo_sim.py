@@ -11,7 +11,7 @@ import sys
 
 from cnc.commands import add_machine_argument, machine as load_machine
 from cnc.commands.stream import add_bus_arguments
-from cnc.errors import EXIT_BUS, EXIT_FAULT, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+from cnc.errors import BusUnavailable, EXIT_BUS, EXIT_FAULT, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 
 HELP = "run simulated CiA 402 servo drives on a CAN bus; print state changes and final positions"
 DESCRIPTION = ("Run simulated CiA 402 servo drives on a CAN bus, as their own process, for 'cnc stream "
@@ -34,6 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    import can
     from cnc.bus import Fault, ServoNode, State
     from cnc.commands.stream import open_bus
 
@@ -64,6 +65,8 @@ def run(args: argparse.Namespace) -> int:
             node.run(idle_timeout=args.timeout)
         except KeyboardInterrupt:
             pass
+        except can.CanError as exc:
+            raise BusUnavailable(f"the CAN bus failed: {exc}", file=f"{args.interface}:{args.channel}") from None
     finally:
         bus.shutdown()
     faulted = False

@@ -169,6 +169,7 @@ def run(args: argparse.Namespace) -> int:
     if not check_whole(args.program, machine, args.lenient):       # before anything is sent
         print(f"cnc: {args.program}: {NO_MOTION}; nothing streamed", file=sys.stderr)
         return EXIT_OK
+    import can
     from cnc.lookahead import PlanError
     from cnc.post import iter_setpoints
     header, chunks = iter_setpoints(args.program, machine, method=args.method, lenient=args.lenient)
@@ -197,6 +198,9 @@ def run(args: argparse.Namespace) -> int:
                 raise InputError(str(exc), file=args.program, rule="setpoint field width") from None
             except PlanError as exc:
                 raise InputError(f"planning failed: {exc}", file=args.program) from None
+            except can.CanError as exc:                 # the drives were shut down as far as the bus allowed
+                raise BusUnavailable(f"the CAN bus failed while streaming: {exc}",
+                                     file=f"{args.interface}:{args.channel}") from None
         for text in dict.fromkeys(str(w.message) for w in caught):
             print(f"cnc stream: warning: {text}", file=sys.stderr)
     finally:
