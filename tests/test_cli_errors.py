@@ -136,6 +136,19 @@ def test_stream_output_in_a_missing_directory(capsys, tmp_path, prog, option, na
     assert line.startswith(f"cnc: {path}: {option}: directory") and "does not exist" in line
 
 
+def test_stream_never_overwrites_an_input_or_a_foreign_json(capsys, tmp_path, prog):
+    line = one_error(capsys, ["stream", str(prog), "--channel", chan(), "--json", str(prog)], EXIT_INPUT, tmp_path)
+    assert "is an input of this command" in line
+    mine = tmp_path / "notes.json"
+    mine.write_text('{"mine": 1}\n')
+    line = one_error(capsys, ["stream", str(prog), "--channel", chan(), "--json", str(mine)], EXIT_INPUT, tmp_path)
+    assert "not the figures of a cnc stream" in line
+    out = tmp_path / "s.json"                            # its own figures: replaced on the next run
+    for _ in range(2):
+        assert main(["stream", str(prog), "--channel", chan(), "--json", str(out)]) == EXIT_OK
+    assert capsys.readouterr().err == ""
+
+
 # --- the bus ------------------------------------------------------------------------------------------------------
 def _has_socketcan() -> bool:
     try:

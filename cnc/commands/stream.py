@@ -110,8 +110,11 @@ def _bus_reason(interface: str, exc: BaseException) -> str:
     return text
 
 
-def check_output_file(path: str | None, option: str) -> None:
-    """InputError unless ``path`` (of ``option``) can be written: its directory exists, it is no directory."""
+def check_output_file(path: str | None, option: str, keep: tuple[str | None, ...] = (),
+                      replaces=lambda p: True) -> None:
+    """InputError unless ``path`` (of ``option``) can be written: its directory exists, it is neither a
+    directory nor one of the ``keep`` files (the program, the machine file), and an existing file is one
+    that ``replaces(path)`` accepts."""
     if path is None:
         return
     p = Path(path)
@@ -121,6 +124,20 @@ def check_output_file(path: str | None, option: str) -> None:
         raise InputError(f"{option}: directory {p.parent} does not exist", file=path)
     if not os.access(p.parent, os.W_OK):
         raise InputError(f"{option}: directory {p.parent} is not writable", file=path)
+    if any(k is not None and p.resolve() == Path(k).resolve() for k in keep):
+        raise InputError(f"{option}: is an input of this command, never overwritten", file=path)
+    if p.exists() and not replaces(p):
+        raise InputError(f"{option}: the file exists and is not the figures of a cnc stream; choose "
+                         "another --json FILE", file=path)
+
+
+def is_stream_json(path: Path) -> bool:
+    """True if ``path`` holds the figures a ``cnc stream`` wrote (so it may be replaced)."""
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(data, dict) and {"drives", "bus_load", "program"} <= set(data)
 
 
 def check_whole(program: str, machine: Machine, lenient: bool) -> int:
@@ -164,8 +181,8 @@ def run(args: argparse.Namespace) -> int:
     machine = _machine(args)
     bcfg = bus_config(machine)
     out = Path(args.json) if args.json else Path(args.program).parent / "stream.json"
-    check_output_file(args.log, "--log")
-    check_output_file(str(out), "--json")
+    check_output_file(args.log, "--log", (args.program, args.machine))
+    check_output_file(str(out), "--json", (args.program, args.machine), is_stream_json)
     if not check_whole(args.program, machine, args.lenient):       # before anything is sent
         print(f"cnc: {args.program}: {NO_MOTION}; nothing streamed", file=sys.stderr)
         return EXIT_OK
