@@ -106,8 +106,27 @@ class Machine:
 
 
 def config_error(source: str, msg: str) -> InputError:
-    """An InputError about the machine configuration file ``source``."""
-    return InputError(msg, file=source, line=0, col=0, rule="machine config")
+    """An InputError about the machine configuration file ``source``, at the line of the key the message
+    names (``[table] key ...`` or ``unknown key(s) in [table]: key``) when ``source`` is a file holding it."""
+    named = re.match(r"\[(\w+)\] (\w+)|unknown key\(s\) in \[(\w+)\]: (\w+)", msg)
+    line = key_line(source, named[1] or named[3], named[2] or named[4]) if named else 0
+    return InputError(msg, file=source, line=line, col=0, rule="machine config")
+
+
+def key_line(path: str, table: str, key: str) -> int:
+    """1-based line of ``key = ...`` under ``[table]`` in the TOML file ``path`` (0: not found, not a file)."""
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError):
+        return 0
+    current = ""
+    for i, text in enumerate(lines, 1):
+        header = re.match(r"\s*\[\s*([\w.]+)\s*\]", text)
+        if header:
+            current = header[1]
+        elif current == table and re.match(rf"\s*[\"']?{re.escape(key)}[\"']?\s*=", text):
+            return i
+    return 0
 
 
 # Valid range (closed) of every number of [motion] and [axes], and the unit shown in the message.

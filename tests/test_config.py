@@ -78,5 +78,5 @@ def test_cli_reports_a_bad_config_without_traceback(tmp_path):
     f.write_text("[motion]\nmax_feed = 10\n")
     proc = subprocess.run([sys.executable, "-m", "cnc", "post", "gcode_samples/helical_bore.nc", "--machine", str(f),
                            "-o", str(tmp_path / "out")], capture_output=True, text=True, timeout=60, cwd=ROOT)
-    assert proc.returncode == 1 and f"cnc: {f}: unknown key(s) in [motion]: max_feed" in proc.stderr
+    assert proc.returncode == 1 and f"cnc: {f}:2: unknown key(s) in [motion]: max_feed" in proc.stderr
     assert "Traceback" not in proc.stderr and not (tmp_path / "out").exists()

@@ -55,7 +55,7 @@ def test_outside_the_range_is_refused_with_the_range(tmp_path, table, key, lo, h
         with pytest.raises(InputError) as info:
             load(tmp_path, f"[{table}]\n{toml_value(table, key, x)}\n")
         msg = str(info.value)
-        assert msg.startswith(f"{tmp_path / 'm.toml'}: [{table}] {key} = "), msg
+        assert msg.startswith(f"{tmp_path / 'm.toml'}:2: [{table}] {key} = "), msg   # the key's line
         shown = re.search(r"valid range (\S+) \.\. (\S+)", msg)
         assert (float(shown[1]), float(shown[2])) == (lo, hi), msg
         assert unit in msg

@@ -400,7 +400,7 @@ def test_bad_bus_config_is_input_error(mixed, tmp_path, capsys, toml, message):
     cfg.write_text(toml)
     assert run_cli(str(mixed), "--channel", chan(), "--machine", str(cfg)) == 1
     err = capsys.readouterr().err
-    assert err.startswith(f"cnc: {cfg}: ") and message in err
+    assert err.startswith(f"cnc: {cfg}:") and message in err
 
 
 @pytest.mark.parametrize("argv", [["--inject", "drop=2"], ["--inject", "bogus=0.1"], ["--log", "x.txt"],
