@@ -250,7 +250,10 @@ def load_machine(path: str | Path | None = None) -> Machine:
     except OSError as exc:
         raise config_error(source, f"cannot read the machine config: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
-        raise config_error(source, f"machine config is not UTF-8 text (byte {exc.start})") from None
+        head = exc.object[:exc.start]
+        raise InputError(f"machine config is not UTF-8 text (byte 0x{exc.object[exc.start]:02x})", file=source,
+                         line=head.count(b"\n") + 1, col=exc.start - head.rfind(b"\n"),
+                         rule="machine config") from None
     except tomllib.TOMLDecodeError as exc:
         at = re.search(r"\s*\(at line (\d+), column (\d+)\)$", str(exc))
         line, col = (int(at[1]), int(at[2])) if at else (0, 0)

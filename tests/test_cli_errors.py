@@ -83,6 +83,10 @@ def test_bad_machine_file_is_one_line(capsys, tmp_path, prog, command, case):
     assert line.startswith(f"cnc: {cfg}") and words in line
     if case == "bad TOML":
         assert line.startswith(f"cnc: {cfg}:1:8: ")             # TOML's own line and column
+    if case == "not UTF-8":
+        assert line.startswith(f"cnc: {cfg}:1:1: ") and "0xff" in line
+    if case in ("unknown key", "out of range"):
+        assert line.startswith(f"cnc: {cfg}:2: ")               # the line of the key
 
 
 def test_program_directory_same_message_in_parse_and_post(capsys, tmp_path):
