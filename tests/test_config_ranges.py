@@ -113,3 +113,11 @@ def test_cli_prints_config_warnings(tmp_path, capsys):
     assert main(["parse", str(p), "--machine", str(f)]) == 0
     err = capsys.readouterr().err
     assert err.startswith(f"cnc: {f}: warning: chord_tolerance_mm") and len(err.splitlines()) == 1
+
+
+@pytest.mark.parametrize("text", ["[offsets]\nG54 = [2e5, 0, 0]\n", "[offsets]\nG28 = [0, nan, 0]\n",
+                                  "[tools]\n1 = -2e5\n", "[tools]\n7 = inf\n", "[servo]\ndamping = nan\n",
+                                  "[motion]\nperiod_s = inf\n"])
+def test_offsets_tools_and_non_finite_values_are_refused(tmp_path, text):
+    with pytest.raises(InputError, match=r"^.*m\.toml:2: \[\w+\] \w+ = .* is outside its valid range"):
+        load(tmp_path, text)

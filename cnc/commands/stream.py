@@ -163,7 +163,7 @@ def check_whole(program: str, machine: Machine, lenient: bool) -> int:
 
 def run(args: argparse.Namespace) -> int:
     from cnc.bus import BusLoadError, BusLoadWarning, Controller, FieldOverflow, Injection, ServoNode, StreamError
-    from cnc.bus.config import RANGES as BUS_RANGES, bus_config
+    from cnc.bus.config import RANGES as BUS_RANGES, bus_config, servo_config
     from cnc.config import range_text
 
     prog = "cnc stream"
@@ -180,6 +180,7 @@ def run(args: argparse.Namespace) -> int:
         return _usage(prog, f"--bitrate must lie in {range_text(lo, hi, unit)}, got {args.bitrate}")
     machine = _machine(args)
     bcfg = bus_config(machine)
+    servo_config(machine)                      # every setting checked before a bus is opened
     out = Path(args.json) if args.json else Path(args.program).parent / "stream.json"
     check_output_file(args.log, "--log", (args.program, args.machine))
     check_output_file(str(out), "--json", (args.program, args.machine), is_stream_json)
