@@ -161,25 +161,32 @@ def check_whole(program: str, machine: Machine, lenient: bool) -> int:
     return moving
 
 
-def run(args: argparse.Namespace) -> int:
-    from cnc.bus import BusLoadError, BusLoadWarning, Controller, FieldOverflow, Injection, ServoNode, StreamError
-    from cnc.bus.config import RANGES as BUS_RANGES, bus_config, servo_config
+def _usage_error(args: argparse.Namespace) -> str | None:
+    """What is wrong with the option values (None: nothing), as argparse would say it."""
+    from cnc.bus import Injection
+    from cnc.bus.config import RANGES as BUS_RANGES
     from cnc.config import range_text
-
-    prog = "cnc stream"
-    injection = None
     if args.inject is not None:
         try:
-            injection = Injection.parse(args.inject)
+            Injection.parse(args.inject)
         except ValueError as exc:
-            return _usage(prog, str(exc))
+            return str(exc)
     if args.log is not None and Path(args.log).suffix.lower() not in LOG_SUFFIXES:
-        return _usage(prog, f"--log FILE must end in {', '.join(LOG_SUFFIXES)}, got {args.log!r}")
+        return f"--log FILE must end in {', '.join(LOG_SUFFIXES)}, got {args.log!r}"
     lo, hi, unit = BUS_RANGES["bus"]["bitrate"]
     if args.bitrate is not None and not lo <= args.bitrate <= hi:
-        return _usage(prog, f"--bitrate must lie in {range_text(lo, hi, unit)}, got {args.bitrate}")
+        return f"--bitrate must lie in {range_text(lo, hi, unit)}, got {args.bitrate}"
+    return None
+
+
+def run(args: argparse.Namespace) -> int:
+    from cnc.bus.config import bus_config, servo_config
+
+    problem = _usage_error(args)
+    if problem is not None:
+        return _usage("cnc stream", problem)
     machine = _machine(args)
-    bcfg = bus_config(machine)
+    bus_config(machine)
     servo_config(machine)                      # every setting checked before a bus is opened
     out = Path(args.json) if args.json else Path(args.program).parent / "stream.json"
     check_output_file(args.log, "--log", (args.program, args.machine))
@@ -187,11 +194,31 @@ def run(args: argparse.Namespace) -> int:
     if not check_whole(args.program, machine, args.lenient):       # before anything is sent
         print(f"cnc: {args.program}: {NO_MOTION}; nothing streamed", file=sys.stderr)
         return EXIT_OK
+    result, in_process = _stream(args, machine)
+    data = result.to_dict()
+    data.update(program=str(args.program), interface=args.interface, channel=args.channel,
+                in_process_servo=in_process, log=args.log)
+    _write_json(out, data)
+    print(summary(result, args))
+    print(f"figures: {out}")
+    if result.ok:
+        return 0
+    return EXIT_FAULT if result.first_fault is not None else EXIT_FAILED
+
+
+def _stream(args: argparse.Namespace, machine: Machine) -> tuple[Any, bool]:
+    """Open the bus (and the in-process drives), check its load, stream: (StreamResult, drives in process).
+    Every bus is shut down on the way out; errors become one-line ``InputError``/``BusUnavailable``."""
     import can
+    from cnc.bus import BusLoadError, BusLoadWarning, Controller, FieldOverflow, Injection, ServoNode, StreamError
+    from cnc.bus.config import bus_config
     from cnc.lookahead import PlanError
     from cnc.post import iter_setpoints
+
+    bcfg = bus_config(machine)
+    injection = Injection.parse(args.inject) if args.inject is not None else None
     header, chunks = iter_setpoints(args.program, machine, method=args.method, lenient=args.lenient)
-    where = (f"--bitrate {args.bitrate}" if args.bitrate is not None else machine.source)
+    where = f"--bitrate {args.bitrate}" if args.bitrate is not None else machine.source
     bus = open_bus(args.interface, args.channel, bcfg.bitrate, bcfg.fd)
     node = None
     try:
@@ -202,17 +229,14 @@ def run(args: argparse.Namespace) -> int:
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always", BusLoadWarning)
             try:
-                controller.preflight(header)
+                controller.preflight(header)            # before any frame: the machine cannot be streamed
             except BusLoadError as exc:
                 raise InputError(str(exc), file=where, rule="bus load") from None
             except (FieldOverflow, StreamError) as exc:
-                raise InputError(str(exc), file=machine.source,
-                                 rule="setpoint field width") from None
+                raise InputError(str(exc), file=machine.source, rule="setpoint field width") from None
             try:
                 result = controller.stream(header, chunks)
-            except BusLoadError as exc:
-                raise InputError(str(exc), file=where, rule="bus load") from None
-            except FieldOverflow as exc:
+            except FieldOverflow as exc:                # a period of this program does not fit
                 raise InputError(str(exc), file=args.program, rule="setpoint field width") from None
             except PlanError as exc:
                 raise InputError(f"planning failed: {exc}", file=args.program) from None
@@ -220,21 +244,13 @@ def run(args: argparse.Namespace) -> int:
                 raise BusUnavailable(f"the CAN bus failed while streaming: {exc}",
                                      file=f"{args.interface}:{args.channel}") from None
         for text in dict.fromkeys(str(w.message) for w in caught):
-            print(f"cnc stream: warning: {text}", file=sys.stderr)
+            print(f"cnc: {where}: warning: {text}", file=sys.stderr)
     finally:
         if node is not None:
             node.stop()
             node.bus.shutdown()
         bus.shutdown()
-    data = result.to_dict()
-    data.update(program=str(args.program), interface=args.interface, channel=args.channel,
-                in_process_servo=node is not None, log=args.log)
-    _write_json(out, data)
-    print(summary(result, args))
-    print(f"figures: {out}")
-    if result.ok:
-        return 0
-    return EXIT_FAULT if result.first_fault is not None else EXIT_FAILED
+    return result, node is not None
 
 
 def _write_json(path: Path, data: dict[str, Any]) -> None:
