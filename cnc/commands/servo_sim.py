@@ -11,7 +11,7 @@ import sys
 
 from cnc.commands import add_machine_argument, machine as load_machine
 from cnc.commands.stream import add_bus_arguments
-from cnc.errors import BusUnavailable, EXIT_BUS, EXIT_FAULT, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
+from cnc.errors import EXIT_BUS, EXIT_FAULT, EXIT_INPUT, EXIT_OK, EXIT_USAGE, BusUnavailable
 
 HELP = "run simulated CiA 402 servo drives on a CAN bus; print state changes and final positions"
 DESCRIPTION = ("Run simulated CiA 402 servo drives on a CAN bus, as their own process, for 'cnc stream "
