@@ -63,10 +63,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def add_bus_arguments(parser: argparse.ArgumentParser) -> None:
-    """``--interface NAME`` and ``--channel NAME`` (shared with ``cnc servo-sim``)."""
+    """``--interface NAME`` and ``--channel CHANNEL`` (shared with ``cnc servo-sim``)."""
     parser.add_argument("--interface", default="virtual", metavar="NAME",
                         help="python-can interface: virtual (default), socketcan, remote, ...")
-    parser.add_argument("--channel", default="vcan0", metavar="NAME",
+    parser.add_argument("--channel", default="vcan0", metavar="CHANNEL",
                         help="python-can channel, e.g. vcan0 or ws://127.0.0.1:PORT/ (default: vcan0)")
 
 
