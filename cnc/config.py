@@ -156,14 +156,18 @@ RANGES: dict[str, dict[str, tuple[float, float, str]]] = {
         "max_mm": (-1e5, 1e5, "mm"),
         "start_mm": (-1e5, 1e5, "mm"),
     },
-    "offsets": {"*": (-1e5, 1e5, "mm")},     # "*": every key of the table
+}
+# Tables whose keys are free (a work offset, a tool number): one range for every value.
+FREE_RANGES: dict[str, dict[str, tuple[float, float, str]]] = {
+    "offsets": {"*": (-1e5, 1e5, "mm")},
     "tools": {"*": (-1e5, 1e5, "mm")},
 }
 
 
 def check_range(source: str, table: str, key: str, value: Any,
                 ranges: dict[str, dict[str, tuple[float, float, str]]] = RANGES) -> None:
-    """InputError unless ``value`` (a number or a list of them) lies in ``ranges[table][key]`` (if listed)."""
+    """InputError unless ``value`` (a number or a list of them) lies in ``ranges[table][key]`` (if listed;
+    key ``"*"`` stands for every key of the table)."""
     rows = ranges.get(table, {})
     if key not in rows and "*" not in rows:
         return
@@ -282,13 +286,13 @@ def machine_from_dict(data: dict[str, Any], source: str = "<dict>") -> Machine:
     offsets = {k: _zero3() for k in WORK_OFFSETS + ("G28", "G30")}
     for key, value in check_table(source, "offsets", data.get("offsets", {}), set(offsets)).items():
         offsets[key] = _vector(source, f"[offsets] {key}", value, 3)  # type: ignore[assignment]
-        check_range(source, "offsets", key, offsets[key])
+        check_range(source, "offsets", key, offsets[key], FREE_RANGES)
     tools: dict[int, float] = {}
     for key, value in check_table(source, "tools", data.get("tools", {}),
                                set(data.get("tools", {}))).items():
         if not str(key).isdigit() or not isinstance(value, (int, float)) or isinstance(value, bool):
             raise config_error(source, f"[tools] entries are <tool number> = <length mm>, got {key} = {value!r}")
-        check_range(source, "tools", key, value)
+        check_range(source, "tools", key, value, FREE_RANGES)
         tools[int(key)] = float(value)
     extra = {k: v for k, v in data.items() if k not in ("motion", "axes", "offsets", "tools")}
     unknown = sorted(set(extra) - {"bus", "servo"})
