@@ -117,7 +117,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:
-    """The ``cnc`` command (console script, ``python -m cnc``): ``main``, then its exit status."""
+    """The ``cnc`` command (console script, ``python -m cnc``): ``main``, then the exit status."""
     sys.exit(main())
 
 
