@@ -417,6 +417,38 @@ def test_quick_rejections_agree_with_the_full_search():
     assert refused > 100
 
 
+def test_caches_keep_limits_and_periods_apart():
+    """Capacity tables, candidate arrays and the off-grid memo are keyed by everything they depend on: a
+    result computed after other limits and periods filled the caches equals the one from empty caches."""
+    from cnc.plan import exact
+    rng = np.random.default_rng(77)
+    spans = [(10 ** rng.uniform(-1.5, 1.5), rng.uniform(0, 50), rng.uniform(0, 50)) for _ in range(40)]
+    setups = [(TABLE1, 0.001), (Limits(50.0, 400.0, 9000.0), 0.001), (TABLE1, 0.002), (Limits(100.0, 1000.0, 3e5), 0.001)]
+
+    def run(lim, ts):
+        out = []
+        for S, vs, ve in spans:
+            try:
+                p = schedule(S, vs, ve, lim, ts)
+                out.append((p.counts, p.jerks, p.v_end))
+            except InfeasibleSpan as exc:
+                out.append(str(exc))
+        return out
+
+    def clear():
+        for cache in (exact._CAP_CACHE, exact._PAIR_CACHE, exact._GRID_CACHE):
+            cache.clear()
+
+    fresh = []
+    for lim, ts in setups:
+        clear()
+        fresh.append(run(lim, ts))
+    clear()
+    for _ in range(2):                                  # interleaved, caches warm with the other setups
+        for (lim, ts), want in zip(setups, fresh):
+            assert run(lim, ts) == want
+
+
 def test_readme_examples():
     """The calls shown in the README section, checked against hand-derived values / invariants."""
     prof = schedule(50.0, 0.0, 0.0, TABLE1, 0.001)
