@@ -80,8 +80,8 @@ _CAP_CACHE: dict[tuple[float, float, float], tuple[list[float], np.ndarray]] = {
 
 def _capacities(size: int, lim: Limits, ts: float) -> tuple[list[float], np.ndarray]:
     """capacity(0 .. size-1) with SLACK, as a list and as an array, cached per (a_max, j_max, Ts).
-    Non-decreasing in d (more periods never change the velocity less): the search's bounds rely on it, so
-    it is checked once per table."""
+    Non-decreasing in d (more periods never change the velocity less): the off-grid bound's bisections rely
+    on it, so it is checked once per table."""
     key = (lim.a_max, lim.j_max, ts)
     hit = _CAP_CACHE.get(key)
     if hit is None or len(hit[0]) < size:
@@ -159,9 +159,6 @@ def _as_pairs(da: np.ndarray, dd: np.ndarray, lim: Limits, ts: float) -> Pairs:
     for a in out:
         a.flags.writeable = False
     return out
-
-
-_LADDER_TOP = int(LADDER[-1]) + 1
 
 
 def _ladder_pairs(lim: Limits, ts: float) -> Pairs:
