@@ -9,14 +9,11 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import os
 import sys
 
 from .errors import InputError
 
 COMMANDS = ("parse", "post", "stream", "servo_sim", "regress")
-FAST_EXIT = ("post",)     # commands after which the ``cnc`` process ends without the interpreter's teardown
-_ended: str | None = None   # the command ``main`` last ran
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -36,9 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    global _ended
     args = build_parser().parse_args(argv)
-    _ended = args.command
     try:
         return int(args._run(args) or 0)
     except InputError as exc:
@@ -54,17 +49,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:
-    """The ``cnc`` command (console script, ``python -m cnc``): ``main``, then the exit status.
-
-    After ``cnc post`` the process ends with ``os._exit`` once stdout and stderr are flushed: its files are
-    renamed into place and no thread or child process is left, while freeing the interpreter's objects (the
-    cut program, the scheduler's caches) would take 35-40 ms more of a 1.4 s post (LHchips4)."""
-    rc = main()
-    if _ended in FAST_EXIT:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(rc)
-    sys.exit(rc)
+    """The ``cnc`` command (console script, ``python -m cnc``): ``main``, then the exit status."""
+    sys.exit(main())
 
 
 if __name__ == "__main__":

@@ -68,9 +68,9 @@ PLAN_MARGIN_A = 1e-7
 PLAN_MARGIN_J = 1e-5
 REACH_FACTOR = 1.3
 REACH_MARGIN = 1.0          # mm/s
-# Scheduler results by value (length, v_start, v_end, v_max): a pure function of them (a_max, j_max, Ts
-# and the method are fixed per look-ahead), so they are shared across re-planned windows, repaired spans
-# and the reach confirmations. Bounded: cleared when full (a cache, results never depend on it).
+# Scheduler results by value: keyed by every argument of ``schedule`` (length, v_start, v_end, the Limits
+# with v_max, a_max and j_max, the period and the method), so they are shared across re-planned windows,
+# repaired spans and the reach confirmations. Bounded: cleared when full (a cache, results never depend on it).
 RAW_MEMO_SIZE = 65536
 
 
@@ -118,16 +118,12 @@ class Lookahead:
         self.repairs = 0          # statistics: repairs made over the whole program
         self.splits = 0           # spans split by the in-span curvature check
         self.schedules = 0        # scheduler calls
-        self.hinted = 0           # scheduler results taken from ``learn`` (computed by another process)
         # memo of reach / schedule results for the spans in the window (keys hold the Span itself)
         self._reach_memo: dict[tuple[Span, float, float], float] = {}
         self._back: dict[tuple[Span, float, float], Profile] = {}    # the scan's decelerations (see _reach)
         self._sched_memo: dict[tuple[Span, float, float], Profile | None] = {}
-        self._raw_memo: dict[tuple[float, float, float, float], Profile | tuple] = {}
+        self._raw_memo: dict[tuple[float, float, float, Limits, float, str], Profile | tuple] = {}
         self._limits: dict[float, Limits] = {}      # Limits by span v_max (immutable, shared)
-        # scheduler results computed elsewhere (``learn``), moved into _raw_memo on first use
-        self._hints: dict[tuple[float, float, float, float], Profile | tuple] = {}
-        self.fresh: list | None = None    # when a list: every result this one computes is appended (``learn``)
 
     # -- helpers ---------------------------------------------------------------------------------------
     def limits(self, span: Span) -> Limits:
@@ -143,31 +139,20 @@ class Lookahead:
         """``cnc.plan.schedule`` memoized by value (raises its ValueError / InfeasibleSpan again)."""
         if (vs == 0.0 and math.copysign(1.0, vs) < 0.0) or (ve == 0.0 and math.copysign(1.0, ve) < 0.0):
             return schedule(length, vs, ve, lim, period, method=method or self.method)   # keep -0.0 exact
-        key = (length, vs, ve, lim.v_max)
+        method = method or self.method
+        key = (length, vs, ve, lim, period, method)
         hit = self._raw_memo.get(key)
         if hit is None:
             if len(self._raw_memo) >= RAW_MEMO_SIZE:
                 self._raw_memo.clear()
-            hit = self._hints.pop(key, None) if self._hints else None
-            if hit is not None:
-                self.hinted += 1
-            else:
-                try:
-                    hit = schedule(length, vs, ve, lim, period, method=method or self.method)
-                except ValueError as e:
-                    hit = (type(e), e.args)          # kept without its traceback; raised afresh on a hit
-                if self.fresh is not None:
-                    self.fresh.append((key, hit))
+            try:
+                hit = schedule(length, vs, ve, lim, period, method=method)
+            except ValueError as e:
+                hit = (type(e), e.args)          # kept without its traceback; raised afresh on a hit
             self._raw_memo[key] = hit
         if type(hit) is tuple:
             raise hit[0](*hit[1])
         return hit
-
-    def learn(self, results: Iterable[tuple[tuple[float, float, float, float], Profile | tuple]]) -> None:
-        """Take scheduler results another look-ahead of the same machine and method computed (its ``fresh``
-        list; cnc.speculate). ``schedule`` is a pure function of the key (length, v_start, v_end, v_max), so a
-        result taken is the one this look-ahead would compute: the plan does not change, only its cost."""
-        self._hints.update(results)
 
     def _schedule(self, span: Span, vs: float, ve: float) -> Profile | None:
         """Profile from vs (exactly) to at most ve, or None (memoized per window)."""
@@ -438,7 +423,7 @@ class Lookahead:
 
     def run(self, stream: Iterable[Span | Hold], start_velocity: float = 0.0) -> Iterator[Planned | Hold]:
         """Committed profiles and holds, in program order; the stream ends at rest. ``start_velocity``
-        (mm/s) is 0 for a program; cnc.speculate starts a stretch of one at a break point's limit."""
+        (mm/s) is 0 for a program."""
         it = iter(stream)
         window: list[Span] = []
         length, v0 = 0.0, float(start_velocity)

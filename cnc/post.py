@@ -12,7 +12,6 @@ output directory atomically: everything is built in a temporary sibling director
 
 from __future__ import annotations
 
-import gc
 import io
 import os
 import shutil
@@ -25,36 +24,29 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
+from cnc.commands import METHODS
 from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode import Diagnostics, iter_items, read_lines
 from cnc.interpolate import CHUNK_ROWS, Interpolator
-from cnc import lookahead_process
 from cnc.lookahead import Lookahead
 from cnc.report import Report, StreamStats, build
 from cnc.setpoints import SetpointChunk, SetpointHeader
 from cnc.spans import Hold, iter_spans
 
 
-METHODS = ("exact", "he2023", "du2015", "naive")
 PROGRESS_LINES = 20000       # show a progress bar for programs longer than this (on a tty)
 STREAM_CHUNK_ROWS = 1000     # rows per chunk for the bus: streaming starts after ~1 s of motion is interpolated
 
 
 class Pipeline:
-    """One post run: its stages, running state and collected warnings.
-
-    ``jobs``: 1 plans in this process; 2 plans in a second process where possible
-    (``cnc.lookahead_process``); None (the default) does so for program files of MIN_BYTES .. MAX_BYTES.
-    The setpoints are the same either way."""
+    """One post run: its stages, running state and collected warnings (one process, one thread)."""
 
     def __init__(self, source: str | os.PathLike | Iterable[str], machine: Machine, method: str = "exact",
                  lenient: bool = False, *, chord_error: bool = True, progress: bool = False,
-                 chunk_rows: int = CHUNK_ROWS, jobs: int | None = None) -> None:
+                 chunk_rows: int = CHUNK_ROWS) -> None:
         if method not in METHODS:
             raise ValueError(f"unknown method {method!r} (choose from {', '.join(METHODS)})")
-        if jobs not in (None, 1, 2):
-            raise ValueError(f"jobs must be 1, 2 or None (automatic), got {jobs!r}")
         self.machine, self.method, self.lenient = machine, method, lenient
         self.diagnostics = Diagnostics()
         self.warnings: list[str] = []
@@ -62,7 +54,6 @@ class Pipeline:
         self.interpolator = Interpolator(machine, chord_error=chord_error, chunk_rows=chunk_rows)
         self.holds = 0
         self._progress = progress
-        self._jobs = jobs
         if isinstance(source, (str, os.PathLike)):
             self.file = str(source)
             self._lines = None
@@ -110,47 +101,24 @@ class Pipeline:
                 self.holds += 1
             yield item
 
-    def two_processes(self) -> bool:
-        """Whether the look-ahead runs in a second process (``jobs``: 1 never, 2 when possible, None when
-        possible and the program is a file of at least ``cnc.lookahead_process.MIN_BYTES``)."""
-        if self._jobs == 1 or self._lines is not None or not lookahead_process.available():
-            return False
-        return self._jobs is not None or lookahead_process.worth_it(self.file)
-
     def chunks(self) -> Iterator[SetpointChunk]:
-        """The setpoint stream (parse, cut, plan and interpolate lazily; the plan in a second process when
-        ``two_processes``: the same stream)."""
-        child = None
-        fork = self.two_processes() and Path(self.file).is_file()
-        whole = fork and lookahead_process.speculates(self.file, self.method)
-        if fork and not whole:                   # forked before the progress bar (a thread) starts
-            child = lookahead_process.plan_in_child(self.file, self.machine, self.method, self.lenient,
-                                                    self.lookahead)
+        """The setpoint stream (parse, cut, plan and interpolate lazily)."""
         items = iter_items(self._source_lines(), self.machine, file=self.file, lenient=self.lenient,
                            diagnostics=self.diagnostics)
         spans = iter_spans(items, self.machine, self.warnings)
-        if whole:                                # cut whole first (the bar has closed with it), then forked
-            cut = lookahead_process.Cut(spans)
-            spans = cut.replay()
-            child = lookahead_process.plan_in_child(self.file, self.machine, self.method, self.lenient,
-                                                    self.lookahead, cut)
-        planned = self._count_holds(child(spans) if child is not None else self.lookahead.run(spans))
-        yield from self.interpolator.run(planned)
+        yield from self.interpolator.run(self._count_holds(self.lookahead.run(spans)))
         self.warnings.extend(str(w) for w in self.diagnostics.warnings)
 
 
 def iter_setpoints(path_or_lines: str | os.PathLike | Iterable[str], machine: Machine, method: str = "exact",
-                   lenient: bool = False, chunk_rows: int = STREAM_CHUNK_ROWS, jobs: int | None = 1,
+                   lenient: bool = False, chunk_rows: int = STREAM_CHUNK_ROWS,
                    ) -> tuple[SetpointHeader, Iterator[SetpointChunk]]:
     """(header, chunk iterator) of a program: rows k = 0..N, t = k Ts, s mm, positions mm, counts.
 
     Chunks hold at most ``chunk_rows`` rows (default ~1 s of motion, so a consumer starts early).
     Bad input raises ``cnc.errors.InputError`` while the iterator runs (the stream is lazy).
-    ``jobs``: as ``Pipeline``'s; 1 by default, since a bus consumer runs threads (a fork copies only the
-    forking one) and is paced by the bus anyway.
     """
-    pipe = Pipeline(path_or_lines, machine, method, lenient, chord_error=False, chunk_rows=chunk_rows,
-                    jobs=jobs)
+    pipe = Pipeline(path_or_lines, machine, method, lenient, chord_error=False, chunk_rows=chunk_rows)
     return pipe.header, pipe.chunks()
 
 
@@ -249,37 +217,14 @@ def default_outdir(program: str | os.PathLike) -> Path:
     return p.with_name(p.name + ".post")
 
 
-GC_GEN0_THRESHOLD = 100_000   # allocations between young collections while a post runs (Python's default: 700)
-
-
-@contextmanager
-def fewer_collections():
-    """Run the block with a higher first-generation threshold of the cyclic garbage collector (restored after).
-
-    The pipeline keeps its segments alive for a span and its spans for a look-ahead window: with the default
-    threshold the collector runs every 700 such objects and re-scans them (a sixth of a long line-only
-    post). It creates no reference cycles per item, so collecting less often leaves memory as it is. A
-    nested (or concurrent) block finds the threshold already raised and leaves it to the outer one."""
-    old = gc.get_threshold()
-    if old[0] >= GC_GEN0_THRESHOLD:
-        yield
-        return
-    gc.set_threshold(GC_GEN0_THRESHOLD, old[1], old[2])
-    try:
-        yield
-    finally:
-        gc.set_threshold(*old)
-
-
 def run_stream(pipe: Pipeline, sinks: list) -> tuple[StreamStats, float]:
     """Drive the pipeline into ``sinks`` (objects with ``append(chunk)``); returns stats and wall time."""
     t0 = time.perf_counter()
     stats = StreamStats(pipe.machine.motion.period_s, len(pipe.machine.axes.names))
-    with fewer_collections():
-        for chunk in pipe.chunks():
-            stats.update(chunk)
-            for sink in sinks:
-                sink.append(chunk)
+    for chunk in pipe.chunks():
+        stats.update(chunk)
+        for sink in sinks:
+            sink.append(chunk)
     return stats, time.perf_counter() - t0
 
 
@@ -293,7 +238,7 @@ def _report(pipe: Pipeline, stats: StreamStats, elapsed: float) -> Report:
 
 def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, machine: Machine,
                  method: str = "exact", plot: bool = False, csv: bool = False, lenient: bool = False,
-                 progress: bool = False, jobs: int | None = None) -> Report:
+                 progress: bool = False) -> Report:
     """Post ``path`` into ``outdir`` (default ``<program>.post/``): setpoints.npz, report.json and,
     on request, setpoints.csv, profile.png and path.png. Raises InputError for bad input (no output)."""
     if not Path(path).is_file():
@@ -302,7 +247,7 @@ def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, mach
     if plot:
         from cnc import plots
         plots.require()
-    pipe = Pipeline(path, machine, method, lenient, progress=progress, jobs=jobs)
+    pipe = Pipeline(path, machine, method, lenient, progress=progress)
     with atomic_dir(outdir) as tmp:
         npz = NpzStream(tmp, len(machine.axes.names))
         sinks: list = [npz]

@@ -26,7 +26,6 @@ import os
 import stat
 import sys
 import traceback
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
@@ -427,18 +426,18 @@ class Outcome:
     table: str
 
 
-def _one_process_posts() -> None:
-    """Pool worker set-up: the parts already run side by side, so each post stays in its worker."""
-    from . import lookahead_process
-    lookahead_process.disable()
-
-
-def run_parts(parts: list[Part], method: str, jobs: int, stream: bool) -> list[PartResult]:
-    """Post every part, serially or in ``jobs`` processes; results in ``parts`` order."""
-    if jobs <= 1 or len(parts) <= 1:
-        return [run_part(p, method, stream) for p in parts]
-    with ProcessPoolExecutor(max_workers=jobs, initializer=_one_process_posts) as pool:
-        return list(pool.map(run_part, parts, [method] * len(parts), [stream] * len(parts)))
+def run_parts(parts: list[Part], method: str, jobs: int, stream: bool,
+              cluster: str | None = None) -> list[PartResult]:
+    """Post every part, in this process, in ``jobs`` worker processes or on a dask ``cluster``
+    (``cnc.jobs``); results in ``parts`` order."""
+    from .jobs import map_jobs
+    results = map_jobs(run_part, [(p, method, stream) for p in parts], jobs=jobs, cluster=cluster)
+    out = []
+    for part, r in zip(parts, results):
+        if isinstance(r, BaseException):       # the worker died (run_part itself never raises)
+            r = PartResult(part, reason=f"{type(r).__name__}: {r}")
+        out.append(r)
+    return out
 
 
 def _summary(record: dict[str, Any] | None) -> tuple[str, str, str]:
@@ -473,7 +472,8 @@ def format_table(results: list[PartResult], updated: Iterable[str] = ()) -> str:
 
 
 def regress(dirs: list[Path], *, update: bool = False, method: str = "exact", jobs: int = 1,
-            stream: bool = False, allow_refused: bool = False, machine_file: Path | None = None) -> Outcome:
+            stream: bool = False, allow_refused: bool = False, machine_file: Path | None = None,
+            cluster: str | None = None) -> Outcome:
     """Run the regression over ``dirs`` (see the module docstring); nothing is written unless ``update``."""
     if update:
         for d in dirs:
@@ -482,7 +482,7 @@ def regress(dirs: list[Path], *, update: bool = False, method: str = "exact", jo
                                  "written beside programs in a writable directory)",
                                  file=str(d), rule="cnc regress --update")
     parts = find_parts(dirs, machine_file)
-    results = run_parts(parts, method, jobs, stream)
+    results = run_parts(parts, method, jobs, stream, cluster)
     updated = []
     if update:
         for r in results:

@@ -1,5 +1,5 @@
-"""The ``cnc`` process (``cnc.cli.run``): after ``cnc post`` it ends without the interpreter's teardown, and
-loses nothing by it: its files are in place, everything it printed arrives, and the exit status is kept."""
+"""The ``cnc`` process (``cnc.cli.run``): after ``cnc post`` its files are in place, everything it printed
+arrives, and the exit status is kept."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ def cnc(*args: str, cwd: Path) -> subprocess.CompletedProcess:
                           timeout=300)
 
 
-def test_post_output_and_printout_survive_the_fast_exit(tmp_path):
+def test_post_output_and_printout_arrive_whole(tmp_path):
     prog = tmp_path / "p.nc"
     prog.write_text("G21 G90\nG0 X0 Y0\nG1 X10 F600\nG1 Y10 F99999999\nM2\n")
     r = cnc("post", str(prog), "-o", str(tmp_path / "out"), "--csv", cwd=tmp_path)

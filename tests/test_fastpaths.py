@@ -10,12 +10,11 @@
 - ``read_lines`` (block decoding) gives the lines of a per-line decode and reports a bad byte far into
   the file at its line and column;
 - ``StreamStats`` equals whole-array finite differences exactly; the chord error of a line-only program
-  equals the chord deviation computed here from the polyline; the collector threshold is restored.
+  equals the chord deviation computed here from the polyline.
 """
 
 from __future__ import annotations
 
-import gc
 import math
 import random
 import re
@@ -30,7 +29,7 @@ from cnc.gcode import iter_items, read_lines
 from cnc.gcode.lexer import PLAIN_RE, lex_line
 from cnc.geometry import Blend, Dwell, Line, Stop
 from cnc.geometry.arc import Arc
-from cnc.post import GC_GEN0_THRESHOLD, Pipeline, fewer_collections, post_stats
+from cnc.post import Pipeline, post_stats
 from cnc.report import StreamStats
 from cnc.setpoints import SetpointChunk
 from cnc.spans import MAX_PIECES, Span, iter_spans, junction_velocity
@@ -330,21 +329,6 @@ def test_chord_error_of_a_line_only_program_is_the_polyline_deviation():
         worst = max(worst, float(np.linalg.norm(m - pos[k] - t * d)))
     assert worst > 1e-5 and len(pipe.interpolator.span_end) <= 3
     assert pipe.interpolator.max_chord_error_mm == pytest.approx(worst, rel=1e-6, abs=1e-12)
-
-
-def test_collector_threshold_restored_after_a_post_and_after_an_error():
-    before = gc.get_threshold()
-    rep = post_stats(["G21 G90 G1 X1 F600", "M2"], M)
-    assert rep["periods"] > 0 and gc.get_threshold() == before
-    with pytest.raises(InputError):
-        post_stats(["G21 G90 G1 X1 F600", "G1 X2 Q7", "M2"], M)
-    assert gc.get_threshold() == before and GC_GEN0_THRESHOLD > before[0]
-    with fewer_collections():
-        assert gc.get_threshold()[0] == GC_GEN0_THRESHOLD
-        with fewer_collections():                              # nested: left to the outer block
-            pass
-        assert gc.get_threshold()[0] == GC_GEN0_THRESHOLD
-    assert gc.get_threshold() == before
 
 
 # -- interpolator: runs of single-line spans --------------------------------------------------------------

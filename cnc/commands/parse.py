@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import argparse
 from collections import Counter
+from typing import TYPE_CHECKING
 
-from cnc.config import load_machine
-from cnc.gcode import Program, parse_file
-from cnc.geometry import Dwell, Stop
+if TYPE_CHECKING:                     # the parser is imported when the command runs (start-up time)
+    from cnc.gcode import Program
 
 HELP = "parse a G-code program and print a segment summary (counts, length, bounding box, feeds)"
 
@@ -21,6 +21,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def summary(program: Program) -> list[str]:
     """The summary lines printed by ``cnc parse`` (lengths mm, feeds mm/min and mm/s, time s)."""
+    from cnc.geometry import Dwell, Stop
     kinds: Counter[str] = Counter()
     rapid_count = 0
     feed_len = rapid_len = dwell = 0.0
@@ -64,6 +65,8 @@ def summary(program: Program) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cnc.config import load_machine
+    from cnc.gcode import parse_file
     machine = load_machine(args.machine)
     program = parse_file(args.program, machine, lenient=args.lenient)
     print("\n".join(summary(program)))

@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import can
 
+from cnc.commands import METHODS
 from cnc.config import Machine, load_machine
 from cnc.errors import InputError
 
@@ -41,7 +42,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--log", default=None, metavar="FILE",
                         help="record the traffic (python-can logger by suffix: .log candump, .asc, .blf)")
     parser.add_argument("--machine", default=None, help="machine TOML (default: Table 1 of the seed paper)")
-    from cnc.post import METHODS
     parser.add_argument("--method", default="exact", choices=METHODS, help="scheduler of cnc post (default: exact)")
     parser.add_argument("--lenient", action="store_true", help="unknown M codes become warnings")
     parser.add_argument("--no-servo", action="store_true",
