@@ -15,10 +15,12 @@ accumulated rounded increments, so the increments always sum to the final positi
   scheduled (the rounding error shows in s), positions are evaluated at the span's own arc length clipped
   to [0, length], so the residual appears as a jump at the next span's start.
 
-Runs of spans of line pieces (most spans of a CAM polyline: one line, or a few merged) are interpolated
-together, up to a chunk of rows at a time (``Interpolator._lines``, with ``cnc.plan.profile.s_many``): the
-same floating-point operations as span by span, so the same rows and the same chord error to the bit
-(tests/test_fastpaths.py).
+One evaluation path: consecutive spans are interpolated together, up to ``chunk_rows`` rows at a time (a
+longer span in windows of its periods). The rows' s come from their profiles at once
+(``cnc.plan.profile.s_grid``), their positions from the spans' pieces read through the span's public
+arrays (``segments``, ``s0``, ``lens``, ``cum``), one vectorized call per piece type: every line piece
+at once (``cnc.geometry.line.line_points``, the formula of ``Line.point``), each arc or NURBS segment with
+its own ``point`` on all its rows.
 
 Output is a stream of ``SetpointChunk`` s of at most ``CHUNK_ROWS`` rows. Units: mm, s.
 """
@@ -31,9 +33,9 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from cnc.config import Machine
-from cnc.geometry.line import Line
+from cnc.geometry.line import Line, line_arrays, line_points
 from cnc.lookahead import Planned
-from cnc.plan.profile import s_many
+from cnc.plan.profile import Profile, s_grid
 from cnc.setpoints import SetpointChunk, SetpointHeader
 from cnc.spans import Hold, Span
 
@@ -57,44 +59,71 @@ def chord_deviation(a: np.ndarray, b: np.ndarray, m: np.ndarray) -> np.ndarray:
     return np.sqrt(np.einsum("ij,ij->i", r, r))
 
 
-def _one_line(s_geo, g, seg_len, s0, piece, p0, p1) -> np.ndarray:
-    """Positions (n, 3) mm of rows on spans of one line (span g of each row): ``Span.point`` ->
-    ``Line.point``, the piece's arc length on its line, clipped to the line, then the blend."""
-    u = np.minimum(np.maximum(np.minimum(np.maximum(s_geo, 0.0), piece[g]) + s0[g], 0.0), seg_len[g])
-    t = (u / seg_len[g])[:, None]
-    return (1.0 - t) * p0[g] + t * p1[g]
-
-
-class _Pieces:
-    """The line pieces of several spans (``Span.line_pieces``) in flat arrays: ``point(r, s)`` is
-    ``spans[r].point(s)`` row by row, the same operations (the piece found by ``searchsorted(cum, s,
-    'right') - 1`` on the span's own cumulative lengths, clipped, then p0 + d * local)."""
+class Pieces:
+    """The pieces of several spans (their ``segments``, ``s0``, ``lens`` and ``cum``) in flat arrays, and
+    their points: ``point(g, s)`` evaluates ``spans[g[i]]`` at span arc length ``s[i]`` (mm) row by row,
+    per piece type in one vectorized call: every line piece of every span at once (``line_points``),
+    each other segment (arc, NURBS) with its own ``point`` on all its rows."""
 
     def __init__(self, spans: list[Span]) -> None:
-        parts = [sp.line_pieces() for sp in spans]
-        self.cums = [p[0] for p in parts]
-        count = np.array([p[1].size for p in parts], dtype=np.int64)
-        self.last = count - 1
+        self.spans = spans
+        count = np.array([len(sp.segments) for sp in spans], dtype=np.int64)
         self.first = np.cumsum(count) - count            # each span's first piece in the flat arrays
-        self.cum = np.concatenate(self.cums)             # count + 1 entries a span
-        self.first_cum = self.first + np.arange(len(parts))
-        self.lens = np.concatenate([p[1] for p in parts])
-        self.s0 = np.concatenate([p[2] for p in parts])
-        self.p0 = np.concatenate([p[3] for p in parts])
-        self.d = np.concatenate([p[4] for p in parts])
+        self.many = np.flatnonzero(count > 1).tolist()    # spans of several pieces
+        self.segments = [seg for sp in spans for seg in sp.segments]
+        if len(spans) == 1:
+            sp = spans[0]
+            self.s0, self.lens, self.cum = sp.s0, sp.lens, sp.cum[:-1]
+        else:
+            self.s0 = np.concatenate([sp.s0 for sp in spans])
+            self.lens = np.concatenate([sp.lens for sp in spans])
+            self.cum = np.concatenate([sp.cum[:-1] for sp in spans])   # span arc length at each piece's start
+        self.is_line = np.fromiter((type(seg) is Line for seg in self.segments), dtype=bool,
+                                   count=len(self.segments))
+        lines = [seg for seg, yes in zip(self.segments, self.is_line.tolist()) if yes]
+        ends, self.line_len = line_arrays(lines) if lines else (np.zeros((0, 2, 3)), np.zeros(0))
+        self.line_start, self.line_end = ends[:, 0], ends[:, 1]
+        self.line_of = np.cumsum(self.is_line) - 1       # a line piece's row in the line arrays
 
-    def point(self, r: np.ndarray, s: np.ndarray) -> np.ndarray:
-        """Positions (n, 3) mm at arc lengths s (mm) of spans r (indices into the spans given)."""
-        if not s.size:
-            return np.empty((0, 3))
-        idx = np.empty(s.size, dtype=np.int64)
-        cut = (np.flatnonzero(np.diff(r)) + 1).tolist()  # runs of rows of one span
-        for a, b in zip([0] + cut, cut + [s.size]):
-            idx[a:b] = np.searchsorted(self.cums[r[a]], s[a:b], side="right")
-        idx = np.minimum(np.maximum(idx - 1, 0), self.last[r])
-        flat = self.first[r] + idx
-        local = np.minimum(np.maximum(s - self.cum[self.first_cum[r] + idx], 0.0), self.lens[flat]) + self.s0[flat]
-        return self.p0[flat] + self.d[flat] * local[:, None]
+    def point(self, g: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Positions (n, 3) mm at span arc lengths s (mm, in [0, length]) of spans g (indices into the spans
+        given, non-decreasing): s is on the last piece that starts at or before it (as ``Span`` locates
+        it), at the piece's arc length on its segment, clipped to the piece."""
+        flat = self.first[g]
+        for i in self.many:                              # rows of one span are consecutive
+            a, b = np.searchsorted(g, (i, i + 1))
+            sp = self.spans[i]
+            flat[a:b] += np.clip(np.searchsorted(sp.cum, s[a:b], side="right") - 1, 0, len(sp.segments) - 1)
+        u = np.minimum(np.maximum(s - self.cum[flat], 0.0), self.lens[flat]) + self.s0[flat]
+        line = self.is_line[flat]
+        if line.all():
+            r = self.line_of[flat]
+            return line_points(self.line_start[r], self.line_end[r], self.line_len[r], u)
+        out = np.empty((s.size, 3))
+        if line.any():
+            r = self.line_of[flat[line]]
+            out[line] = line_points(self.line_start[r], self.line_end[r], self.line_len[r], u[line])
+        other = np.flatnonzero(~line)
+        order = other[np.argsort(flat[other], kind="stable")]
+        for rows in np.split(order, np.flatnonzero(np.diff(flat[order])) + 1):
+            out[rows] = self.segments[int(flat[rows[0]])].point(u[rows])
+        return out
+
+
+def s_rows(profiles: list[Profile], g: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Path lengths s (mm) of rows (profile g[i] at period k[i]; rows of one profile consecutive): the grid
+    profiles together (``s_grid``), the others (``naive``, off the grid) each with ``s_at``."""
+    grid = np.fromiter((p.grid for p in profiles), dtype=bool, count=len(profiles))
+    if grid.all():
+        return s_grid(profiles, g, k)
+    s = np.empty(g.size)
+    on = grid[g]
+    if on.any():
+        s[on] = s_grid(profiles, g[on], k[on])
+    for i in np.flatnonzero(~grid).tolist():
+        a, b = np.searchsorted(g, (i, i + 1))
+        s[a:b] = profiles[i].s_at(k[a:b])
+    return s
 
 
 class Interpolator:
@@ -121,9 +150,10 @@ class Interpolator:
         self.span_length = array("d")         # mm
         self.span_s_end = array("d")          # s written at each span's end row, mm
         self.max_chord_error_mm = 0.0
+        self._span_k, self._span_s = 0, 0.0   # k and s at the start of the span being interpolated
+        self._s_last = 0.0                    # its profile's s (from the span's start) at row k, mm
         self._rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._n = 0
-        self._k0 = 0
 
     @property
     def header(self) -> SetpointHeader:
@@ -150,60 +180,9 @@ class Interpolator:
         s = np.concatenate([r[1] for r in self._rows])
         pos = np.concatenate([r[2] for r in self._rows])
         self._rows, self._n = [], 0
-        chunk = SetpointChunk(int(k[0]), k * self.period, s, pos, counts_of(pos, self.cpm))
-        return chunk
+        return SetpointChunk(int(k[0]), k * self.period, s, pos, counts_of(pos, self.cpm))
 
     # -- items ---------------------------------------------------------------------------------------------
-    def _span(self, span: Span, prof) -> Iterator[SetpointChunk]:
-        n = prof.periods
-        length = span.length
-        chord = self.chord and not span.straight
-        s_prev, p_prev = 0.0, self.position
-        s_loc = np.empty(0)
-        for b0 in range(1, n + 1, self.chunk_rows):
-            kk = np.arange(b0, min(n, b0 + self.chunk_rows - 1) + 1)
-            s_loc = prof.s_at(kk)
-            s_geo = np.clip(s_loc, 0.0, length)
-            if kk[-1] == n and abs(s_loc[-1] - length) <= END_SNAP_MM:
-                s_geo[-1] = length          # the span's last setpoint is its end point exactly
-            if chord:
-                pos = self._chord_error(span, s_prev, p_prev, s_loc, s_geo)
-            else:
-                pos = span.point(s_geo)
-            s_prev, p_prev = float(s_loc[-1]), pos[-1]
-            yield from self._add(self.k + kk, self.s + s_loc, pos)
-        self.k += n
-        if n:
-            self.s += float(s_loc[-1])
-            self.position = p_prev.copy()
-        self.span_end.append(self.k)
-        self.span_length.append(length)
-        self.span_s_end.append(self.s)
-
-    def _chord_error(self, span: Span, s_prev: float, p_prev: np.ndarray, s_loc: np.ndarray,
-                     s_geo: np.ndarray) -> np.ndarray:
-        """Setpoints at span arc lengths ``s_geo`` (mm); raises ``max_chord_error_mm`` to the largest deviation
-        of the chords from ``p_prev`` (at profile s ``s_prev``) through them, the path point of each chord
-        taken at the middle of the profile's s (``s_loc``). On a span of lines only (evaluated elementwise)
-        the setpoints and the middle points come from one ``point`` call."""
-        sl = np.concatenate([[s_prev], s_loc])
-        mid = np.clip(0.5 * (sl[:-1] + sl[1:]), 0.0, span.length)
-        if span.lines_only:
-            both = span.point(np.concatenate([s_geo, mid]))
-            pos, mid_pos = both[:s_geo.size], both[s_geo.size:]
-        else:
-            pos, mid_pos = span.point(s_geo), span.point(mid)
-        pl = np.vstack([p_prev[None, :], pos])
-        self._record_chords(pl[:-1], pl[1:], mid_pos)
-        return pos
-
-    def _record_chords(self, a: np.ndarray, b: np.ndarray, mid_pos: np.ndarray) -> None:
-        """Raise ``max_chord_error_mm`` to the largest deviation of the path points ``mid_pos`` from the
-        chords a-b (mm)."""
-        dev = chord_deviation(a, b, mid_pos)
-        if dev.size:
-            self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
-
     def _hold(self, hold: Hold) -> Iterator[SetpointChunk]:
         n = hold.periods
         for b0 in range(1, n + 1, self.chunk_rows):
@@ -212,102 +191,105 @@ class Interpolator:
                                  np.broadcast_to(self.position, (kk.size, 3)).copy())
         self.k += n
 
-    def _batchable(self, item: Planned) -> bool:
-        """A span of line pieces on a grid profile of at most ``chunk_rows`` periods (``_lines``): one
-        non-empty ``Line``, or several line pieces (``Span.lines_only``)."""
-        sp, prof = item.span, item.profile
-        if not prof.grid or prof.periods > self.chunk_rows:
-            return False
-        if len(sp.segments) == 1:
-            return type(sp.segments[0]) is Line and sp.segments[0].length > 0.0
-        return sp.lines_only
+    def _spans(self, planned: list[Planned]) -> Iterator[SetpointChunk]:
+        """The rows of consecutive spans, at most ``chunk_rows`` of them evaluated at once: windows
+        (span, first period, last period), a span longer than that in several."""
+        windows: list[tuple[Planned, int, int]] = []
+        rows = 0
+        for item in planned:
+            n, k = item.profile.periods, 1
+            if n == 0:
+                windows.append((item, 1, 0))
+            while k <= n:
+                take = min(n - k + 1, self.chunk_rows - rows)
+                windows.append((item, k, k + take - 1))
+                rows, k = rows + take, k + take
+                if rows == self.chunk_rows:
+                    yield from self._windows(windows)
+                    windows, rows = [], 0
+        if windows:
+            yield from self._windows(windows)
 
-    def _lines(self, batch: list[Planned]) -> Iterator[SetpointChunk]:
-        """``_span`` for a run of spans of line pieces at once: the same rows, to the bit (``s_many`` is
-        ``s_at``; positions are ``Line.point`` / ``Span.point`` of the same clipped arc lengths, operation
-        for operation; the chord error of the spans of several pieces as ``_chord_error`` takes it)."""
-        spans = [it.span for it in batch]
-        g, k, s_loc = s_many([it.profile for it in batch])
-        m = len(batch)
-        periods = np.bincount(g, minlength=m)
-        span_len = np.array([sp.length for sp in spans])
-        # the running state, span by span as _span keeps it: k and s after each span (s sequentially summed,
-        # as cumsum does, from each span's last s_loc; a span of no periods adds nothing)
-        row_end = np.cumsum(periods)
-        k_base, k_end = self.k + (row_end - periods), self.k + row_end
-        last = s_loc[np.maximum(row_end - 1, 0)] if s_loc.size else np.zeros(m)
-        s_run = np.cumsum(np.concatenate(([self.s], np.where(periods > 0, last, 0.0))))
-        s_base = s_run[:-1]
-        self.k, self.s = int(k_end[-1]), float(s_run[-1])
-        several = [i for i, sp in enumerate(spans) if len(sp.segments) > 1]
-        one = [i for i, sp in enumerate(spans) if len(sp.segments) == 1] if several else range(m)
-        seg_len, s0, piece = np.ones(m), np.zeros(m), np.zeros(m)
-        p0, p1 = np.zeros((m, 3)), np.zeros((m, 3))
-        if len(one):
-            ends = np.array([spans[i].segments[0].coords for i in one], dtype=np.float64).reshape(-1, 2, 3)
-            seg_len[one] = [spans[i].segments[0].length for i in one]
-            s0[one] = [spans[i].s0[0] for i in one]
-            piece[one] = [spans[i].lens[0] for i in one]
-            p0[one], p1[one] = ends[:, 0], ends[:, 1]
-        s_geo = np.clip(s_loc, 0.0, span_len[g])
-        snap = (k == periods[g]) & (np.abs(s_loc - span_len[g]) <= END_SNAP_MM)
-        s_geo[snap] = span_len[g[snap]]          # a span's last setpoint is its end point exactly
-        if not several:
-            pos = _one_line(s_geo, g, seg_len, s0, piece, p0, p1)
-        else:
-            pos = np.empty((g.size, 3))
-            table = _Pieces([spans[i] for i in several])
-            row_of = np.full(m, -1, dtype=np.int64)
-            row_of[several] = np.arange(len(several))
-            r = row_of[g]
-            single_rows, many = np.flatnonzero(r < 0), np.flatnonzero(r >= 0)
-            if single_rows.size:
-                pos[single_rows] = _one_line(s_geo[single_rows], g[single_rows], seg_len, s0, piece, p0, p1)
-            rm, gm = r[many], g[many]
-            pos[many] = table.point(rm, s_geo[many])
-            if self.chord:
-                self._batch_chord_error(pos, s_loc, k, many, rm, span_len[gm], table)
+    def _windows(self, windows: list[tuple[Planned, int, int]]) -> Iterator[SetpointChunk]:
+        """The rows of the windows: s from the profiles, positions from the spans' pieces, the chord error
+        of the spans that are no single line; then the running state and the per-span records."""
+        k_lo = np.fromiter((x[1] for x in windows), dtype=np.int64, count=len(windows))
+        size = np.fromiter((x[2] - x[1] + 1 for x in windows), dtype=np.int64, count=len(windows))
+        g = np.repeat(np.arange(len(windows)), size)
+        first = np.cumsum(size) - size                   # each window's first row
+        k = np.arange(g.size) - np.repeat(first - k_lo, size)
+        profiles = [x[0].profile for x in windows]
+        spans = [x[0].span for x in windows]
+        s_loc = s_rows(profiles, g, k)
+        length = np.fromiter((sp.length for sp in spans), dtype=np.float64, count=len(spans))
+        periods = np.fromiter((p.periods for p in profiles), dtype=np.int64, count=len(profiles))
+        s_geo = np.clip(s_loc, 0.0, length[g])
+        snap = (k == periods[g]) & (np.abs(s_loc - length[g]) <= END_SNAP_MM)
+        s_geo[snap] = length[g[snap]]                    # a span's last setpoint is its end point exactly
+        pieces = Pieces(spans)
+        pos = pieces.point(g, s_geo)
+        if self.chord:
+            self._chord_error(pieces, spans, g, k, s_loc, pos, length)
+        k_base, s_base = self._advance(windows, s_loc, first + size - 1)
         if pos.shape[0]:
             self.position = pos[-1].copy()
+            self._s_last = float(s_loc[-1])
         yield from self._add(k_base[g] + k, s_base[g] + s_loc, pos)
-        self.span_end.extend(k_end.tolist())   # after the rows, as _span records them
-        self.span_length.extend(span_len.tolist())
-        self.span_s_end.extend(s_run[1:].tolist())
 
-    def _batch_chord_error(self, pos: np.ndarray, s_loc: np.ndarray, k: np.ndarray, rows: np.ndarray,
-                           pieces_row: np.ndarray, length: np.ndarray, table: "_Pieces") -> None:
-        """``_chord_error`` of the batch rows ``rows`` (of spans of several pieces, their rows in ``table``):
-        each chord runs from the row before (the previous span's last row, or the position before the
-        batch) and its path point is taken at the middle of the profile's s (from 0 at a span's start)."""
-        before = np.where(k[rows] == 1, 0.0, s_loc[rows - 1])
-        mid = np.clip(0.5 * (before + s_loc[rows]), 0.0, length)
-        mid_pos = table.point(pieces_row, mid)
+    def _advance(self, windows: list[tuple[Planned, int, int]], s_loc: np.ndarray,
+                 last: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(k, s) at the start of each window's span; the running state moved past each span that ends in
+        these windows (k and s summed span by span), and its records appended."""
+        s_last = s_loc.take(np.maximum(last, 0)).tolist() if s_loc.size else [0.0] * len(windows)
+        k_base, s_base = [], []
+        for (item, lo, hi), sl in zip(windows, s_last):
+            if lo == 1:                                  # a span starts: its rows count from here
+                self._span_k, self._span_s = self.k, self.s
+            k_base.append(self._span_k)
+            s_base.append(self._span_s)
+            if hi == item.profile.periods:               # ... and ends
+                self.k = self._span_k + hi
+                if hi:
+                    self.s = self._span_s + sl
+                self.span_end.append(self.k)
+                self.span_length.append(item.span.length)
+                self.span_s_end.append(self.s)
+        return np.array(k_base, dtype=np.int64), np.array(s_base, dtype=np.float64)
+
+    def _chord_error(self, pieces: Pieces, spans: list[Span], g: np.ndarray, k: np.ndarray,
+                     s_loc: np.ndarray, pos: np.ndarray, length: np.ndarray) -> None:
+        """Raise ``max_chord_error_mm`` to the largest deviation of the chords between consecutive setpoints
+        of the spans that are no single line from the path point at the middle of the profile's s (s from
+        0 at a span's start; the chord of a span's first period starts at the setpoint before it)."""
+        curved = np.fromiter((not sp.straight for sp in spans), dtype=bool, count=len(spans))
+        rows = np.flatnonzero(curved[g])
+        if not rows.size:
+            return
+        before = np.where(k[rows] == 1, 0.0, np.concatenate([[self._s_last], s_loc[:-1]])[rows])
+        gr = g[rows]
+        mid = np.clip(0.5 * (before + s_loc[rows]), 0.0, length[gr])
         pl = np.vstack([self.position[None, :], pos])
-        self._record_chords(pl[rows], pl[rows + 1], mid_pos)
+        dev = chord_deviation(pl[rows], pl[rows + 1], pieces.point(gr, mid))
+        self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
 
     def run(self, planned: Iterable[Planned | Hold]) -> Iterator[SetpointChunk]:
-        """Setpoint chunks for rows k = 0..N (row 0: the start position). Runs of spans of line pieces
-        are interpolated together (``_lines``), at most ``chunk_rows`` periods at a time."""
+        """Setpoint chunks for rows k = 0..N (row 0: the start position). Consecutive spans are evaluated
+        together, up to ``chunk_rows`` rows at a time."""
         yield from self._add(np.array([0]), np.array([0.0]), self.start[None, :].copy())
         batch: list[Planned] = []
         rows = 0
         for item in planned:
-            if type(item) is not Hold and self._batchable(item):
-                if rows + item.profile.periods > self.chunk_rows:
-                    yield from self._lines(batch)
-                    batch, rows = [], 0
-                batch.append(item)
-                rows += item.profile.periods
-                continue
-            if batch:
-                yield from self._lines(batch)
-                batch, rows = [], 0
             if isinstance(item, Hold):
+                yield from self._spans(batch)
+                batch, rows = [], 0
                 yield from self._hold(item)
-            else:
-                yield from self._span(item.span, item.profile)
-        if batch:
-            yield from self._lines(batch)
+                continue
+            batch.append(item)
+            rows += item.profile.periods
+            if rows >= self.chunk_rows:
+                yield from self._spans(batch)
+                batch, rows = [], 0
+        yield from self._spans(batch)
         if self._n:
             yield self._flush()
 

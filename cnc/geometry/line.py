@@ -111,11 +111,7 @@ class Line:
 
     def point(self, s: np.ndarray | float) -> np.ndarray:
         """Positions (n, 3) mm at arc lengths ``s`` (mm); point(0) is start and point(length) is end exactly."""
-        s = clip_lengths(s, self._length)
-        if self._length == 0:
-            return np.broadcast_to(self.start, (s.size, 3)).copy()
-        t = (s / self._length)[:, None]
-        return (1.0 - t) * self.start + t * self.end      # exact at t = 0 and t = 1
+        return line_points(self.start, self.end, self._length, np.asarray(s, dtype=np.float64).reshape(-1))
 
     def tangent(self, s: np.ndarray | float) -> np.ndarray:
         """Unit tangents (n, 3); zeros for a zero-length line."""
@@ -134,6 +130,16 @@ class Line:
     def __repr__(self) -> str:
         return (f"Line({self.start.tolist()} -> {self.end.tolist()}, length={self._length:.6g} mm, "
                 f"feed={self.feed:g} mm/s{', rapid' if self.rapid else ''}, line={self.line})")
+
+
+def line_points(start: np.ndarray, end: np.ndarray, length: np.ndarray | float, u: np.ndarray) -> np.ndarray:
+    """Points (n, 3) mm at arc lengths ``u`` (n,) mm on lines from ``start`` to ``end`` ((n, 3) or (3,)) of
+    ``length`` ((n,) or a scalar, mm): u clipped to [0, length], then (1 - t) start + t end with
+    t = u / length, so u = 0 gives the start and u = length the end exactly; a zero-length line gives its
+    start. ``Line.point`` for one line, and the interpolator's evaluation of many lines at once."""
+    u = np.minimum(np.maximum(u, 0.0), length)
+    t = np.divide(u, length, out=np.zeros_like(u), where=np.asarray(length) > 0)[:, None]
+    return (1.0 - t) * start + t * end
 
 
 def line_arrays(lines: list[Line]) -> tuple[np.ndarray, np.ndarray]:

@@ -154,34 +154,15 @@ class Profile:
         a = np.where(first, self.a_start, np.where(last, self.a_end, a))
         return s, v, a, j
 
-    @cached_property
-    def _s_coefficients(self) -> tuple[np.ndarray, ...]:
-        """Per phase: (phase end counts, anchor count, s, v, a/2, j at the anchor). Phases 1-4 are
-        anchored at their start, phases 5-7 at their end, so s(k) = c0 + x (c1 + x (c2 + x j / 6)) with
-        x = (k - anchor) Ts is ``sample``'s forward / backward cubic, operation for operation (x = -sig)."""
-        start, end = self.phase_states
-        counts = np.asarray(self.counts)
-        ends = np.cumsum(counts)
-        back = np.arange(PHASES) >= ANCHOR_END
-        anchor = np.where(back, ends, ends - counts)
-        state = np.where(back[:, None], end, start)
-        return ends, anchor, state[:, 0], state[:, 1], state[:, 2] / 2.0, np.asarray(self.phase_jerks)
-
     def s_at(self, k) -> np.ndarray:
         """Path length s (mm) at t = k*period: ``sample(k)[0]`` for a k array in [0, periods], computed
-        alone (the interpolator's per-period call)."""
+        alone (``s_grid`` for a grid profile)."""
+        k = np.asarray(k)
         if not self.grid:
             return self.sample(k)[0]
-        k = np.asarray(k)
         if k.size and (k.min() < 0 or k.max() > self.periods):
             raise ValueError(f"sample index outside [0, {self.periods}]")
-        ends, anchor, c0, c1, c2, jerk = self._s_coefficients
-        idx = np.minimum(np.searchsorted(ends, k, side="right"), PHASES - 1)
-        x = (k - anchor[idx]) * self.period
-        s = c0[idx] + x * (c1[idx] + x * (c2[idx] + x * jerk[idx] / 6.0))
-        s[k == 0] = 0.0                                     # the known end states, to the bit
-        s[k == self.periods] = self.length
-        return s
+        return s_grid([self], np.zeros(k.shape, dtype=np.int64), k)
 
     # ---- limit check on the piecewise polynomials ---------------------------------------------------
     def extremes(self) -> dict[str, float]:
@@ -227,11 +208,12 @@ class Profile:
                        a_end=-self.a_start)
 
 
-def s_many(profiles: Sequence[Profile]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Path lengths of many grid profiles at once: (g, k, s), for each profile g = 0, 1, ... its periods
-    k = 1 .. periods and s (mm) there, concatenated. ``profiles[g].s_at(k)`` for all of them in a few numpy
-    calls: the same phase states (``phase_states``, Eqs. 1-3 forward from the start and backward from the
-    end) and the same cubic per sample, operation for operation, so the values are the same to the bit."""
+def s_grid(profiles: Sequence[Profile], g: np.ndarray, k: np.ndarray) -> np.ndarray:
+    """Path lengths s (mm) of grid profiles at periods k: row i is ``profiles[g[i]]`` at t = k[i] Ts, with
+    k[i] in [0, periods] (not checked). Vectorized over many profiles at once: each profile's phase states
+    (Eqs. 1-3 forward from the start state for phases 1-4, backward from the end state for phases 5-7, as
+    ``phase_states``), then per row the closed-form cubic of its phase from the phase's anchor; the first
+    and last samples are the known end states (s = 0, s = length), to the bit."""
     m = len(profiles)
     counts = np.array([p.counts for p in profiles], dtype=np.int64).reshape(m, PHASES)
     dur = np.array([p.durations for p in profiles], dtype=np.float64).reshape(m, PHASES)
@@ -251,21 +233,14 @@ def s_many(profiles: Sequence[Profile]) -> tuple[np.ndarray, np.ndarray, np.ndar
         s, v, a = s - T * (v - T * (a / 2.0 - T * j / 6.0)), v - T * (a - T * j / 2.0), a - T * j
     ends = np.cumsum(counts, axis=1)
     anchor = np.where(np.arange(PHASES) >= ANCHOR_END, ends, ends - counts)
-    n = ends[:, -1]
-    g = np.repeat(np.arange(m), n)
-    first = np.cumsum(n) - n                         # each profile's first row
-    k = np.arange(g.size) - np.repeat(first, n) + 1
-    # searchsorted(ends, k, "right") clipped to the last phase, row by row: phase i holds the periods
-    # k = ends[i-1] .. ends[i]-1, so the phases repeated by their counts are k = 0 .. n-1; shifted by one
-    # row (k = 1 .. n), with the last phase at k = n
-    by_phase = np.repeat(np.tile(np.arange(PHASES), m), counts.ravel())
-    flat = np.empty(g.size, dtype=np.int64)          # phase index + PHASES * profile, for 1-D gathers
-    flat[:-1] = by_phase[1:]
-    ends_at = (first + n - 1)[n > 0]
-    flat[ends_at] = PHASES - 1
-    flat += g * PHASES
+    g, k = np.asarray(g, dtype=np.int64), np.asarray(k, dtype=np.int64)
+    # the phase of period k: the number of phase ends at or before k (searchsorted 'right'), the last at most
+    phase = np.minimum((ends[g] <= k[:, None]).sum(axis=1), PHASES - 1)
+    flat = g * PHASES + phase
     x = (k - anchor.ravel()[flat]) * scal[g, 5]
     c = state.reshape(-1, 3)[flat]
     out = c[:, 0] + x * (c[:, 1] + x * (c[:, 2] / 2.0 + x * jerk.ravel()[flat] / 6.0))
-    out[ends_at] = scal[g[ends_at], 2]               # the known end state, to the bit
-    return g, k, out
+    out[k == 0] = 0.0                                 # the known end states, to the bit
+    last = k == ends[g, -1]
+    out[last] = scal[g[last], 2]
+    return out

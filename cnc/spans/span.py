@@ -143,14 +143,6 @@ class Span:
             self._p0, self._dir = p0, d
         return self._p0, self._dir
 
-    def line_pieces(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """(cum, lens, s0, p0, d) of a span of line pieces (``lines_only``): what ``point`` evaluates, for a
-        batched evaluation elsewhere (``cnc.interpolate``): piece i covers span arc lengths cum[i] ..
-        cum[i+1] (mm) and its points are p0[i] + d[i] * u at the line's arc length u = s0[i] .. s0[i] +
-        lens[i] (mm; p0, d (m, 3): start point and unit direction, zeros for a zero-length line)."""
-        p0, d = self._lines()
-        return self.cum, self.lens, self.s0, p0, d
-
     def _evaluate(self, s: np.ndarray, what: str) -> np.ndarray:
         s = np.atleast_1d(np.asarray(s, dtype=np.float64))
         if len(self.segments) == 1:
