@@ -21,21 +21,26 @@ import multiprocessing
 from contextlib import contextmanager
 from typing import Any, Callable, Iterator, Sequence
 
+from cnc.errors import InputError
 
-class ClusterUnavailable(RuntimeError):
-    """The dask extra is not installed, or the cluster cannot be reached (a one-line message)."""
+
+class ClusterUnavailable(InputError):
+    """The dask extra is not installed, or the cluster cannot be reached: ``cnc: --cluster: <why>``."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message, file="--cluster")
 
 
 def _dask_client(address: str):
     try:
         from dask.distributed import Client
     except ImportError:
-        raise ClusterUnavailable("--cluster needs dask.distributed: pip install 'cnc[cluster]' "
-                                 "(or pip install 'dask[distributed]')") from None
+        raise ClusterUnavailable("needs dask.distributed, which is not installed: pip install 'cnc[cluster]' "
+                                 "(or 'dask[distributed]')") from None
     try:
         return Client(address, timeout="10s")
     except (OSError, TimeoutError, ValueError) as exc:
-        raise ClusterUnavailable(f"cannot connect to the dask cluster at {address}: {exc}") from None
+        raise ClusterUnavailable(f"cannot connect to the dask cluster at {address}: {' '.join(str(exc).split())}") from None
 
 
 @contextmanager

@@ -84,7 +84,7 @@ def test_serial_batch_equals_parallel_batch_and_collisions_are_refused(programs,
     for p in good:
         _same_post(tmp_path / "serial" / f"{p.name}.post", tmp_path / "parallel" / f"{p.name}.post")
     capsys.readouterr()
-    assert main(["post", str(good[0]), str(good[0]), "-o", str(tmp_path / "twice")]) == 2
+    assert main(["post", str(good[0]), str(good[0]), "-o", str(tmp_path / "twice")]) == 1
     assert "would both be written" in capsys.readouterr().err and not (tmp_path / "twice").exists()
 
 
@@ -94,7 +94,7 @@ def test_missing_dask_is_one_clear_line(programs, tmp_path, monkeypatch, capsys)
         map_jobs(_fail_on_odd, [(0,)], cluster="tcp://127.0.0.1:8786")
     assert main(["post", str(programs[0]), "--cluster", "tcp://127.0.0.1:8786", "-o", str(tmp_path / "x")]) == 1
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and err[0].startswith("cnc: --cluster needs dask.distributed")
+    assert len(err) == 1 and err[0].startswith("cnc: --cluster: needs dask.distributed")
 
 
 def test_cluster_posts_the_same_files(programs, tmp_path, capsys):
