@@ -214,6 +214,7 @@ def test_bench_tool_runs_a_post_in_a_subprocess(tmp_path):
     prog = tmp_path / "small.nc"
     n = bench.generate_million(prog, rows=3, per_row=20)
     assert n == 3 + 3 * 21 + 2
-    r = bench.bench(prog, tmp_path / "small.post")
-    assert r["periods"] > 0 and r["peak_mib"] > 10 and r["rtf"] > 0 and r["limits_held"]
-    assert not (tmp_path / "small.post").exists()
+    r = bench.bench_program(prog, tmp_path, repeat=1)
+    assert r["machine_s"] > 0 and r["cpu_s"] > 0 and r["peak_mib"] > 10
+    assert r["rtf"] == r["machine_s"] / r["cpu_s"]
+    assert not (tmp_path / "out").exists()

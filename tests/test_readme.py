@@ -40,7 +40,7 @@ FENCE = re.compile(r"^```([a-z-]+)\n(.*?)^```", re.S | re.M)
 SMOKE = {   # benchmark -> small-size arguments (same code path, seconds instead of minutes)
     "tools/bench_scheduler.py": "-n 300 --ref-n 0",
     "tools/bench_parse.py": "--lines 2000 --runs 1 --pygcode-lines 300",
-    "tools/bench_post.py": "--quick --repeat 1 --programs gcode_samples/helical_bore.nc",
+    "tools/bench_post.py": "--quick --repeat 1 --programs gcode_samples/helical_bore.nc --copies 1 --workers 2",
     "tools/bench_stream.py": "--periods 2000 --repeats 1 --skip-realtime",
     "tools/bench_geometry.py": "--n 1000 --repeat 1",
 }

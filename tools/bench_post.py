@@ -1,30 +1,33 @@
-"""Benchmark `cnc post`: periods, wall time, setpoints/s, real-time factor, peak memory.
+"""Benchmark ``cnc post``: real-time factor on CPU time, start-up, throughput of batches, peak memory.
 
-    python tools/bench_post.py                 # butterfly, largest supported corpus programs, 1M-line program
-    python tools/bench_post.py --quick         # without the 1,000,000-line program
-    python tools/bench_post.py --repeat 5      # medians of 5 runs per program (default 3)
+    python tools/bench_post.py                  # LHchips4, gates, cameo, tort, a NURBS program, 1M-line raster
+    python tools/bench_post.py --quick          # without the 1,000,000-line raster
+    python tools/bench_post.py --repeat 5       # medians of 5 runs per figure (default 3)
+    python tools/bench_post.py --programs A.nc  # these programs instead
 
-Each post runs in its own subprocess (`python -m cnc post ... -o TMP`, files written as a user would get
-them) and its peak memory is that child's ru_maxrss. Wall time is the child's whole run (interpreter
-start, import, parse, plan, interpolate, write). The reference run in the same process is an empty
-`python -c "import cnc.post"` (startup + import), reported beside it.
+Every figure is a whole ``python -m cnc ...`` command in a subprocess. Its CPU time is user + sys of every
+process it ran (``resource.getrusage(RUSAGE_CHILDREN)`` before and after: worker processes included), so
+the start-up, imports and file writing count. Real-time factor = machine time (the report's cycle time) /
+CPU time. Peak memory is the command's ru_maxrss (``os.wait4``). All figures are medians of ``--repeat`` runs.
 
-The package is byte-compiled first (``compileall``, into cnc/**/__pycache__, as ``pip install`` does for a
-regular install and Python does on a package's first import): where PYTHONDONTWRITEBYTECODE is set (this
-VM sets it), Python would otherwise compile every cnc module again on every start (~50-60 ms). The
-reference import is timed before and after, and both are printed.
-Targets (issue 4 §6): >= 300x real time on programs with >= 60 s of machine time; < 1 GiB peak for the
-1,000,000-line program.
+- ``cnc post --help`` CPU time against ``python -c pass`` in the same run;
+- per program: machine time, CPU time, real-time factor, wall time, peak memory;
+- throughput: a batch of programs (the samples, each posted ``--copies`` times) posted by one command
+  with ``--jobs 1``, ``--jobs 2`` and ``--jobs N`` (N = ``--workers``), and through a dask LocalCluster of
+  2 worker processes on 127.0.0.1 when dask.distributed is installed: programs per second of wall time.
+
+Targets: LHchips4 >= 700x; programs of >= 100k lines or >= 1000 s of machine time >= 1000x; NURBS programs
+of >= 30 s >= 100x; ``cnc post --help`` <= 0.25 s of CPU; peak memory < 1 GiB at 1M lines.
 """
 
 from __future__ import annotations
 
 import argparse
 import compileall
-import importlib.util
 import json
 import math
 import os
+import resource
 import shutil
 import statistics
 import subprocess
@@ -35,8 +38,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 CORPUS = ROOT.parent / "shared" / "gcode_corpus"
-LARGEST = ("camotics_cameo.nc", "ugs_gates_cambam.nc", "fabex_waterline_internal.gcode",
-           "lcnc_tp_LHchips4_edgecam.ngc", "lcnc_tort.ngc")
+PROGRAMS = ("lcnc_tp_LHchips4_edgecam.ngc", "ugs_gates_cambam.nc", "camotics_cameo.nc", "lcnc_tort.ngc")
+PYTHON = [sys.executable]
+ENV = dict(os.environ, PYTHONPATH=str(ROOT))
 
 
 def generate_million(path: Path, rows: int = 2000, per_row: int = 499) -> int:
@@ -59,95 +63,141 @@ def generate_million(path: Path, rows: int = 2000, per_row: int = 499) -> int:
     return n
 
 
-def run_child(args: list[str]) -> tuple[float, int, subprocess.CompletedProcess]:
-    """(wall s, peak RSS bytes, result) of one child process (its own ru_maxrss via wait4)."""
+def generate_nurbs(path: Path, repeats: int = 6) -> None:
+    """The butterfly NURBS (gcode_samples/butterfly.nc, Fanuc G06.2) traversed ``repeats`` times, a rapid
+    back to its start between: ~39 s of machine time, all of it on NURBS."""
+    body = [l for l in (ROOT / "gcode_samples" / "butterfly.nc").read_text().splitlines()
+            if l.strip() and l.strip() not in ("M2", "M30")]
+    path.write_text("\n".join(body * repeats + ["M2"]) + "\n")
+
+
+def run(args: list[str]) -> tuple[float, float, int, subprocess.CompletedProcess]:
+    """(CPU s of the command and every process it ran, wall s, peak RSS bytes, result)."""
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
-        proc = subprocess.Popen(args, stdout=out, stderr=err, text=True, cwd=ROOT)
+        proc = subprocess.Popen(PYTHON + args, stdout=out, stderr=err, text=True, cwd=ROOT, env=ENV)
         _, status, usage = os.wait4(proc.pid, 0)
         wall = time.perf_counter() - t0
-        proc.returncode = os.waitstatus_to_exitcode(status)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
         out.seek(0)
         err.seek(0)
-        res = subprocess.CompletedProcess(args, proc.returncode, out.read(), err.read())
-    return wall, usage.ru_maxrss * 1024, res
+        res = subprocess.CompletedProcess(args, os.waitstatus_to_exitcode(status), out.read(), err.read())
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return cpu, wall, usage.ru_maxrss * 1024, res
 
 
-def bench(program: Path, outdir: Path, repeat: int = 1, jobs: int | None = None) -> dict:
-    """Figures of posting ``program``: wall time, post time and peak memory are medians of ``repeat`` runs.
-    ``jobs``: cnc post's --jobs (None: its default)."""
-    walls, posts, rsss = [], [], []
-    extra = [] if jobs is None else ["--jobs", str(jobs)]
+def median_runs(args: list[str], repeat: int, after=None) -> dict:
+    cpus, walls, rsss = [], [], []
     for _ in range(repeat):
-        wall, rss, res = run_child([sys.executable, "-m", "cnc", "post", str(program), "-o", str(outdir)] + extra)
+        cpu, wall, rss, res = run(args)
         if res.returncode != 0:
-            return {"program": program.name, "error": res.stderr.strip()[-300:]}
-        rep = json.loads((outdir / "report.json").read_text())
-        size = (outdir / "setpoints.npz").stat().st_size
-        shutil.rmtree(outdir)
+            raise RuntimeError(f"{' '.join(args)}: exit {res.returncode}: {res.stderr.strip()[-300:]}")
+        if after is not None:
+            after()
+        cpus.append(cpu)
         walls.append(wall)
-        posts.append(rep["elapsed_s"])
         rsss.append(rss)
-    wall, rss = statistics.median(walls), statistics.median(rsss)
-    rep["elapsed_s"] = statistics.median(posts)
-    rep["real_time_factor"] = rep["cycle_time_s"] / rep["elapsed_s"]
-    return {"program": program.name, "lines": sum(1 for _ in open(program, errors="replace")),
-            "periods": rep["periods"], "machine_s": rep["cycle_time_s"], "wall_s": wall,
-            "post_s": rep["elapsed_s"], "setpoints_per_s": (rep["periods"] + 1) / wall,
-            "rtf": rep["cycle_time_s"] / wall, "rtf_post": rep["real_time_factor"], "peak_mib": rss / 2 ** 20,
-            "npz_mib": size / 2 ** 20, "spans": rep["spans"], "rounding_error_mm": rep["rounding_error_mm"],
-            "limits_held": rep["limits_held"]}
+    return {"cpu_s": statistics.median(cpus), "wall_s": statistics.median(walls),
+            "peak_mib": statistics.median(rsss) / 2 ** 20}
 
 
-def reference(repeat: int = 5) -> tuple[float, int]:
-    """Median wall (s) and peak RSS (bytes) of ``python -c 'import cnc.post'`` (interpreter start + import)."""
-    runs = [run_child([sys.executable, "-c", "import cnc.post"])[:2] for _ in range(repeat)]
-    return statistics.median(r[0] for r in runs), int(statistics.median(r[1] for r in runs))
+def bench_program(program: Path, tmp: Path, repeat: int) -> dict:
+    out = tmp / "out"
+    report: dict = {}
+
+    def keep_report() -> None:
+        report.update(json.loads((out / "report.json").read_text()))
+        shutil.rmtree(out)
+
+    r = median_runs(["-m", "cnc", "post", str(program), "-o", str(out)], repeat, keep_report)
+    lines = sum(1 for _ in open(program, "rb"))
+    r.update(program=program.name, lines=lines, machine_s=report["cycle_time_s"], spans=report["spans"],
+             rtf=report["cycle_time_s"] / r["cpu_s"])
+    return r
+
+
+def target(r: dict) -> str:
+    if "LHchips4" in r["program"]:
+        return ">= 700x"
+    if r["lines"] >= 100_000 or r["machine_s"] >= 1000:
+        return ">= 1000x"
+    if r.get("nurbs") and r["machine_s"] >= 30:
+        return ">= 100x"
+    return "-"
+
+
+def throughput(batch: list[Path], tmp: Path, jobs: list[int], repeat: int) -> list[tuple[str, dict]]:
+    rows = []
+    for j in jobs:
+        r = median_runs(["-m", "cnc", "post", *map(str, batch), "-o", str(tmp / "batch"), "--jobs", str(j)],
+                        repeat, lambda: shutil.rmtree(tmp / "batch"))
+        rows.append((f"--jobs {j}", r))
+    try:
+        from dask.distributed import LocalCluster
+    except ImportError:
+        print("dask.distributed not installed: no cluster figure (pip install 'cnc[cluster]')", file=sys.stderr)
+        return rows
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, protocol="tcp", host="127.0.0.1",
+                      scheduler_port=0, dashboard_address=None) as cluster:
+        r = median_runs(["-m", "cnc", "post", *map(str, batch), "-o", str(tmp / "batch"), "--cluster",
+                         cluster.scheduler_address], repeat, lambda: shutil.rmtree(tmp / "batch"))
+        rows.append(("--cluster (LocalCluster, 2 worker processes; CPU: the client command only)", r))
+    return rows
 
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="skip the generated 1,000,000-line program")
-    ap.add_argument("--repeat", type=int, default=3, metavar="N",
-                    help="runs per program; wall, post time and memory are medians (default 3)")
-    ap.add_argument("--programs", nargs="+", type=Path, metavar="PROGRAM",
-                    help="post these programs instead of the butterfly and the largest corpus programs")
-    ap.add_argument("--jobs", type=int, nargs="+", choices=(1, 2), default=[None], metavar="J",
-                    help="cnc post --jobs values to run each program with (default: cnc post's default); "
-                         "'--jobs 1 2' gives both rows, interleaved")
+    ap.add_argument("--quick", action="store_true", help="skip the generated 1,000,000-line raster")
+    ap.add_argument("--repeat", type=int, default=3, metavar="N", help="runs per figure; medians (default 3)")
+    ap.add_argument("--programs", nargs="+", type=Path, metavar="PROGRAM", help="post these programs instead")
+    ap.add_argument("--workers", type=int, default=4, metavar="N", help="the N of the --jobs N throughput row")
+    ap.add_argument("--copies", type=int, default=2, metavar="C", help="copies of each sample in the batch")
+    ap.add_argument("--no-throughput", action="store_true", help="skip the batch throughput figures")
     args = ap.parse_args(argv)
+    repeat = max(1, args.repeat)
     tmp = Path(tempfile.mkdtemp(prefix="bench_post_"))
     try:
-        if args.programs:
-            programs = list(args.programs)
-        else:
-            programs = [ROOT / "gcode_samples" / "butterfly.nc"]
-            programs += [CORPUS / name for name in LARGEST if (CORPUS / name).exists()]
-        if not args.quick:
-            big = tmp / "million.nc"
-            n = generate_million(big)
-            print(f"generated {big.name}: {n} lines", file=sys.stderr)
+        compileall.compile_dir(ROOT / "cnc", quiet=1)     # as an installed package: no compiling at start-up
+        help_cpu = median_runs(["-m", "cnc", "post", "--help"], max(5, repeat))["cpu_s"]
+        pass_cpu = median_runs(["-c", "pass"], max(5, repeat))["cpu_s"]
+        print(f"cnc post --help: {help_cpu:.3f} s CPU (target <= 0.25 s); python -c pass: {pass_cpu:.3f} s CPU "
+              f"(medians of {max(5, repeat)})\n")
+        nurbs = tmp / "butterfly_x6.nc"
+        generate_nurbs(nurbs)
+        programs = list(args.programs) if args.programs else \
+            [CORPUS / name for name in PROGRAMS if (CORPUS / name).exists()] + [nurbs]
+        if not args.quick and not args.programs:
+            big = tmp / "raster_1M.nc"
+            print(f"generated {big.name}: {generate_million(big)} lines", file=sys.stderr)
             programs.append(big)
-        sources = sorted((ROOT / "cnc").rglob("*.py"))
-        uncached = sum(1 for f in sources if not os.path.exists(importlib.util.cache_from_source(str(f))))
-        before = reference()
-        compileall.compile_dir(ROOT / "cnc", quiet=1)
-        ref_wall, ref_rss = reference()
-        print(f"reference: python -c 'import cnc.post': {ref_wall:.3f} s wall, {ref_rss / 2 ** 20:.0f} MiB peak "
-              f"(before byte-compiling cnc, {uncached} of {len(sources)} modules without bytecode: "
-              f"{before[0]:.3f} s; PYTHONDONTWRITEBYTECODE={os.environ.get('PYTHONDONTWRITEBYTECODE', 'unset')})\n")
-        print("| program | jobs | lines | periods | machine time (s) | wall (s) | post (s) | setpoints/s | real-time factor "
-              "(wall / post only) | peak memory (MiB) | npz (MiB) | spans | rounding error (mm) | limits held |")
-        print("|" + "---|" * 14)
-        for program, jobs in ((p, j) for p in programs for j in args.jobs):
-            r = bench(program, tmp / (program.name + ".post"), max(1, args.repeat), jobs)
-            if "error" in r:
-                print(f"| {r['program']} | error: {r['error']} |")
-                continue
-            print(f"| {r['program']} | {jobs or 'default'} | {r['lines']} | {r['periods']} | {r['machine_s']:.1f} | {r['wall_s']:.2f} | "
-                  f"{r['post_s']:.2f} | {r['setpoints_per_s']:.3g} | {r['rtf']:.0f}x / {r['rtf_post']:.0f}x | "
-                  f"{r['peak_mib']:.0f} | {r['npz_mib']:.0f} | {r['spans']} | {r['rounding_error_mm']:.2g} | "
-                  f"{'yes' if r['limits_held'] else 'NO'} |", flush=True)
+        print(f"| program | lines | spans | machine time (s) | CPU (s) | real-time factor | target | wall (s) "
+              f"| peak memory (MiB) |\n|{'---|' * 9}")
+        for program in programs:
+            r = bench_program(program, tmp, repeat)
+            r["nurbs"] = program == nurbs
+            print(f"| {r['program']} | {r['lines']} | {r['spans']} | {r['machine_s']:.1f} | {r['cpu_s']:.3f} | "
+                  f"{r['rtf']:.0f}x | {target(r)} | {r['wall_s']:.2f} | {r['peak_mib']:.0f} |", flush=True)
+        if not args.no_throughput:
+            samples = sorted((ROOT / "gcode_samples").glob("*.nc"))
+            batch = []
+            for c in range(args.copies):
+                for p in samples:
+                    dst = tmp / f"copy{c}" / p.name
+                    dst.parent.mkdir(exist_ok=True)
+                    shutil.copy(p, dst)
+                    machine = p.with_name(p.stem + ".machine.toml")
+                    if machine.exists():
+                        shutil.copy(machine, dst.with_name(machine.name))
+                    batch.append(dst)
+            batch = [b for b in batch if not b.with_name(b.stem + ".machine.toml").exists()]  # one --machine
+            batch = [b.rename(b.with_name(f"{b.parent.name}_{b.name}")) for b in batch]
+            print(f"\nthroughput: {len(batch)} programs (gcode_samples, {args.copies} copies) in one cnc post "
+                  f"command\n\n| how | wall (s) | CPU (s) | programs/s |\n|---|---|---|---|")
+            for how, r in throughput(batch, tmp, [1, 2, args.workers], repeat):
+                print(f"| {how} | {r['wall_s']:.2f} | {r['cpu_s']:.2f} | {len(batch) / r['wall_s']:.2f} |",
+                      flush=True)
+        print(f"\n{os.cpu_count()} CPUs; medians of {repeat} runs")
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return 0
