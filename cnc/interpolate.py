@@ -66,10 +66,8 @@ class Pieces:
     each other segment (arc, NURBS) with its own ``point`` on all its rows."""
 
     def __init__(self, spans: list[Span]) -> None:
-        self.spans = spans
         count = np.array([len(sp.segments) for sp in spans], dtype=np.int64)
         self.first = np.cumsum(count) - count            # each span's first piece in the flat arrays
-        self.many = np.flatnonzero(count > 1).tolist()    # spans of several pieces
         self.segments = [seg for sp in spans for seg in sp.segments]
         if len(spans) == 1:
             sp = spans[0]
@@ -84,16 +82,18 @@ class Pieces:
         ends, self.line_len = line_arrays(lines) if lines else (np.zeros((0, 2, 3)), np.zeros(0))
         self.line_start, self.line_end = ends[:, 0], ends[:, 1]
         self.line_of = np.cumsum(self.is_line) - 1       # a line piece's row in the line arrays
+        # (span, span arc length at the piece's start) of every piece, ordered as complex numbers are
+        # (lexicographically), when some span has several pieces: one searchsorted finds every row's piece
+        self.keys = np.repeat(np.arange(len(spans)), count) + 1j * self.cum if np.any(count > 1) else None
 
     def point(self, g: np.ndarray, s: np.ndarray) -> np.ndarray:
         """Positions (n, 3) mm at span arc lengths s (mm, in [0, length]) of spans g (indices into the spans
-        given, non-decreasing): s is on the last piece that starts at or before it (as ``Span`` locates
-        it), at the piece's arc length on its segment, clipped to the piece."""
-        flat = self.first[g]
-        for i in self.many:                              # rows of one span are consecutive
-            a, b = np.searchsorted(g, (i, i + 1))
-            sp = self.spans[i]
-            flat[a:b] += np.clip(np.searchsorted(sp.cum, s[a:b], side="right") - 1, 0, len(sp.segments) - 1)
+        given): s is on the last piece of its span that starts at or before it (as ``Span`` locates it),
+        at the piece's arc length on its segment, clipped to the piece."""
+        if self.keys is None:
+            flat = self.first[g]
+        else:                                            # the last piece of span g starting at or before s
+            flat = np.searchsorted(self.keys, g + 1j * s, side="right") - 1
         u = np.minimum(np.maximum(s - self.cum[flat], 0.0), self.lens[flat]) + self.s0[flat]
         line = self.is_line[flat]
         if line.all():

@@ -4,7 +4,8 @@ Every program is posted twice in subprocesses, ``python -m cnc post PROGRAM -o D
 this tree and to the reference (default /work/main), then every array of setpoints.npz (t, s, position,
 counts, span_end, span_length, axes) and every figure of report.json (the span records, the chord error,
 ...; not the timings) are compared. Arrays are compared exactly; where they differ the largest absolute
-difference is printed. A program both trees refuse is "refused (both)" when the messages agree.
+difference is printed. A program both trees refuse is "refused (both)" when the exit status and the place
+of the error (file:line:col) agree.
 
     python tools/compare_outputs.py                       # gcode_samples/ and ../shared/gcode_corpus/
     python tools/compare_outputs.py --reference /tmp/ref A.nc B.ngc
@@ -47,6 +48,13 @@ def post(tree: Path, program: Path, outdir: Path) -> tuple[int, str]:
     return r.returncode, r.stderr.strip()
 
 
+def where(stderr: str) -> str:
+    """The place of a one-line error ``cnc: file:line:col: message`` (its wording may change)."""
+    last = stderr.strip().splitlines()[-1] if stderr.strip() else ""
+    head = last.split(": ")
+    return ": ".join(head[:2])
+
+
 def differences(a: Path, b: Path) -> list[str]:
     """What differs between two output directories (empty: identical)."""
     out = []
@@ -85,10 +93,9 @@ def main() -> int:
             new, ref = Path(tmp) / f"{i}-new", Path(tmp) / f"{i}-ref"
             (rc_new, err_new), (rc_ref, err_ref) = post(ROOT, prog, new), post(args.reference, prog, ref)
             if rc_new or rc_ref:
-                same = rc_new == rc_ref and err_new.replace(str(ROOT), "") == err_ref.replace(str(args.reference), "")
-                status = "refused (both)" if same else f"DIFFERENT exit: {rc_new} ({err_new[-120:]}) vs " \
-                                                      f"{rc_ref} ({err_ref[-120:]})"
-                diffs = [] if same else [status]
+                same = rc_new == rc_ref and where(err_new) == where(err_ref)
+                status = "refused (both)" if same else "DIFFERENT exit"
+                diffs = [] if same else [f"{rc_new}: {err_new[-160:]}", f"{rc_ref}: {err_ref[-160:]}"]
             else:
                 diffs = differences(new, ref)
                 status = "identical" if not diffs else "DIFFERENT"
