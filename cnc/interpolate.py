@@ -104,8 +104,13 @@ class Pieces:
             r = self.line_of[flat[line]]
             out[line] = line_points(self.line_start[r], self.line_end[r], self.line_len[r], u[line])
         other = np.flatnonzero(~line)
-        order = other[np.argsort(flat[other], kind="stable")]
-        for rows in np.split(order, np.flatnonzero(np.diff(flat[order])) + 1):
+        step = np.diff(flat[other])
+        if np.any(step < 0):                             # rows not in path order: group them by piece
+            other = other[np.argsort(flat[other], kind="stable")]
+            step = np.diff(flat[other])
+        cut = (np.flatnonzero(step) + 1).tolist()
+        for a, b in zip([0] + cut, cut + [other.size]):
+            rows = other[a:b]
             out[rows] = self.segments[int(flat[rows[0]])].point(u[rows])
         return out
 
@@ -262,15 +267,22 @@ class Interpolator:
         of the spans that are no single line from the path point at the middle of the profile's s (s from
         0 at a span's start; the chord of a span's first period starts at the setpoint before it)."""
         curved = np.fromiter((not sp.straight for sp in spans), dtype=bool, count=len(spans))
-        rows = np.flatnonzero(curved[g])
-        if not rows.size:
+        if not curved.any():
             return
-        before = np.where(k[rows] == 1, 0.0, np.concatenate([[self._s_last], s_loc[:-1]])[rows])
+        s_before = np.empty_like(s_loc)                  # the profile's s and the setpoint a period before
+        s_before[0], s_before[1:] = self._s_last, s_loc[:-1]
+        p_before = np.empty_like(pos)
+        p_before[0], p_before[1:] = self.position, pos[:-1]
+        if curved.all():
+            rows = slice(None)
+        else:
+            rows = np.flatnonzero(curved[g])
         gr = g[rows]
+        before = np.where(k[rows] == 1, 0.0, s_before[rows])
         mid = np.clip(0.5 * (before + s_loc[rows]), 0.0, length[gr])
-        pl = np.vstack([self.position[None, :], pos])
-        dev = chord_deviation(pl[rows], pl[rows + 1], pieces.point(gr, mid))
-        self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
+        dev = chord_deviation(p_before[rows], pos[rows], pieces.point(gr, mid))
+        if dev.size:
+            self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
 
     def run(self, planned: Iterable[Planned | Hold]) -> Iterator[SetpointChunk]:
         """Setpoint chunks for rows k = 0..N (row 0: the start position). Consecutive spans are evaluated

@@ -420,12 +420,11 @@ class Lookahead:
         return len(spans) >= WINDOW_SPANS or (len(spans) >= MIN_WINDOW_SPANS
                                               and length >= WINDOW_KEEPS * self.keep)
 
-    def run(self, stream: Iterable[Span | Hold], start_velocity: float = 0.0) -> Iterator[Planned | Hold]:
-        """Committed profiles and holds, in program order; the stream ends at rest. ``start_velocity``
-        (mm/s) is 0 for a program."""
+    def run(self, stream: Iterable[Span | Hold]) -> Iterator[Planned | Hold]:
+        """Committed profiles and holds, in program order; the stream starts and ends at rest."""
         it = iter(stream)
         window: list[Span] = []
-        length, v0 = 0.0, float(start_velocity)
+        length, v0 = 0.0, 0.0
         old: dict[int, Profile] = {}
         while True:
             stop: Hold | str | None = None

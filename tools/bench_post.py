@@ -16,8 +16,8 @@ CPU time. Peak memory is the command's ru_maxrss (``os.wait4``). All figures are
   with ``--jobs 1``, ``--jobs 2`` and ``--jobs N`` (N = ``--workers``), and through a dask LocalCluster of
   2 worker processes on 127.0.0.1 when dask.distributed is installed: programs per second of wall time.
 
-Targets: LHchips4 >= 700x; programs of >= 100k lines or >= 1000 s of machine time >= 1000x; NURBS programs
-of >= 30 s >= 100x; ``cnc post --help`` <= 0.25 s of CPU; peak memory < 1 GiB at 1M lines.
+Targets: LHchips4 >= 700x; gates and programs of >= 100k lines or >= 1000 s of machine time >= 1000x; NURBS
+programs of >= 30 s >= 100x; ``cnc post --help`` <= 0.25 s of CPU; peak memory < 1 GiB at 1M lines.
 """
 
 from __future__ import annotations
@@ -41,6 +41,8 @@ CORPUS = ROOT.parent / "shared" / "gcode_corpus"
 PROGRAMS = ("lcnc_tp_LHchips4_edgecam.ngc", "ugs_gates_cambam.nc", "camotics_cameo.nc", "lcnc_tort.ngc")
 PYTHON = [sys.executable]
 ENV = dict(os.environ, PYTHONPATH=str(ROOT))
+os.environ["PYTHONPATH"] = str(ROOT)      # a LocalCluster's workers import this tree's cnc, as the commands do
+sys.path.insert(0, str(ROOT))             # ... and so does its scheduler, in this process
 
 
 def generate_million(path: Path, rows: int = 2000, per_row: int = 499) -> int:
@@ -120,30 +122,28 @@ def bench_program(program: Path, tmp: Path, repeat: int) -> dict:
 def target(r: dict) -> str:
     if "LHchips4" in r["program"]:
         return ">= 700x"
-    if r["lines"] >= 100_000 or r["machine_s"] >= 1000:
+    if r["lines"] >= 100_000 or r["machine_s"] >= 1000 or "gates" in r["program"]:
         return ">= 1000x"
     if r.get("nurbs") and r["machine_s"] >= 30:
         return ">= 100x"
     return "-"
 
 
-def throughput(batch: list[Path], tmp: Path, jobs: list[int], repeat: int) -> list[tuple[str, dict]]:
-    rows = []
+def throughput(batch: list[Path], tmp: Path, jobs: list[int], repeat: int):
+    """(how, figures) of posting ``batch`` in one command: ``--jobs J`` for each J, then a LocalCluster."""
     for j in jobs:
-        r = median_runs(["-m", "cnc", "post", *map(str, batch), "-o", str(tmp / "batch"), "--jobs", str(j)],
-                        repeat, lambda: shutil.rmtree(tmp / "batch"))
-        rows.append((f"--jobs {j}", r))
+        yield f"--jobs {j}", median_runs(["-m", "cnc", "post", *map(str, batch), "-o", str(tmp / "batch"),
+                                          "--jobs", str(j)], repeat, lambda: shutil.rmtree(tmp / "batch"))
     try:
         from dask.distributed import LocalCluster
     except ImportError:
         print("dask.distributed not installed: no cluster figure (pip install 'cnc[cluster]')", file=sys.stderr)
-        return rows
+        return
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, protocol="tcp", host="127.0.0.1",
                       scheduler_port=0, dashboard_address=None) as cluster:
-        r = median_runs(["-m", "cnc", "post", *map(str, batch), "-o", str(tmp / "batch"), "--cluster",
-                         cluster.scheduler_address], repeat, lambda: shutil.rmtree(tmp / "batch"))
-        rows.append(("--cluster (LocalCluster, 2 worker processes; CPU: the client command only)", r))
-    return rows
+        yield "--cluster (LocalCluster, 2 worker processes; CPU: the client command only)", median_runs(
+            ["-m", "cnc", "post", *map(str, batch), "-o", str(tmp / "batch"), "--cluster",
+             cluster.scheduler_address], repeat, lambda: shutil.rmtree(tmp / "batch"))
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -153,6 +153,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--programs", nargs="+", type=Path, metavar="PROGRAM", help="post these programs instead")
     ap.add_argument("--workers", type=int, default=4, metavar="N", help="the N of the --jobs N throughput row")
     ap.add_argument("--copies", type=int, default=2, metavar="C", help="copies of each sample in the batch")
+    ap.add_argument("--batch", nargs="+", type=Path, metavar="PROGRAM",
+                    help="the throughput batch: these programs, --copies times (default: gcode_samples/*.nc)")
     ap.add_argument("--no-throughput", action="store_true", help="skip the batch throughput figures")
     args = ap.parse_args(argv)
     repeat = max(1, args.repeat)
@@ -179,7 +181,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"| {r['program']} | {r['lines']} | {r['spans']} | {r['machine_s']:.1f} | {r['cpu_s']:.3f} | "
                   f"{r['rtf']:.0f}x | {target(r)} | {r['wall_s']:.2f} | {r['peak_mib']:.0f} |", flush=True)
         if not args.no_throughput:
-            samples = sorted((ROOT / "gcode_samples").glob("*.nc"))
+            samples = list(args.batch) if args.batch else sorted((ROOT / "gcode_samples").glob("*.nc"))
             batch = []
             for c in range(args.copies):
                 for p in samples:
@@ -192,7 +194,8 @@ def main(argv: list[str] | None = None) -> int:
                     batch.append(dst)
             batch = [b for b in batch if not b.with_name(b.stem + ".machine.toml").exists()]  # one --machine
             batch = [b.rename(b.with_name(f"{b.parent.name}_{b.name}")) for b in batch]
-            print(f"\nthroughput: {len(batch)} programs (gcode_samples, {args.copies} copies) in one cnc post "
+            names = ", ".join(p.name for p in samples) if args.batch else "gcode_samples"
+            print(f"\nthroughput: {len(batch)} programs ({names}; {args.copies} copies) in one cnc post "
                   f"command\n\n| how | wall (s) | CPU (s) | programs/s |\n|---|---|---|---|")
             for how, r in throughput(batch, tmp, [1, 2, args.workers], repeat):
                 print(f"| {how} | {r['wall_s']:.2f} | {r['cpu_s']:.2f} | {len(batch) / r['wall_s']:.2f} |",

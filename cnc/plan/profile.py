@@ -234,9 +234,12 @@ def s_grid(profiles: Sequence[Profile], g: np.ndarray, k: np.ndarray) -> np.ndar
     ends = np.cumsum(counts, axis=1)
     anchor = np.where(np.arange(PHASES) >= ANCHOR_END, ends, ends - counts)
     g, k = np.asarray(g, dtype=np.int64), np.asarray(k, dtype=np.int64)
-    # the phase of period k: the number of phase ends at or before k (searchsorted 'right'), the last at most
-    phase = np.minimum((ends[g] <= k[:, None]).sum(axis=1), PHASES - 1)
-    flat = g * PHASES + phase
+    # the phase of period k: the number of its profile's phase ends at or before k, the last at most; one
+    # searchsorted over (profile, phase end) keys, exact integers ordered profile by profile
+    stride = int(ends[:, -1].max(initial=0)) + 1
+    keys = (np.arange(m, dtype=np.int64)[:, None] * stride + ends).ravel()
+    phase = np.searchsorted(keys, g * stride + k, side="right") - g * PHASES
+    flat = g * PHASES + np.minimum(phase, PHASES - 1)
     x = (k - anchor.ravel()[flat]) * scal[g, 5]
     c = state.reshape(-1, 3)[flat]
     out = c[:, 0] + x * (c[:, 1] + x * (c[:, 2] / 2.0 + x * jerk.ravel()[flat] / 6.0))
