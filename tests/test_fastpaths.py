@@ -1,9 +1,9 @@
 """Fast paths of the post equal their general paths, and both meet an independent truth.
 
-- span cutter: runs of Lines cut together with numpy (``_Cutter.add_lines``) give the same spans at every
-  batch size, across forced MAX_PIECES breaks, clamped feeds, G61, rapids, zero-length moves, holds and
-  arcs; break limits and in-span junctions checked with the junction model evaluated here (numpy norm of
-  the tangent change), the vectorized junctions against the junction model's scalar function;
+- span cutter: runs of Lines cut together with numpy (``_Cutter.add_lines``) give exactly the spans of
+  the line-by-line path, at every batch size, across forced MAX_PIECES breaks, clamped feeds, G61, rapids,
+  zero-length moves, holds and arcs; break limits and in-span junctions checked with the junction model
+  evaluated here (numpy norm of the tangent change);
 - spans built from arrays (line geometry from the cutter) evaluate exactly as spans built from pieces;
 - the possessive PLAIN_RE matches exactly what the plain greedy pattern matches (fuzzed), and lexes as
   ``lex_line``; ``Line.following`` is ``Line.of_floats``; plain lines equal the general path's lines;
@@ -33,7 +33,7 @@ from cnc.post import Pipeline, post_stats
 from cnc.report import StreamStats
 from cnc.setpoints import SetpointChunk
 from cnc.spans import MAX_PIECES, Span, iter_spans, junction_velocity
-from cnc.spans.cut import _junction, _line_junctions
+from cnc.spans.cut import _junction, _line_junction, _line_junctions
 
 M = Machine()
 MO = M.motion
@@ -80,9 +80,10 @@ def random_items(seed: int, n: int = 700) -> list:
     return items
 
 
-def cut(items, monkeypatch, run: int, max_pieces: int = MAX_PIECES):
-    """(spans and holds of ``_cut``, the clamp's warnings) with this batch size and piece limit."""
+def cut(items, monkeypatch, run: int, run_min: int, max_pieces: int = MAX_PIECES):
+    """(spans and holds of ``_cut``, the clamp's warnings) with these batch sizes and piece limit."""
     monkeypatch.setattr(spans_mod, "LINE_RUN", run)
+    monkeypatch.setattr(spans_mod, "LINE_RUN_MIN", run_min)
     monkeypatch.setattr(spans_mod, "MAX_PIECES", max_pieces)
     warnings: list[str] = []
     clamp = spans_mod.FeedClamp(M, warnings)
@@ -108,16 +109,15 @@ def same_spans(a: tuple, b: tuple) -> None:
 
 
 @pytest.mark.parametrize("seed", [1, 2, 3])
-def test_line_runs_cut_the_same_spans_at_every_batch_size(seed, monkeypatch):
-    """Where a run of lines is cut into batches changes nothing (a run of one line included)."""
+def test_batched_line_cutter_equals_line_by_line(seed, monkeypatch):
     items = random_items(seed)
-    reference = cut(items, monkeypatch, run=10 ** 9)                       # every run whole
-    for run in (1024, 7, 1, 64):
-        same_spans(cut(items, monkeypatch, run), reference)
+    reference = cut(items, monkeypatch, run=10 ** 9, run_min=10 ** 9)       # every line on its own
+    for run, run_min in ((1024, 16), (7, 1), (1, 1), (64, 2)):
+        same_spans(cut(items, monkeypatch, run, run_min), reference)
     assert reference[1] and any(isinstance(x, Span) and x.curved is False and not x.lines_only
                                 for x in reference[0])            # clamped feeds, arcs among the spans
-    forced = cut(items, monkeypatch, 10 ** 9, max_pieces=5)
-    same_spans(cut(items, monkeypatch, 13, max_pieces=5), forced)
+    forced = cut(items, monkeypatch, 10 ** 9, 10 ** 9, max_pieces=5)
+    same_spans(cut(items, monkeypatch, 13, 2, max_pieces=5), forced)
     assert max(len(s.segments) for s in forced[0] if isinstance(s, Span)) == 5
 
 
@@ -153,7 +153,7 @@ def test_cut_line_spans_follow_the_junction_model(seed):
         assert s.end_limit == pytest.approx(expect, rel=1e-12)
 
 
-def test_line_junctions_vectorized_equal_the_junction_model():
+def test_line_junction_vectorized_equals_scalar_and_general():
     rng = np.random.default_rng(7)
     n = 400
     t = rng.normal(size=(n, 3))
@@ -170,9 +170,10 @@ def test_line_junctions_vectorized_equal_the_junction_model():
         a = Line([0, 0, 0], [1, 0, 0], feed=feeds[i], rapid=bool(rapid[i]), blend=g61 if exact[i] else g64)
         b = Line([1, 0, 0], [2, 0, 0], feed=feeds[i + 1], rapid=bool(rapid[i + 1]))
         t1, t2 = tuple(t[i].tolist()), tuple(t[i + 1].tolist())
+        scalar = _line_junction(t1, t2, a, float(feeds[i]), b, float(feeds[i + 1]), AN_TS)
         general = _junction((np.array(t1), 0.0), (np.array(t2), 0.0), a, float(feeds[i]), b,
                             float(feeds[i + 1]), MO)
-        assert (bool(brk[i]), float(limit[i])) == general
+        assert (bool(brk[i]), float(limit[i])) == scalar == general
         if not exact[i]:
             assert float(limit[i]) == min(junction_velocity(t[i], t[i + 1], MO), feeds[i], feeds[i + 1])
 

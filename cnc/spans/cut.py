@@ -1,7 +1,7 @@
 """Cutting the parser's item stream into spans and holds, then merging spans too short for the motion.
 
-Break points and their limits as described in ``cnc.spans``. Runs of consecutive lines are cut together,
-their junctions evaluated at once (``_Cutter.add_lines``).
+Break points and their limits as described in ``cnc.spans``. Runs of consecutive lines take a vectorized
+path (``_Cutter.add_lines``) that does the same float operations in the same order as the scalar one.
 Units: mm, s, mm/s.
 """
 
@@ -135,13 +135,31 @@ def _line_tangent(seg, length: float) -> tuple[float, float, float]:
     return ((x1 - x0) / length, (y1 - y0) / length, (z1 - z0) / length)
 
 
+def _line_junction(t1: tuple, t2: tuple, a, va: float, b, vb: float, an_ts: float) -> tuple[bool, float]:
+    """``_junction`` of two lines (curvature 0, unit tangents t1, t2 as 3-tuples): the same result, scalar.
+
+    ``an_ts``: A_n * Ts (mm/s); the junction model gives v <= A_n Ts / |t2 - t1| (``junction_velocity``)."""
+    if a.blend.exact_stop:
+        return True, 0.0
+    dx, dy, dz = t2[0] - t1[0], t2[1] - t1[1], t2[2] - t1[2]
+    dv = math.sqrt(dx * dx + dy * dy + dz * dz)
+    if 0.0 < dv < math.inf:
+        vj = an_ts / dv
+    else:
+        vj = math.inf if dv <= 0.0 else 0.0          # parallel; undefined tangent: stop there
+    lower = va if va <= vb else vb                  # min(va, vb); feeds are > 0, never nan
+    limit = vj if vj < lower else lower              # min(vj, va, vb)
+    same = bool(a.rapid) == bool(b.rapid) and (va == vb or abs(va - vb) <= 1e-12 * max(va, vb))
+    return not (same and vj >= lower), limit
+
+
 def _line_junctions(tan: np.ndarray, feeds: np.ndarray, rapid: np.ndarray, exact: np.ndarray,
                     an_ts: float) -> tuple[np.ndarray, np.ndarray]:
-    """``_junction`` at the n - 1 junctions of n consecutive lines, vectorized: (is_break, limit mm/s).
+    """``_line_junction`` at the n - 1 junctions of n consecutive lines, vectorized: (is_break, limit mm/s).
 
     ``tan`` (n, 3) unit tangents, ``feeds`` (n,) clamped feeds mm/s, ``rapid`` and ``exact`` (G61) (n,)
-    flags; junction i joins line i to line i + 1. Lines have no curvature, so the limit is the junction
-    model's A_n Ts / |t2 - t1| (infinite for parallel tangents, 0 for an undefined one) and the feeds."""
+    flags; junction i joins line i to line i + 1. The same float operations in the same order as the
+    scalar function, so the same results."""
     d = tan[1:] - tan[:-1]
     dv = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -158,29 +176,32 @@ class _Cutter:
 
     The open span: ``segs`` (one entry per piece), its ``v_max``, ``rapid`` and first source ``line``;
     per piece s0 and length (mm) and, while all its pieces are ``Line`` s (``lines``), the start point and
-    unit tangent: pieces of other segments are listed in ``_pending``, runs of lines are kept as arrays in
+    unit tangent: pieces added one by one are listed in ``_pending``, runs of lines are kept as arrays in
     ``_blocks``. ``last`` is the last segment added, ``last_v`` its v_max (mm/s), ``last_end`` its (unit
-    tangent, curvature) at the end.
+    tangent, curvature) at the end, ``last_line`` whether it is a line (its tangent is then a 3-tuple).
     Every ``add_*`` returns the spans it closed, in order.
     """
 
     def __init__(self, motion: Motion, clamp: FeedClamp) -> None:
         self.motion, self.clamp = motion, clamp
         self.an_ts = motion.normal_acceleration_mm_s2 * motion.period_s
-        self.last, self.last_v, self.last_end = None, math.inf, ((), 0.0)
+        self.last, self.last_v, self.last_end, self.last_line = None, math.inf, ((), 0.0), False
         self._open()
 
     def _open(self) -> None:
         self.segs, self._blocks = [], []
-        self._pending = ([], [])                  # s0 and lengths of pieces added one by one
+        self._pending = ([], [], [], [])          # s0, lengths, start points and unit tangents (flat)
         self.lines, self.v_max, self.rapid, self.first = True, math.inf, False, 0
 
     def _seal(self) -> None:
         """Move the pending one-by-one pieces into a block of arrays."""
-        s0, lens = self._pending
-        if s0:                                    # pieces of arcs and NURBS: no line geometry
-            self._blocks.append((np.array(s0, dtype=np.float64), np.array(lens, dtype=np.float64), None))
-            self._pending = ([], [])
+        s0, lens, starts, units = self._pending
+        if s0:
+            lines = self.lines and (np.array(starts, dtype=np.float64).reshape(-1, 3),
+                                    np.array(units, dtype=np.float64).reshape(-1, 3))
+            self._blocks.append((np.array(s0, dtype=np.float64), np.array(lens, dtype=np.float64),
+                                 lines or None))
+            self._pending = ([], [], [], [])
 
     def close(self, limit: float) -> list[Span]:
         """The open span ending with break-point limit ``limit`` (mm/s), if it has pieces."""
@@ -204,8 +225,37 @@ class _Cutter:
         feed = seg.feed                             # a float (Line); clamp() for anything unusual
         return feed if 0.0 < feed <= self.clamp.max else self.clamp(seg)
 
+    def add_line(self, seg: Line) -> list[Span]:
+        """One ``Line`` (scalar path): constant tangent, k = 0, one piece."""
+        length = seg.length
+        if not length > ZERO_LENGTH_MM:
+            return []
+        feed = self._feed(seg)
+        p0 = seg.coords[0]
+        tan = _line_tangent(seg, length)
+        out = []
+        if self.segs:
+            if self.last_line:
+                brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, feed, self.an_ts)
+            else:
+                brk, limit = _junction(self.last_end, (tan, 0.0), self.last, self.last_v, seg, feed, self.motion)
+            if brk or len(self.segs) >= MAX_PIECES:
+                out = self.close(limit)
+        if not self.segs:
+            self.rapid, self.first = seg.rapid, seg.line
+        self.segs.append(seg)
+        s0, lens, starts, units = self._pending
+        s0.append(0.0)
+        lens.append(length)
+        starts.extend(p0)
+        units.extend(tan)
+        if feed < self.v_max:
+            self.v_max = feed
+        self.last, self.last_v, self.last_end, self.last_line = seg, feed, (tan, 0.0), True
+        return out
+
     def add_lines(self, run: list[Line]) -> list[Span]:
-        """A run of consecutive ``Line`` s (one or more), vectorized: the junctions between them at once."""
+        """A run of consecutive ``Line`` s, vectorized: the same spans as ``add_line`` on each in turn."""
         ends, lengths = line_arrays(run)
         keep = lengths > ZERO_LENGTH_MM
         if not keep.all():
@@ -229,8 +279,12 @@ class _Cutter:
                                      self.an_ts)
         first = tuple(tan[0].tolist())
         if self.segs:                                # junction 0: with the open span's last segment
-            b0, l0 = _junction(self.last_end, (first, 0.0), self.last, self.last_v, run[0], feeds[0],
-                               self.motion)
+            if self.last_line:
+                b0, l0 = _line_junction(self.last_end[0], first, self.last, self.last_v, run[0], feeds[0],
+                                        self.an_ts)
+            else:
+                b0, l0 = _junction(self.last_end, (first, 0.0), self.last, self.last_v, run[0], feeds[0],
+                                   self.motion)
         else:
             b0, l0 = False, 0.0
         breaks = ([0] if b0 else []) + (np.flatnonzero(brk) + 1).tolist() + [n]
@@ -244,11 +298,23 @@ class _Cutter:
             elif len(self.segs) >= MAX_PIECES:
                 out += self.close(l0 if i == 0 else float(limit[i - 1]))
             k = min(breaks[nb], i + MAX_PIECES - len(self.segs))
-            self._extend(run, i, k, lengths, ends, tan, f)
+            if not self.segs and k == i + 1 == breaks[nb] < n:
+                out.append(self._one_line(run, i, lengths, ends, tan, f, float(limit[i])))
+            else:
+                self._extend(run, i, k, lengths, ends, tan, f)
             i = k
-        self.last, self.last_v = run[-1], feeds[-1]
+        self.last, self.last_v, self.last_line = run[-1], feeds[-1], True
         self.last_end = (tuple(tan[-1].tolist()), 0.0)
         return out
+
+    @staticmethod
+    def _one_line(run: list[Line], i: int, lengths: np.ndarray, ends: np.ndarray, tan: np.ndarray,
+                  feeds: np.ndarray, limit: float) -> Span:
+        """The span of line run[i] alone, between two breaks of the run: what ``_extend`` (on an empty open
+        span) and ``close`` at the next break make of it, without the open span's bookkeeping."""
+        seg = run[i]
+        return Span.of_arrays([seg], np.zeros(1), lengths[i:i + 1], float(feeds[i]), limit, seg.rapid, seg.line,
+                              (ends[i:i + 1, 0], tan[i:i + 1]))
 
     def _extend(self, run: list[Line], i: int, k: int, lengths: np.ndarray, ends: np.ndarray,
                 tan: np.ndarray, feeds: np.ndarray) -> None:
@@ -279,7 +345,10 @@ class _Cutter:
             pieces, vseg = _pieces(seg, feed, ks, self.motion)
         out = []
         if self.segs:
-            brk, limit = _junction(self.last_end, start_end, self.last, self.last_v, seg, vseg, self.motion)
+            if is_line and self.last_line:
+                brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, vseg, self.an_ts)
+            else:
+                brk, limit = _junction(self.last_end, start_end, self.last, self.last_v, seg, vseg, self.motion)
             if brk or len(self.segs) >= MAX_PIECES:
                 out = self.close(limit)
         for a, b, end_limit in pieces:
@@ -293,23 +362,28 @@ class _Cutter:
                 self.v_max = vseg
             if end_limit < math.inf:
                 out += self.close(min(end_limit, vseg))
-        self.last, self.last_v, self.last_end = seg, vseg, end_end
+        self.last, self.last_v, self.last_end, self.last_line = seg, vseg, end_end, is_line
         return out
 
 
-LINE_RUN = 1024        # consecutive Lines cut together (vectorized), at most
+LINE_RUN = 1024        # consecutive Lines cut together (vectorized); shorter runs go line by line
+LINE_RUN_MIN = 16
 
 
 def _cut(items: Iterable, machine: Machine, clamp: FeedClamp) -> Iterator[Span | Hold]:
     """Spans and holds in program order, before short spans are merged (state: ``_Cutter``).
 
-    Runs of consecutive ``Line`` s are buffered (up to LINE_RUN) and cut together by ``add_lines``."""
+    Runs of consecutive ``Line`` s are buffered (up to LINE_RUN) and cut together by ``add_lines``; runs
+    shorter than LINE_RUN_MIN take the scalar ``add_line``. Both give the spans the item-by-item rules give."""
     ts = machine.motion.period_s
     cut = _Cutter(machine.motion, clamp)
     run: list = []
 
     def flush() -> list[Span]:
-        out = cut.add_lines(run)
+        if len(run) >= LINE_RUN_MIN:
+            out = cut.add_lines(run)
+        else:
+            out = [s for g in run for s in cut.add_line(g)]
         run.clear()
         return out
 
