@@ -298,33 +298,21 @@ class _Cutter:
             elif len(self.segs) >= MAX_PIECES:
                 out += self.close(l0 if i == 0 else float(limit[i - 1]))
             k = min(breaks[nb], i + MAX_PIECES - len(self.segs))
-            if not self.segs and k == i + 1 == breaks[nb] < n:
-                out.append(self._one_line(run, i, lengths, ends, tan, f, float(limit[i])))
-            else:
-                self._extend(run, i, k, lengths, ends, tan, f)
+            self._extend(run, i, k, lengths, ends, tan, feeds)
             i = k
         self.last, self.last_v, self.last_line = run[-1], feeds[-1], True
         self.last_end = (tuple(tan[-1].tolist()), 0.0)
         return out
 
-    @staticmethod
-    def _one_line(run: list[Line], i: int, lengths: np.ndarray, ends: np.ndarray, tan: np.ndarray,
-                  feeds: np.ndarray, limit: float) -> Span:
-        """The span of line run[i] alone, between two breaks of the run: what ``_extend`` (on an empty open
-        span) and ``close`` at the next break make of it, without the open span's bookkeeping."""
-        seg = run[i]
-        return Span.of_arrays([seg], np.zeros(1), lengths[i:i + 1], float(feeds[i]), limit, seg.rapid, seg.line,
-                              (ends[i:i + 1, 0], tan[i:i + 1]))
-
     def _extend(self, run: list[Line], i: int, k: int, lengths: np.ndarray, ends: np.ndarray,
-                tan: np.ndarray, feeds: np.ndarray) -> None:
-        """Lines run[i:k] join the open span (no break between them)."""
+                tan: np.ndarray, feeds: list[float]) -> None:
+        """Lines run[i:k] join the open span (no break between them); ``feeds``: the run's clamped feeds."""
         if not self.segs:
             self.rapid, self.first = run[i].rapid, run[i].line
         self._seal()
         self.segs.extend(run[i:k])
         self._blocks.append((np.zeros(k - i), lengths[i:k], (ends[i:k, 0], tan[i:k]) if self.lines else None))
-        v = float(feeds[i:k].min())
+        v = min(feeds[i:k])
         if v < self.v_max:
             self.v_max = v
 
