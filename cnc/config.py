@@ -96,7 +96,7 @@ class Machine:
     offsets: dict[str, tuple[float, float, float]] = field(
         default_factory=lambda: {k: _zero3() for k in WORK_OFFSETS + ("G28", "G30")})
     tools: dict[int, float] = field(default_factory=dict)
-    source: str = "<defaults>"
+    source: str = "built-in machine defaults"
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -106,8 +106,27 @@ class Machine:
 
 
 def config_error(source: str, msg: str) -> InputError:
-    """An InputError about the machine configuration file ``source``."""
-    return InputError(msg, file=source, line=0, col=0, rule="machine config")
+    """An InputError about the machine configuration file ``source``, at the line of the key the message
+    names (``[table] key ...`` or ``unknown key(s) in [table]: key``) when ``source`` is a file holding it."""
+    named = re.match(r"\[(\w+)\] (\w+)|unknown key\(s\) in \[(\w+)\]: (\w+)", msg)
+    line = key_line(source, named[1] or named[3], named[2] or named[4]) if named else 0
+    return InputError(msg, file=source, line=line, col=0, rule="machine config")
+
+
+def key_line(path: str, table: str, key: str) -> int:
+    """1-based line of ``key = ...`` under ``[table]`` in the TOML file ``path`` (0: not found, not a file)."""
+    try:
+        lines = Path(path).read_text(encoding="utf-8").splitlines()
+    except (OSError, UnicodeDecodeError):
+        return 0
+    current = ""
+    for i, text in enumerate(lines, 1):
+        header = re.match(r"\s*\[\s*([\w.]+)\s*\]", text)
+        if header:
+            current = header[1]
+        elif current == table and re.match(rf"\s*[\"']?{re.escape(key)}[\"']?\s*=", text):
+            return i
+    return 0
 
 
 # Valid range (closed) of every number of [motion] and [axes], and the unit shown in the message.
@@ -129,7 +148,7 @@ RANGES: dict[str, dict[str, tuple[float, float, str]]] = {
         "normal_acceleration_mm_s2": (1.0, 1e6, "mm/s²"),
         "normal_jerk_mm_s3": (10.0, 1e9, "mm/s³"),
         "arc_radius_tolerance_mm": (1e-6, 1.0, "mm"),
-        "arc_radius_tolerance_rel": (1e-9, 0.1, ""),
+        "arc_radius_tolerance_rel": (1e-9, 1.0, ""),
     },
     "axes": {
         "counts_per_mm": (1.0, 1e7, "counts/mm"),
@@ -138,18 +157,32 @@ RANGES: dict[str, dict[str, tuple[float, float, str]]] = {
         "start_mm": (-1e5, 1e5, "mm"),
     },
 }
+# Tables whose keys are free (a work offset, a tool number): one range for every value.
+FREE_RANGES: dict[str, dict[str, tuple[float, float, str]]] = {
+    "offsets": {"*": (-1e5, 1e5, "mm")},
+    "tools": {"*": (-1e5, 1e5, "mm")},
+}
 
 
 def check_range(source: str, table: str, key: str, value: Any,
                 ranges: dict[str, dict[str, tuple[float, float, str]]] = RANGES) -> None:
-    """InputError unless ``value`` (a number or a list of them) lies in ``ranges[table][key]`` (if listed)."""
-    if key not in ranges.get(table, {}):
+    """InputError unless ``value`` (a number or a list of them) lies in ``ranges[table][key]`` (if listed;
+    key ``"*"`` stands for every key of the table)."""
+    rows = ranges.get(table, {})
+    if key not in rows and "*" not in rows:
         return
-    lo, hi, unit = ranges[table][key]
+    lo, hi, unit = rows.get(key, rows.get("*"))
     for x in value if isinstance(value, (list, tuple)) else (value,):
         if not lo <= x <= hi:
             raise config_error(source, f"[{table}] {key} = {x:g} is outside its valid range "
-                                       f"{lo:g} .. {hi:g}{' ' + unit if unit else ''}")
+                                       f"{range_text(lo, hi, unit)}")
+
+
+def range_text(lo: float, hi: float, unit: str = "") -> str:
+    """``lo .. hi unit``, integers written out in full."""
+    def num(x: float) -> str:
+        return str(int(x)) if isinstance(x, int) else f"{x:g}"
+    return f"{num(lo)} .. {num(hi)}{' ' + unit if unit else ''}"
 
 
 
@@ -224,7 +257,10 @@ def load_machine(path: str | Path | None = None) -> Machine:
     except OSError as exc:
         raise config_error(source, f"cannot read the machine config: {exc.strerror or exc}") from None
     except UnicodeDecodeError as exc:
-        raise config_error(source, f"machine config is not UTF-8 text (byte {exc.start})") from None
+        head = exc.object[:exc.start]
+        raise InputError(f"machine config is not UTF-8 text (byte 0x{exc.object[exc.start]:02x})", file=source,
+                         line=head.count(b"\n") + 1, col=exc.start - head.rfind(b"\n"),
+                         rule="machine config") from None
     except tomllib.TOMLDecodeError as exc:
         at = re.search(r"\s*\(at line (\d+), column (\d+)\)$", str(exc))
         line, col = (int(at[1]), int(at[2])) if at else (0, 0)
@@ -250,11 +286,13 @@ def machine_from_dict(data: dict[str, Any], source: str = "<dict>") -> Machine:
     offsets = {k: _zero3() for k in WORK_OFFSETS + ("G28", "G30")}
     for key, value in check_table(source, "offsets", data.get("offsets", {}), set(offsets)).items():
         offsets[key] = _vector(source, f"[offsets] {key}", value, 3)  # type: ignore[assignment]
+        check_range(source, "offsets", key, offsets[key], FREE_RANGES)
     tools: dict[int, float] = {}
     for key, value in check_table(source, "tools", data.get("tools", {}),
                                set(data.get("tools", {}))).items():
         if not str(key).isdigit() or not isinstance(value, (int, float)) or isinstance(value, bool):
             raise config_error(source, f"[tools] entries are <tool number> = <length mm>, got {key} = {value!r}")
+        check_range(source, "tools", key, value, FREE_RANGES)
         tools[int(key)] = float(value)
     extra = {k: v for k, v in data.items() if k not in ("motion", "axes", "offsets", "tools")}
     unknown = sorted(set(extra) - {"bus", "servo"})
