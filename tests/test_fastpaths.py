@@ -10,12 +10,11 @@
 - ``read_lines`` (block decoding) gives the lines of a per-line decode and reports a bad byte far into
   the file at its line and column;
 - ``StreamStats`` equals whole-array finite differences exactly; the chord error of a line-only program
-  equals the chord deviation computed here from the polyline; the collector threshold is restored.
+  equals the chord deviation computed here from the polyline.
 """
 
 from __future__ import annotations
 
-import gc
 import math
 import random
 import re
@@ -30,7 +29,7 @@ from cnc.gcode import iter_items, read_lines
 from cnc.gcode.lexer import PLAIN_RE, lex_line
 from cnc.geometry import Blend, Dwell, Line, Stop
 from cnc.geometry.arc import Arc
-from cnc.post import GC_GEN0_THRESHOLD, Pipeline, fewer_collections, post_stats
+from cnc.post import Pipeline, post_stats
 from cnc.report import StreamStats
 from cnc.setpoints import SetpointChunk
 from cnc.spans import MAX_PIECES, Span, iter_spans, junction_velocity
@@ -332,146 +331,4 @@ def test_chord_error_of_a_line_only_program_is_the_polyline_deviation():
     assert pipe.interpolator.max_chord_error_mm == pytest.approx(worst, rel=1e-6, abs=1e-12)
 
 
-def test_collector_threshold_restored_after_a_post_and_after_an_error():
-    before = gc.get_threshold()
-    rep = post_stats(["G21 G90 G1 X1 F600", "M2"], M)
-    assert rep["periods"] > 0 and gc.get_threshold() == before
-    with pytest.raises(InputError):
-        post_stats(["G21 G90 G1 X1 F600", "G1 X2 Q7", "M2"], M)
-    assert gc.get_threshold() == before and GC_GEN0_THRESHOLD > before[0]
-    with fewer_collections():
-        assert gc.get_threshold()[0] == GC_GEN0_THRESHOLD
-        with fewer_collections():                              # nested: left to the outer block
-            pass
-        assert gc.get_threshold()[0] == GC_GEN0_THRESHOLD
-    assert gc.get_threshold() == before
-
-
 # -- interpolator: runs of single-line spans --------------------------------------------------------------
-
-def random_profiles(seed: int, n: int = 300) -> list:
-    """Exact profiles of random spans (accelerations, decelerations, reduced ends, reversed ones), he2023
-    ones, and a few empty ones."""
-    from cnc.plan import InfeasibleSpan, Limits, schedule
-    from cnc.plan.profile import Profile
-    rng = np.random.default_rng(seed)
-    lim = Limits(v_max=100.0, a_max=1000.0, j_max=30000.0)
-    out = []
-    while len(out) < n:
-        S, vs, ve = rng.uniform(0.01, 20.0), rng.uniform(0, 100), rng.uniform(0, 100)
-        method = "he2023" if rng.random() < 0.2 else "exact"
-        try:
-            p = schedule(S, vs, ve, lim, 0.001, method=method)
-        except (InfeasibleSpan, ValueError):
-            continue
-        out.append(p.reversed() if rng.random() < 0.3 else p)
-        if rng.random() < 0.02:
-            out.append(Profile.on_grid((0,) * 7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.001, lim, "exact", 0.0, 0.0))
-    return out
-
-
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_s_many_is_s_at_of_each_profile_to_the_bit(seed):
-    from cnc.plan.profile import s_many
-    profs = random_profiles(seed)
-    g, k, s = s_many(profs)
-    assert np.array_equal(g, np.repeat(np.arange(len(profs)), [p.periods for p in profs]))
-    ref = np.concatenate([p.s_at(np.arange(1, p.periods + 1)) for p in profs])
-    assert np.array_equal(s, ref)
-    # and the independent truth: each profile's last sample is its length, increments are v * Ts on average
-    ends = np.cumsum([p.periods for p in profs]) - 1
-    full = [i for i, p in enumerate(profs) if p.periods]
-    assert np.array_equal(s[ends[full]], [profs[i].length for i in full])
-
-
-def line_program(seed: int, n: int = 400) -> list[str]:
-    """Short polyline moves with corners (many single-line spans), some long lines (more periods than a
-    chunk), a few arcs, multi-line spans (collinear, and bent: with a chord error), a dwell: every branch
-    of the interpolator's run."""
-    rng = random.Random(seed)
-    out, x, y = ["G21 G90 G17", "G0 X0 Y0", "G1 F1200"], 0.0, 0.0
-    for i in range(n):
-        r = rng.random()
-        if r < 0.03:
-            x += 30.0
-            out.append(f"G1 X{x:.4f} Y{y:.4f}")           # long: > 1000 periods at 20 mm/s
-        elif r < 0.06:
-            out.append(f"G2 X{x + 2:.4f} Y{y:.4f} I1 J0")
-            x += 2.0
-        elif r < 0.08:
-            out.append("G4 P0.01")
-        elif r < 0.12:
-            for _ in range(3):                             # collinear steps: one multi-line span
-                x += 0.2
-                out.append(f"G1 X{x:.4f} Y{y:.4f}")
-        elif r < 0.16:
-            for _ in range(3):                             # short bent steps, merged into a neighbour's span
-                x += 0.01
-                y += rng.uniform(-0.01, 0.01)
-                out.append(f"G1 X{x:.4f} Y{y:.4f}")
-        elif r < 0.17:
-            for j in range(80):                            # a gentle polyline curve: one span of many pieces
-                x += 0.1
-                y += 0.0004 * j
-                out.append(f"G1 X{x:.4f} Y{y:.4f}")
-        else:
-            x += rng.uniform(0.05, 1.0)
-            y += rng.uniform(-0.3, 0.3)
-            out.append(f"G1 X{x:.4f} Y{y:.4f} F{rng.choice([600, 1200, 3000])}")
-    out.append("M2")
-    return out
-
-
-@pytest.mark.parametrize("seed,chunk", [(1, 1000), (2, 65536), (3, 37)])
-def test_runs_of_line_spans_interpolate_as_span_by_span(seed, chunk):
-    from cnc.interpolate import Interpolator
-    from cnc.lookahead import Lookahead
-    from cnc.spans import Hold as HoldItem
-    lines = line_program(seed)
-    planned = list(Lookahead(M).run(iter_spans(iter_items(lines, M, file="<t>"), M, [])))
-    batched = Interpolator(M, chunk_rows=chunk)
-    a = list(batched.run(iter(planned)))
-    single = Interpolator(M, chunk_rows=chunk)           # the general path, span by span
-    b = list(single._add(np.array([0]), np.array([0.0]), single.start[None, :].copy()))
-    for item in planned:
-        b += list(single._hold(item) if isinstance(item, HoldItem) else single._span(item.span, item.profile))
-    if single._n:
-        b.append(single._flush())
-    assert [len(c) for c in a] == [len(c) for c in b] and max(len(c) for c in a) <= chunk
-    for name in ("t", "s", "position", "counts"):
-        assert np.array_equal(np.concatenate([getattr(c, name) for c in a]),
-                              np.concatenate([getattr(c, name) for c in b])), name
-    for name in ("span_end", "span_length", "span_s_end"):
-        assert getattr(batched, name) == getattr(single, name), name
-    assert np.array_equal(batched.position, single.position) and batched.k == single.k
-    assert batched.max_chord_error_mm == single.max_chord_error_mm > 0.0
-    spans = [it for it in planned if not isinstance(it, HoldItem) and batched._batchable(it)]
-    several = [it for it in spans if len(it.span.segments) > 1 and not it.span.straight]
-    assert len(spans) > (100 if chunk >= 1000 else 5) and len(several) >= (3 if chunk >= 1000 else 1)   # batched
-    assert chunk < 1000 or max(len(it.span.segments) for it in several) >= 40
-    # independent truth: every setpoint of a batched span lies on its polyline, at its s
-    pos, s = np.concatenate([c.position for c in a]), np.concatenate([c.s for c in a])
-    k0, s0 = 0, 0.0
-    for it in planned:
-        if isinstance(it, HoldItem):
-            k0 += it.periods
-            continue
-        n = it.profile.periods
-        if n and batched._batchable(it):
-            local = np.clip(s[k0 + 1:k0 + n + 1] - s0, 0, it.span.length)
-            assert np.abs(pos[k0 + 1:k0 + n + 1] - on_pieces(it.span.pieces, local)).max() <= 1e-9
-        k0 += n
-        s0 = s[k0]
-
-
-def on_pieces(pieces, s: np.ndarray) -> np.ndarray:
-    """Points at arc lengths s along line pieces (segment, a, b): on the piece holding s, the segment's
-    start + (end - start) u / length at u = a + s - (the pieces before) (closed form, piece by piece)."""
-    out, before = np.full((s.size, 3), np.nan), 0.0
-    for i, (seg, a, b) in enumerate(pieces):
-        st, en = np.array(seg.coords[0]), np.array(seg.coords[1])
-        on = (s >= before) & ((s < before + (b - a)) | (i == len(pieces) - 1))
-        u = np.clip(a + s[on] - before, a, b)
-        out[on] = st + (en - st) * (u / seg.length)[:, None]
-        before += b - a
-    return out

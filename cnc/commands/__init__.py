@@ -1,4 +1,8 @@
-"""The ``cnc`` sub-commands (one module each) and what they share: the ``--machine FILE`` option."""
+"""The ``cnc`` sub-commands (one module each) and what they share: the ``--machine FILE`` option.
+
+A command module imports the pipeline inside ``run``: building the argument parser (``cnc --help``,
+``cnc post --help``) imports every command module, and it stays light (no numpy, no scipy).
+"""
 
 from __future__ import annotations
 
@@ -9,6 +13,8 @@ from cnc.config import Machine, config_warnings, load_machine
 
 MACHINE_HELP = ("machine configuration TOML (default: built-in: 1 ms period, 100 mm/s, 1000 mm/s², "
                 "30000 mm/s³, 1 um chord tolerance, 10000 counts/mm)")
+#: The schedulers (``cnc.plan.schedule.METHODS``), named here without importing the planner.
+METHODS = ("exact", "he2023", "du2015", "naive")
 NO_MOTION = "warning: the program has no motion (no move or dwell: empty, or only comments and settings)"
 
 
