@@ -27,8 +27,7 @@ tangential_acceleration_mm_s2 = 1000.0
 tangential_jerk_mm_s3 = 30000.0
 normal_acceleration_mm_s2 = 1000.0
 normal_jerk_mm_s3 = 30000.0
-arc_radius_tolerance_mm = 0.002       # G2/G3 start/end radius mismatch allowed (absolute) ...
-arc_radius_tolerance_rel = 0.001      # ... or relative to the radius, whichever is larger
+# arc_radius_tolerance = 0.0283       # G2/G3 end-radius tolerance, mm (default: LinuxCNC's, 0.0283 mm in G21, 0.00283 in in G20)
 
 [axes]
 names = ["X", "Y", "Z"]
@@ -65,8 +64,9 @@ class Motion:
     tangential_jerk_mm_s3: float = 30000.0
     normal_acceleration_mm_s2: float = 1000.0
     normal_jerk_mm_s3: float = 30000.0
-    arc_radius_tolerance_mm: float = 0.002
-    arc_radius_tolerance_rel: float = 0.001
+    arc_radius_tolerance: float | None = None
+    """G2/G3 end-radius tolerance, mm, in both unit systems; None: LinuxCNC's per unit system
+    (2 * 0.01 * sqrt(2) mm in G21, 2 * 0.001 * sqrt(2) in in G20)."""
 
 
 @dataclass(frozen=True)

@@ -329,13 +329,27 @@ def test_modal_arc_continuation():
     assert segs[-1].center[:2].tolist() == [0.0, 0.0]
 
 
-def test_radius_mismatch_rule_names_line_and_both_radii():
-    # LinuxCNC's rule: the difference must be <= 0.002 mm AND <= 0.1 % of the larger radius
-    arc("G0 X1\nG3 X-1.0009 I-1 F60")                    # r = 1: 0.9 um off is accepted (a spiral)
-    e = err("G0 X1\nG3 X-1.0011 I-1 F60")                # 1.1 um > 0.1 % of 1.0011 mm
-    assert e.line == 2 and "1.000000" in e.message and "1.001100" in e.message
-    arc("G0 X100\nG3 X-100.0019 I-100 F60")              # 1.9 um on r = 100 mm: inside both
-    assert "differs" in err("G0 X100\nG3 X-100.0021 I-100 F60").message   # 2.1 um > 0.002 mm
+def test_radius_mismatch_rule_is_linuxcnc_three_regions():
+    # LinuxCNC's rule (tests/interp/bad/README.arc-radius-tolerance): tol = 2 * 0.01 mm * sqrt(2) in G21;
+    # an error if abs_err > 100 tol, or abs_err > tol and rel_err > 0.1 %. The old rule here (2 um and
+    # 0.1 %, both) refused arcs LinuxCNC accepts.
+    tol = 2 * 0.01 * 2 ** 0.5
+    # small region (r < tol / 0.001 = 28.28 mm): only the absolute tolerance counts
+    arc(f"G0 X1\nG3 X{-1 - 0.99 * tol:.6f} I-1 F60")          # 28 um on r = 1 mm: a spiral, accepted
+    e = err(f"G0 X1\nG3 X{-1 - 1.01 * tol:.6f} I-1 F60")
+    assert e.line == 2 and e.message.startswith("Radius to end of arc differs from radius to start: "
+                                                "start=(X1.0000,Y0.0000) center=(X0.0000,Y0.0000) "
+                                                "end=(X-1.0286,Y0.0000) r1=1.0000 r2=1.0286 abs_err=0.02857")
+    # middle region: the relative tolerance counts
+    arc("G0 X100\nG3 X-100.099 I-100 F60")                     # 99 um on r = 100 mm: 0.099 %
+    assert "rel_err=0.1099%" in err("G0 X100\nG3 X-100.11 I-100 F60").message
+    # inch: tol = 2 * 0.001 in * sqrt(2), in program units
+    arc("G20 G0 X1\nG3 X-1.0028 I-1 F60")
+    assert "abs_err=0.0029" in err("G20 G0 X1\nG3 X-1.0029 I-1 F60").message
+    # a machine-config tolerance (mm) replaces LinuxCNC's default
+    tight = machine_from_dict({"motion": {"arc_radius_tolerance": 0.001}})
+    assert "differs" in err("G0 X1\nG3 X-1.0011 I-1 F60", tight).message
+    arc("G0 X1\nG3 X-1.0009 I-1 F60", tight)
 
 
 def test_arc_centre_errors():

@@ -36,9 +36,9 @@ INVALID = {
     # them too, so they raise an InputError that is NOT a "not supported" refusal: (line, rule).
     # N55 'X.75' follows 'G2 I-1.1' without a G1: a modal G2 with no centre word (the manifest says so).
     "cncjs_full_circle_no_xyz.gcode": (11, "arc needs IJK or R"),
-    # I/J/X/Y rounded to 0.05 mm: the first arc's radii differ by 5.7 um on r = 3.07 mm (> 2 um and > 0.1 %),
-    # up to 80 um on r = 0.1 mm later; LinuxCNC's default rule rejects it as well.
-    "pygcode_colt_vectric.tap": (14, "arc radius mismatch"),
+    # I/J/X/Y rounded to 0.05 mm: N280 (line 20) has radii 3.85 and 3.90 mm, 50 um apart, beyond LinuxCNC's
+    # 28.3 um (2 * 0.01 mm * sqrt(2)) and 1.3 % of the radius; the earlier 5.7 um mismatches are within it.
+    "pygcode_colt_vectric.tap": (20, "arc radius mismatch"),
     # Fusion 360 grbl post: the first 'G1 X77.219 Y29.85' comes before any F word (grbl error 22 too).
     "gsender_sheeptile_fusion360.nc": (14, "feed > 0"),
 }
@@ -109,12 +109,9 @@ def test_invalid_programs_parse_once_their_one_problem_is_allowed():
     if not CORPUS.exists():
         pytest.skip("../shared/gcode_corpus not present")
     # the feed problem: --lenient uses the machine max feed for G1 before any F word
-    # ... and then its small arcs (r = 0.19 mm off by 0.25 um = 0.13 %) break the 0.1 % relative rule, which
-    # LinuxCNC applies too (the well-known "radius to end of arc differs" error with Fusion 360 posts)
+    # ... and its small arcs (r = 0.19 mm off by 0.25 um) are within LinuxCNC's absolute tolerance
     sheep = CORPUS / "gsender_sheeptile_fusion360.nc"
-    assert getattr(_outcome(sheep, lenient=True), "rule", None) == "arc radius mismatch"
-    loose_rel = machine_from_dict({"motion": {"arc_radius_tolerance_rel": 0.01}})
-    assert _outcome(sheep, loose_rel, lenient=True) == "ok"
-    # the rounding problem: looser arc radius tolerances (largest mismatch in the file: 0.080 mm on r = 0.1)
-    loose = machine_from_dict({"motion": {"arc_radius_tolerance_mm": 0.1, "arc_radius_tolerance_rel": 1.0}})
+    assert _outcome(sheep, lenient=True) == "ok"
+    # the rounding problem: a looser arc radius tolerance (largest mismatch in the file: 0.080 mm)
+    loose = machine_from_dict({"motion": {"arc_radius_tolerance": 0.1}})
     assert _outcome(CORPUS / "pygcode_colt_vectric.tap", loose) == "ok"

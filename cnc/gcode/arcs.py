@@ -46,11 +46,23 @@ def centre_from_radius(a0: float, b0: float, a1: float, b1: float, radius: float
     return ma + offset * math.cos(theta), mb + offset * math.sin(theta)
 
 
-def radius_mismatch(r_start: float, r_end: float, tol_abs: float, tol_rel: float) -> bool:
-    """LinuxCNC's rule (interp_arc.cc, arc_data_ijk): an error when |r_end - r_start| > tol_abs (mm)
-    or |r_end - r_start| / max(r_start, r_end) > tol_rel; both must hold for the arc to be accepted."""
+TOLERANCE_MM = 2 * 0.01 * math.sqrt(2)
+"""LinuxCNC's default end-radius tolerance in G21 programs, mm (interp_internal.hh)."""
+
+TOLERANCE_INCH = 2 * 0.001 * math.sqrt(2)
+"""LinuxCNC's default end-radius tolerance in G20 programs, inch."""
+
+REL_TOLERANCE = 0.001
+"""LinuxCNC's relative end-radius tolerance (a fraction of the larger radius)."""
+
+
+def radius_mismatch(r_start: float, r_end: float, tol: float) -> bool:
+    """LinuxCNC's rule (interp_arc.cc, arc_data_ijk): with abs_err = |r_end - r_start| and
+    rel_err = abs_err / max(r_start, r_end), the arc is an error when abs_err > 100 tol, or when
+    rel_err > 0.001 and abs_err > tol (radii and ``tol`` in one unit, the program's). An accepted arc
+    with unequal radii is a spiral."""
     err = abs(r_end - r_start)
-    return err > tol_abs or err > tol_rel * max(r_start, r_end)
+    return err > 100.0 * tol or (err > tol and err > REL_TOLERANCE * max(r_start, r_end))
 
 
 SAME_POINT = 1e-10

@@ -65,8 +65,6 @@ class Interpreter(ArcMoves, NurbsMoves):
         self.lo, self.hi = list(m.axes.min_mm), list(m.axes.max_mm)
         self.bbox_lo, self.bbox_hi = list(self.pos), list(self.pos)
         self.rapid_feed = float(m.motion.rapid_feed_mm_s)
-        self.tol_abs = m.motion.arc_radius_tolerance_mm
-        self.tol_rel = m.motion.arc_radius_tolerance_rel
         self.motion: str | None = None      # '0', '1', '2', '3', '5.2', '6.2' or None (start, G80, G5.3)
         self.plane = 2
         self.units = 1.0

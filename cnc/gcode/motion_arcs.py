@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 
-from cnc.gcode.arcs import (CENTRE_WORDS, FORBIDDEN_CENTRE, PLANE_AXES, PLANE_NAMES, arc_extremes,
-                            centre_from_radius, radius_mismatch, sweep_angle)
+from cnc.gcode.arcs import (CENTRE_WORDS, FORBIDDEN_CENTRE, PLANE_AXES, PLANE_NAMES,
+                            TOLERANCE_INCH, TOLERANCE_MM, arc_extremes, centre_from_radius,
+                            radius_mismatch, sweep_angle)
 from cnc.gcode.fault import Fault
 from cnc.gcode.words import AXES, first_axis
 from cnc.geometry import Arc
@@ -40,6 +41,7 @@ class ArcMoves:
         start = self.pos
         end = self._target(vals)
         u = self.units
+        tol = self._arc_tolerance()                     # program units
         centre = list(start)
         if "R" in vals:
             ai, aj = AXES[i], AXES[j]
@@ -48,7 +50,7 @@ class ArcMoves:
                             "(a full circle needs I/J/K)", "R arc needs an end point", "R")
             try:
                 centre[i], centre[j] = centre_from_radius(start[i], start[j], end[i], end[j],
-                                                          float(vals["R"]) * u, clockwise, self.tol_abs)
+                                                          float(vals["R"]) * u, clockwise, tol * u)
             except ValueError as exc:
                 raise Fault(f"{name}: {exc}", "R arc geometry", "R") from None
         else:
@@ -64,16 +66,14 @@ class ArcMoves:
                     centre[axis] = float(vals[w]) * u + self.off[axis]
                 elif w in vals:
                     centre[axis] = start[axis] + float(vals[w]) * u
-            r0 = math.hypot(start[i] - centre[i], start[j] - centre[j])
-            r1 = math.hypot(end[i] - centre[i], end[j] - centre[j])
-            if r0 < 0.1 * self.tol_abs or r1 < 0.1 * self.tol_abs:
-                raise Fault(f"{name}: zero-radius arc (start radius {r0:.6g} mm, end radius {r1:.6g} mm)",
+            r0 = math.hypot(start[i] - centre[i], start[j] - centre[j]) / u
+            r1 = math.hypot(end[i] - centre[i], end[j] - centre[j]) / u
+            if r0 < 0.1 * tol or r1 < 0.1 * tol:
+                raise Fault(f"{name}: zero-radius arc (start radius {r0:.6g}, end radius {r1:.6g})",
                             "zero radius arc", wi if wi in vals else wj)
-            if radius_mismatch(r0, r1, self.tol_abs, self.tol_rel):
-                tol = min(self.tol_abs, self.tol_rel * max(r0, r1))
-                raise Fault(f"{name}: radius to end of arc differs from radius to start: start radius "
-                            f"{r0:.6f} mm, end radius {r1:.6f} mm (difference {abs(r1 - r0):.6f} mm > "
-                            f"tolerance {tol:.6f} mm)", "arc radius mismatch", wi if wi in vals else wj)
+            if radius_mismatch(r0, r1, tol):
+                raise Fault(self._radius_message(start, centre, end, r0, r1), "arc radius mismatch",
+                            wi if wi in vals else wj)
         sweep = sweep_angle(start[i], start[j], end[i], end[j], centre[i], centre[j], clockwise, turns)
         lo, hi = arc_extremes(start, end, centre, plane, sweep)
         self._check_limits(lo, hi, first_axis(vals))
@@ -84,6 +84,28 @@ class ArcMoves:
         self.feeds.add(self.feed)
         self.pos = end
         return [seg], used
+
+    def _arc_tolerance(self) -> float:
+        """The end-radius tolerance in program units: the machine's ``arc_radius_tolerance`` (mm) or
+        LinuxCNC's default for the unit system in force."""
+        cfg = self.machine.motion.arc_radius_tolerance
+        if cfg is not None:
+            return cfg / self.units
+        return TOLERANCE_MM if self.units == 1.0 else TOLERANCE_INCH
+
+    def _radius_message(self, start, centre, end, r0: float, r1: float) -> str:
+        """LinuxCNC's message with its figures: points in program coordinates and units, 4 decimals."""
+        i, j = PLANE_AXES[self.plane]
+        a, b = AXES[i], AXES[j]
+
+        def pt(p) -> str:
+            q = self._program(p)
+            return f"({a}{q[i]:.4f},{b}{q[j]:.4f})"
+
+        err = abs(r0 - r1)
+        return (f"Radius to end of arc differs from radius to start: start={pt(start)} center={pt(centre)} "
+                f"end={pt(end)} r1={r0:.4f} r2={r1:.4f} abs_err={err:.4g} "
+                f"rel_err={100 * err / max(r0, r1):.4f}%")
 
     def _make_arc(self, start, end, centre, plane: int, clockwise: bool, turns: int):
         """Build the Arc segment (the one place arc segments are made)."""
