@@ -76,10 +76,10 @@ def test_summary_of_a_small_program_matches_hand_values(tmp_path, cnc):
 
 def test_bad_input_is_one_located_line_on_stderr(tmp_path):
     f = tmp_path / "bad.nc"
-    f.write_text("G0 X1\nG1 X#1 F100\n")
+    f.write_text("G0 X1\nG1 X#<depth> F100\n")
     r = cnc_process(str(f))
     assert r.returncode == 1 and r.stdout == ""
-    assert r.stderr.startswith(f"cnc: {f}:2:5: '#' parameters are not supported yet")
+    assert r.stderr.startswith(f"cnc: {f}:2:5: named parameter #<depth> is not defined")
     assert "Traceback" not in r.stderr and len(r.stderr.splitlines()) == 1
 
 

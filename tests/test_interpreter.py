@@ -204,8 +204,7 @@ def test_n_word_must_come_first():
     ("G83 X1 Z-1 Q1 R1", 1, "canned cycles"),
     ("G41 D1", 1, "cutter radius compensation"),
     ("G42", 1, "cutter radius compensation"),
-    ("M98 P100", 1, "M98/M99 subprogram calls are not supported yet"),
-    ("M99", 1, "not supported yet"),
+    ("M98 P100", 5, "no O100 subprogram"),
     ("G0 X1 A90", 7, "rotary axis words A/B/C are not supported yet"),
     ("G0 B1", 4, "not supported yet"),
     ("G0 C1", 4, "not supported yet"),
@@ -213,9 +212,14 @@ def test_n_word_must_come_first():
     ("E5 G1 X1", 1, "E words are not supported yet"),
     ("G0 G13 X1", 4, "unknown G code G13"),
     ("G1 X1e3 F1", 6, "exponent notation"),
-    ("O100 sub", 1, "O-word control flow and subroutines are not supported yet"),
-    ("G1 X#1", 5, "parameters are not supported yet"),
-    ("G1 X[1]", 5, "expressions are not supported yet"),
+    ("O100 sub", 1, "O100 sub without O100 endsub"),
+    ("G1 X#<a>", 5, "#<a> is not defined"),
+    ("G1 X[1", 5, "unclosed '['"),
+    ("G1 X[1/0]", 7, "division by zero"),
+    ("G1 X[SQRT[-1]]", 6, "SQRT of a negative number"),
+    ("G1 X[1 FOO 2]", 8, "unknown operator"),
+    ("G1 X[BAR[2]]", 6, "unknown word or function"),
+    ("G1 X1O Y5", 6, "letter O typed for a zero"),
     ("G1 X1 P2 F60", 7, "P word not used"),
     ("G0 X1 H1", 7, "H word not used"),
     ("G1 X1", 4, "feed rate 0"),
@@ -233,7 +237,7 @@ def test_lenient_turns_unknown_m_codes_into_warnings():
     d = Diagnostics()
     got = list(iter_items(["M123", "G0 X1"], file="x.nc", lenient=True, diagnostics=d))
     assert len(got) == 1 and len(d.warnings) == 1 and "M123" in d.warnings[0] and "x.nc:1" in d.warnings[0]
-    assert "not supported" in err("M98 P1", lenient=True).message         # refused codes stay errors
+    assert "not supported" in err("G81 X1 Z-1 R1", lenient=True).message   # refused codes stay errors
 
 
 def test_lenient_feed_before_f_uses_max_feed_with_warning():

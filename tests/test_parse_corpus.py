@@ -19,10 +19,9 @@ CORPUS = Path(__file__).resolve().parents[2] / "shared" / "gcode_corpus"
 EXTENSIONS = {".nc", ".ngc", ".gcode", ".tap"}
 
 # numeric manifest columns: any use refuses the program
-REFUSED_COLUMNS = ("O-words", "#params", "canned_G81-G89", "cutter_comp_G41/G42")
+REFUSED_COLUMNS = ("canned_G81-G89", "cutter_comp_G41/G42")
 # feature tags (features_summary / other_features) that refuse the program
-REFUSED_TAGS = {"O-words", "#params", "canned_G8x", "cutter_comp", "G5.1", "expressions", "named_params",
-                "indirect_##_params", "G93", "rotary_ABC", "UVW", "polar_@^", "M98/M99", "M98/M99 Fanuc subs",
+REFUSED_TAGS = {"canned_G8x", "cutter_comp", "G5.1", "G93", "rotary_ABC", "UVW", "polar_@^",
                 "G33/G33.1", "G10", "G38_probe", "canned_L_repeat"}
 
 # Manifest subtleties, investigated one by one:
@@ -30,6 +29,9 @@ REFUSED_DESPITE_MANIFEST = {
     # Tagged only 'G6.2', but its curve is 'G6.2 ... P6 Q1': rank 6 (degree 5, a LinuxCNC 2.10 extension)
     # and a Q word; Fanuc G06.2 rank is 2..4 (REFERENCE section 4), so it is refused as not supported.
     "lcnc_g62_ruota_dentata.ngc",
+    # Tagged for its parameters (now read); its curves are 'G6.2 ... P4 Q1': the Q word of LinuxCNC's
+    # G6.2 extension is not Fanuc G06.2 (REFERENCE section 4).
+    "lcnc_g62_mazatrol_3planes.ngc",
 }
 INVALID = {
     # Programs with supported features only that are nevertheless wrong under RS274/NGC; LinuxCNC rejects
@@ -74,8 +76,9 @@ def test_manifest_lists_every_corpus_program():
 
 def test_expected_split_is_the_documented_one():
     supported, refused = expected_split()
-    # a guard against the manifest-derived rule silently changing: 9 programs parse, 18 are refused
-    assert len(supported) == 9 and len(refused) == 18, (sorted(supported), sorted(refused))
+    # a guard against the manifest-derived rule silently changing: 12 programs parse (9 before parameters,
+    # expressions and O-words were read), 15 are refused
+    assert len(supported) == 12 and len(refused) == 15, (sorted(supported), sorted(refused))
 
 
 def _outcome(path: Path, machine=None, lenient=False) -> str | InputError:

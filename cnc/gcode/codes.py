@@ -63,10 +63,10 @@ M_GROUPS: dict[str, int] = {
     "6": 6,
     "3": 7, "4": 7, "5": 7,
     "7": 8, "8": 8, "9": 8,
+    "98": 10, "99": 10,
 }
 
 M_REFUSED: dict[str, str] = {
-    **_refuse("98 99", "M98/M99 subprogram calls are not supported yet"),
     **_refuse("60", "pallet change M60 is not supported yet"),
 }
 

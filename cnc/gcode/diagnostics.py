@@ -1,4 +1,5 @@
-"""Non-fatal output of the front end: warnings and ``(MSG, ...)`` messages, in source order."""
+"""Non-fatal output of the front end: warnings, ``(MSG, ...)``/``(DEBUG, ...)`` messages and ``(PRINT, ...)``
+lines, in execution order."""
 
 from __future__ import annotations
 
@@ -11,3 +12,4 @@ class Diagnostics:
 
     warnings: list[str] = field(default_factory=list)
     messages: list[str] = field(default_factory=list)
+    printed: list[str] = field(default_factory=list)

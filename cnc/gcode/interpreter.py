@@ -15,16 +15,22 @@ So ``F`` is read in the units in force before the block's G20/G21, exactly as Li
 
 from __future__ import annotations
 
+import re
+
 from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode.codes import (AXIS_USERS, G_GROUPS, G_REFUSED, LETTER_REFUSED, LETTERS, M_GROUPS,
                              M_REFUSED, MOTION, STOPS, code_key)
 from cnc.gcode.diagnostics import Diagnostics
 from cnc.gcode.fault import Fault
+from cnc.gcode.flow import FlowError, LineSource
 from cnc.gcode.lexer import PLAIN_RE, TAPE, lex_line
 from cnc.gcode.motion_arcs import ArcMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
+from cnc.gcode.ngc import OWord, ParamError, Reader, split_comments, squeeze, substitute
 from cnc.gcode.nurbs_blocks import FanucCurve, LinuxCurve
+from cnc.gcode.owords import OWordMoves
+from cnc.gcode.params import Parameters
 from cnc.gcode.words import AXES, IDX, column_of_nth, first_axis, whole
 from cnc.geometry import Blend, Dwell, Line, Stop
 
@@ -37,6 +43,8 @@ _PLAIN = PLAIN_RE.fullmatch
 _following = Line.following
 _GKEYS: dict[str, str] = {}
 _MKEYS: dict[str, str] = {}
+_NGC = re.compile(r"[#\[\]oO]").search
+_MSG_KINDS = re.compile(r"\s*(msg|print|debug)\s*,", re.IGNORECASE)
 
 
 def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str]:
@@ -44,7 +52,7 @@ def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str
     return {a: v for a, v in zip(AXES, (vx, vy, vz)) if v is not None}
 
 
-class Interpreter(ArcMoves, NurbsMoves):
+class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
     """RS274/NGC modal state machine for one program; feed it lines with :meth:`feed_line`.
 
     Arc and NURBS moves live in the :class:`ArcMoves` and :class:`NurbsMoves` mixins (same state).
@@ -54,7 +62,8 @@ class Interpreter(ArcMoves, NurbsMoves):
     """
 
     def __init__(self, machine: Machine | None = None, *, file: str = "<input>", lenient: bool = False,
-                 diagnostics: Diagnostics | None = None, block_delete: bool = True) -> None:
+                 diagnostics: Diagnostics | None = None, block_delete: bool = True, canon=None,
+                 sub_path: tuple[str, ...] = ()) -> None:
         self.machine = m = machine or Machine()
         self.file = file
         self.lenient = lenient
@@ -89,7 +98,26 @@ class Interpreter(ArcMoves, NurbsMoves):
         self._pos_list = self.pos           # self.pos (replaced, never changed in place) and its float
         #                                     tuple, which the next Line shares as its start
         self._pos_tuple = tuple(self.pos)
+        self.canon = canon                  # a cnc.gcode.canon.Canon told every canonical call, or None
+        self.sub_path = sub_path
+        self.source: LineSource | None = None
+        self.params = Parameters(self._predefined)
+        self.params.globals.update({"_value": 0.0, "_value_returned": 0.0})
+        self.reader = Reader(self.params.get, self.params.exists)
+        self.blocks_run = 0
         self._offset()
+        if canon is not None:
+            canon.begin(self)
+
+    def lines(self, lines) -> LineSource:
+        """The source of this program's lines in execution order (see :mod:`cnc.gcode.flow`)."""
+        path = tuple(self.sub_path)
+        if self.file not in ("<input>", "-"):
+            from pathlib import Path
+            path = (str(Path(self.file).resolve().parent),) + path
+        self.source = LineSource(lines, self.file, path)
+        self.source.now = lambda: (self.lineno, self.raw)
+        return self.source
 
     # ----------------------------------------------------------------------------------------------
     def feed_line(self, raw: str, lineno: int) -> list | None:
@@ -105,18 +133,26 @@ class Interpreter(ArcMoves, NurbsMoves):
             mode = self.motion if g is None else g
             if mode == "1" or mode == "0":
                 self.lineno, self.raw = lineno, raw
+                self.blocks_run += 1
                 if g is not None:
                     self.motion = g
                 try:
                     return self._plain_line(mode, vx, vy, vz, vf)
                 except Fault as f:
                     raise self._input_error(f, raw, lineno) from None
+        comments = None
+        if "(" in raw or ";" in raw or ")" in raw:
+            code, comments = split_comments(raw, self.file, lineno)
+            if _NGC(code) is not None:
+                return self._ngc_line(raw, code, comments, lineno)
+        elif _NGC(raw) is not None:
+            return self._ngc_line(raw, raw, None, lineno)
         words, messages, deleted = lex_line(raw, self.file, lineno)
         if deleted and self.block_delete:
             return None
-        if messages:
-            self.diagnostics.messages.extend(messages)
-            self.pending_message = messages[-1]
+        self.lineno, self.raw = lineno, raw
+        if comments:
+            self._comments(comments)
         if words is TAPE:
             self.tape += 1
             if self.tape == 2:
@@ -124,11 +160,104 @@ class Interpreter(ArcMoves, NurbsMoves):
             return None
         if not words:
             return None
-        self.lineno, self.raw = lineno, raw
         try:
+            self.blocks_run += 1
             return self._block(words)
         except Fault as f:
             raise self._input_error(f, raw, lineno) from None
+
+    def _ngc_line(self, raw: str, code: str, comments: list[str] | None, lineno: int) -> list | None:
+        """A line with parameters, expressions or an O-word (:mod:`cnc.gcode.ngc`)."""
+        text, cols = squeeze(code)
+        if text.startswith("/") and self.block_delete:
+            return None
+        self.lineno, self.raw = lineno, raw
+        line = self.reader.line(text, cols, raw, self.file, lineno)
+        try:
+            for key, value in line.assigns:
+                self.params.set(key, value)
+        except ParamError as exc:
+            raise InputError(str(exc), file=self.file, line=lineno, col=raw.find("#") + 1,
+                             text=raw.rstrip("\r\n"), rule="parameter setting") from None
+        if comments:
+            self._comments(comments)
+        try:
+            if line.oword is not None:
+                self._oword(line.oword, raw)
+                return None
+            if not line.words:
+                return None
+            self.blocks_run += 1
+            return self._block(line.words)
+        except Fault as f:
+            raise self._input_error(f, raw, lineno) from None
+        except FlowError as exc:
+            raise InputError(str(exc), file=self.file, line=lineno, col=1, text=raw.rstrip("\r\n"),
+                             rule="O-word control flow") from None
+
+    def _values(self, ow: OWord, raw: str, lineno: int | None = None) -> list[float]:
+        """The ``[expr]`` values after an O-word's keyword."""
+        return self.reader.expression_list(ow.rest, ow.cols, raw, self.file, lineno or self.lineno)
+
+    def _read_oword(self, raw: str, lineno: int) -> OWord:
+        code, _ = split_comments(raw, self.file, lineno)
+        text, cols = squeeze(code)
+        return self.reader.line(text, cols, raw, self.file, lineno).oword
+
+    def _comments(self, bodies: list[str]) -> None:
+        """( ) comments of the current line: MSG and DEBUG are messages, PRINT a printed line, the rest
+        comments (only the canonical output shows those)."""
+        for body in bodies:
+            m = _MSG_KINDS.match(body)
+            if m is None:
+                if self.canon is not None:
+                    self.canon.comment(body)
+                continue
+            kind, text = m.group(1).lower(), body[m.end():]
+            if kind != "msg":
+                text = substitute(text, self.params.get)
+            if kind == "print":
+                self.diagnostics.printed.append(text)
+                if self.canon is not None:
+                    self.canon.printed(text)
+                continue
+            self.diagnostics.messages.append(text.strip())
+            self.pending_message = text.strip()
+            if self.canon is not None:
+                self.canon.message(text)
+
+    def _predefined(self, key: int | str) -> float | None:
+        """Read-only parameters LinuxCNC's programs read: position, offsets, tool, modes."""
+        if isinstance(key, int):
+            if 5420 <= key <= 5428:
+                return self._program(self.pos)[key - 5420] if key < 5423 else 0.0
+            if key == 5220:
+                return float(_WORK.index(self.work) + 1)
+            if 5221 <= key <= 5400 and (key - 5221) % 20 < 9:
+                n, axis = divmod(key - 5221, 20)
+                if n < len(_WORK):
+                    return self.machine.offsets[_WORK[n]][axis] if axis < 3 else 0.0
+                return 0.0
+            if 5211 <= key <= 5219:
+                return self.g92[key - 5211] / self.units if key < 5214 else 0.0
+            if key == 5400:
+                return float(self.tool)
+            if 5401 <= key <= 5409:
+                return self.tool_length / self.units if key == 5403 else 0.0
+            return None
+        axis = "xyzabcuvw".find(key[1:]) if key.startswith("_") and len(key) == 2 else -1
+        if axis >= 0:
+            return self._program(self.pos)[axis] if axis < 3 else 0.0
+        return {
+            "_line": float(self.lineno), "_metric": float(self.units == 1.0),
+            "_imperial": float(self.units != 1.0), "_absolute": float(self.absolute),
+            "_incremental": float(not self.absolute), "_feed": self.feed * 60.0 / self.units,
+            "_rpm": self.speed, "_current_tool": float(self.tool),
+            "_selected_tool": float(self.selected_tool if self.selected_tool is not None else -1),
+            "_coord_system": 540.0 + 10 * _WORK.index(self.work),
+            "_plane": {2: 170.0, 1: 180.0, 0: 190.0}[self.plane],
+            "_motion_mode": float(self.motion.replace(".", "")) * 10 if self.motion else 800.0,
+        }.get(key)
 
     def _input_error(self, f: Fault, raw: str, lineno: int) -> InputError:
         col = column_of_nth(raw, f.letter, f.nth) if f.letter else 1
@@ -159,7 +288,7 @@ class Interpreter(ArcMoves, NurbsMoves):
         if "N" in vals:
             if words[0][0] != "N":
                 raise Fault("N (line number) must be the first word of the block", "N word first", "N")
-            if not vals.pop("N").isdigit():
+            if not vals.pop("N").replace(".", "", 1).isdigit():
                 raise Fault("N (line number) must be a whole number", "N word integer", "N")
             if not vals and g is None and mw is None:
                 return None
@@ -211,6 +340,8 @@ class Interpreter(ArcMoves, NurbsMoves):
             if fv < 0:
                 raise Fault(f"negative feed F{f}", "feed >= 0", "F")
             self.feed = fv * self.units / 60.0
+            if self.canon is not None:
+                self.canon.feed(fv)
         p = self.pos
         u = self.units
         if self.absolute:
@@ -223,6 +354,8 @@ class Interpreter(ArcMoves, NurbsMoves):
             y = p[1] if vy is None else p[1] + float(vy) * u
             z = p[2] if vz is None else p[2] + float(vz) * u
         if x == p[0] and y == p[1] and z == p[2]:
+            if self.canon is not None:
+                self.canon.straight(mode == "0", p)
             return None
         if mode == "1" and self.feed <= 0.0:
             self._no_feed("G1", _axis_words(vx, vy, vz))
@@ -262,6 +395,8 @@ class Interpreter(ArcMoves, NurbsMoves):
         if not rapid:
             self.feeds.add(self.feed)
         self._pos_list, self._pos_tuple = end, p1
+        if self.canon is not None:
+            self.canon.straight(rapid, end)
         return seg
 
     def _letter_fault(self, words, vals) -> None:
@@ -337,11 +472,15 @@ class Interpreter(ArcMoves, NurbsMoves):
             if f < 0:
                 raise Fault(f"negative feed F{vals['F']}", "feed >= 0", "F")
             self.feed = f * self.units / 60.0
+            if self.canon is not None:
+                self.canon.feed(f)
         if "S" in vals:
             s = float(vals["S"])
             if s < 0:
                 raise Fault(f"negative spindle speed S{vals['S']}", "spindle speed >= 0", "S")
             self.speed = s
+            if self.canon is not None:
+                self.canon.speed(s)
         if "T" in vals:
             self.selected_tool = whole(vals["T"], "T", "tool number")
         if mk:
@@ -376,6 +515,9 @@ class Interpreter(ArcMoves, NurbsMoves):
             elif group0 == "53":
                 pass
         if mk:
+            if "98" in mk:
+                self._m98_vals = vals
+                used = (used or set()) | {"P", "L"}
             items = self._mcodes_after(mk, items)
         extra = vals.keys() - _ALWAYS_USED
         if extra and (used is None or not extra <= used):
@@ -391,20 +533,34 @@ class Interpreter(ArcMoves, NurbsMoves):
                 if self.selected_tool is not None:
                     self.tool = self.selected_tool
                 items = [Stop("M6", self.lineno, f"tool change to T{self.tool}")]
+                if self.canon is not None:
+                    self.canon.tool_change(self.tool)
             elif k in ("3", "4", "5"):
                 self.spindle = "M" + k
+                if self.canon is not None:
+                    self.canon.spindle(self.spindle, self.speed)
             elif k in ("7", "8", "9"):
                 self.coolant = "M" + k
         return items
 
     def _mcodes_after(self, mk, items):
         for k in mk:
+            if k == "98":
+                self._m98(self._m98_vals)
+                continue
+            if k == "99":
+                self._m99()
+                continue
             code = STOPS.get(k)
             if code is not None:
                 items = (items or []) + [Stop(code, self.lineno, self.pending_message)]
                 self.pending_message = ""
                 if k in ("2", "30"):
                     self.ended = True
+                    if self.source is not None:
+                        self.source.end_program()
+                if self.canon is not None:
+                    self.canon.end(k) if k in ("2", "30") else self.canon.stop(code)
         return items
 
     def _dwell(self, vals) -> Dwell:
@@ -413,6 +569,8 @@ class Interpreter(ArcMoves, NurbsMoves):
         p = float(vals["P"])
         if p < 0:
             raise Fault(f"negative dwell time P{vals['P']}", "dwell >= 0", "P")
+        if self.canon is not None:
+            self.canon.dwell(p)
         return Dwell(p, self.lineno)
 
     def _modal_gcodes(self, gk, vals) -> set[str]:
@@ -424,10 +582,16 @@ class Interpreter(ArcMoves, NurbsMoves):
         for k in ("17", "18", "19"):
             if k in ks:
                 self.plane = {"17": 2, "18": 1, "19": 0}[k]
+                if self.canon is not None:
+                    self.canon.plane(self.plane)
         if "20" in ks:
             self.units = _INCH
+            if self.canon is not None:
+                self.canon.units(True)
         if "21" in ks:
             self.units = 1.0
+            if self.canon is not None:
+                self.canon.units(False)
         if "43" in ks:
             if "H" in vals:
                 h = whole(vals["H"], "H", "tool length offset number")
@@ -443,6 +607,8 @@ class Interpreter(ArcMoves, NurbsMoves):
             if k[1:] in ks:
                 self.work = k
                 self._offset()
+                if self.canon is not None:
+                    self.canon.offsets()
         if "61" in ks:
             self.blend = Blend("G61")
         if "61.1" in ks:
@@ -467,6 +633,8 @@ class Interpreter(ArcMoves, NurbsMoves):
         if "92.1" in ks:
             self.g92 = [0.0, 0.0, 0.0]
             self._offset()
+            if self.canon is not None:
+                self.canon.g92()
         if "53" in ks and not self.absolute:
             raise Fault("G53 (machine coordinates) cannot be used in G91 incremental mode",
                         "G53 needs G90", "G")
@@ -515,6 +683,8 @@ class Interpreter(ArcMoves, NurbsMoves):
     def _line(self, end: list[float], rapid: bool, letter: str | None = None) -> Line | None:
         p = self.pos
         if end == p:
+            if self.canon is not None:
+                self.canon.straight(rapid, p)
             return None
         lo = [min(a, b) for a, b in zip(p, end)]
         hi = [max(a, b) for a, b in zip(p, end)]
@@ -565,6 +735,8 @@ class Interpreter(ArcMoves, NurbsMoves):
                 if a in vals:
                     self.g92[i] = self.pos[i] - w[i] - (self.tool_length if i == 2 else 0.0) - float(vals[a]) * u
             self._offset()
+            if self.canon is not None:
+                self.canon.g92()
             return None
         home = [float(v) for v in self.machine.offsets["G" + code]]
         items = []

@@ -109,6 +109,9 @@ class ArcMoves:
 
     def _make_arc(self, start, end, centre, plane: int, clockwise: bool, turns: int):
         """Build the Arc segment (the one place arc segments are made)."""
-        return Arc(start, end, centre, plane=plane, clockwise=clockwise, turns=turns, feed=self.feed,
-                   blend=self.blend, line=self.lineno)
+        seg = Arc(start, end, centre, plane=plane, clockwise=clockwise, turns=turns, feed=self.feed,
+                  blend=self.blend, line=self.lineno)
+        if self.canon is not None:
+            self.canon.arc(end, centre, plane, clockwise, turns)
+        return seg
 

@@ -13,6 +13,7 @@ import numpy as np
 from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode.diagnostics import Diagnostics
+from cnc.gcode.flow import FlowError, LineSource
 from cnc.gcode.interpreter import Interpreter
 
 
@@ -37,7 +38,8 @@ class Program:
 
 def _run(interp: Interpreter, lines: Iterable[str]) -> Iterator:
     feed_line = interp.feed_line
-    for lineno, raw in enumerate(lines, 1):
+    source = interp.lines(lines)
+    for lineno, raw in _located(interp, source):
         items = feed_line(raw, lineno)
         if items:
             if len(items) == 1:
@@ -47,6 +49,24 @@ def _run(interp: Interpreter, lines: Iterable[str]) -> Iterator:
         if interp.ended:
             break
     interp.finish()
+
+
+def _located(interp: Interpreter, source: LineSource) -> Iterator[tuple[int, str]]:
+    """The source's lines; the interpreter names the file each comes from (subroutine files), and a
+    control-flow fault of the source (a file ending inside a subroutine) is located there."""
+    main = interp.file
+    try:
+        for item in source:
+            buf = source.buffer
+            if buf is not None:
+                interp.file = buf.file if buf is not source.main else main
+            yield item
+    except FlowError as exc:
+        raise InputError(str(exc), file=interp.file, line=interp.lineno, col=1,
+                         rule="O-word control flow") from None
+    if source.calls:
+        raise InputError(f"end of the program inside {source.calls[-1].name}", file=interp.file,
+                         line=interp.lineno, col=1, rule="O-word control flow")
 
 
 def iter_items(lines: Iterable[str], machine: Machine | None = None, *, file: str = "<input>",
@@ -73,7 +93,7 @@ def _collect(interp: Interpreter, lines: Iterable[str]) -> list:
     was_enabled = gc.isenabled()
     gc.disable()
     try:
-        for lineno, raw in enumerate(lines, 1):
+        for lineno, raw in _located(interp, interp.lines(lines)):
             more = feed_line(raw, lineno)
             if more:
                 extend(more)

@@ -1,0 +1,39 @@
+"""``cnc canon PROGRAM``: the program's canonical machining calls, as LinuxCNC's ``rs274 -g`` prints them."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from cnc.config import load_machine
+from cnc.errors import InputError
+from cnc.gcode.canon import Canon
+from cnc.gcode.interpreter import Interpreter
+from cnc.gcode.program import _collect, read_lines
+
+HELP = "print the canonical machining calls of a program as LinuxCNC's rs274 -g does (program units)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("program", help="G-code file (UTF-8)")
+    parser.add_argument("--machine", metavar="FILE", help="machine configuration TOML (default: built-in)")
+    parser.add_argument("--tool-table", metavar="FILE", help="LinuxCNC tool table (T1 P1 D6.35 Z10 ;comment)")
+
+
+def canon_lines(program: str | Path, machine=None) -> list[str]:
+    """The output lines of ``cnc canon`` for ``program`` (InputError if the program is refused)."""
+    name = str(program)
+    if Path(program).is_dir():
+        raise InputError("cannot read the program: it is a directory", file=name, rule="readable file")
+    out: list[str] = []
+    interp = Interpreter(machine, file=name, canon=Canon(out.append))
+    _collect(interp, read_lines(program))
+    return out
+
+
+def run(args: argparse.Namespace) -> int:
+    machine = load_machine(args.machine)
+    if args.tool_table is not None and not Path(args.tool_table).is_file():
+        raise InputError("tool table file not found", file=args.tool_table, rule="readable file")
+    print("\n".join(canon_lines(args.program, machine)))
+    return 0
