@@ -128,8 +128,7 @@ RANGES: dict[str, dict[str, tuple[float, float, str]]] = {
         "tangential_jerk_mm_s3": (10.0, 1e9, "mm/s³"),
         "normal_acceleration_mm_s2": (1.0, 1e6, "mm/s²"),
         "normal_jerk_mm_s3": (10.0, 1e9, "mm/s³"),
-        "arc_radius_tolerance_mm": (1e-6, 1.0, "mm"),
-        "arc_radius_tolerance_rel": (1e-9, 0.1, ""),
+        "arc_radius_tolerance": (1e-3, 1.0, "mm"),      # LinuxCNC's INI allows down to 0.001 mm
     },
     "axes": {
         "counts_per_mm": (1.0, 1e7, "counts/mm"),
