@@ -100,8 +100,10 @@ def test_machine_config_block_is_the_defaults():
     m, d = machine_from_dict(data, "README"), Machine()
     assert (m.motion, m.axes, m.offsets, m.tools) == (d.motion, d.axes, d.offsets, d.tools)
     assert bus_config(m) == BusConfig() and servo_config(m) == ServoConfig()
-    # every key of every section is listed
-    assert set(data["motion"]) == set(Machine().motion.__dataclass_fields__)
+    # every key of every section is listed (a key whose default is "LinuxCNC's, per unit system" as a comment)
+    commented = set(re.findall(r"^# (\w+) = ", block, re.M))
+    assert set(data["motion"]) | (commented & set(Machine().motion.__dataclass_fields__)) \
+        == set(Machine().motion.__dataclass_fields__)
     assert set(data["bus"]) == set(BusConfig.__dataclass_fields__)
     assert set(data["servo"]) == set(ServoConfig.__dataclass_fields__)
 
