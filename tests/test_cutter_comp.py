@@ -18,13 +18,14 @@ WORD = re.compile(r"([A-Z])\s*(#\d+|[-+]?[\d.]+)")
 PLANE_IDX = {"G17": (0, 1), "G18": (2, 0)}  # plane (first, second) axes
 
 
-def _text(rec) -> str:
+def _text(rec, plane: str) -> str:
+    """A record as rs274 -g prints it (ARC_FEED in the plane's axis order)."""
     if isinstance(rec, str):
         return rec
     nums = ", ".join(f"{v:.4f}" for v in rec.end[:6])
     if isinstance(rec, Line):
         return f"{'STRAIGHT_TRAVERSE' if rec.rapid else 'STRAIGHT_FEED'}({nums})"
-    i, j = rec.plane_idx
+    i, j = PLANE_IDX[plane]
     k = 3 - i - j
     e = rec.end
     fields = [f"{e[i]:.4f}", f"{e[j]:.4f}", f"{rec.center[0]:.4f}", f"{rec.center[1]:.4f}",
@@ -37,7 +38,9 @@ class _Run:
     G0/G1/G2/G3 with X Y Z and I J K offsets, F, G17/G18, G41.1/G42.1 D, G40, subroutines called
     with one parameter, and ``O if [#n NE 0]`` around the G41.1."""
 
-    def __init__(self, units: str) -> None:
+    def __init__(self, units: str, diameters: dict[int, float] | None = None) -> None:
+        self.diameters = diameters or {}
+        self.tool = self.selected = 0
         self.pos = (0.0,) * 6
         self.plane = "G17"
         self.comp = CutterComp(self.pos, units=units)
@@ -46,10 +49,7 @@ class _Run:
         self.out: list[str] = []
 
     def emit(self, recs) -> None:
-        for rec in recs:
-            if isinstance(rec, Arc):
-                object.__setattr__(rec, "plane_idx", PLANE_IDX[self.plane])
-            self.out.append(_text(rec))
+        self.out.extend(_text(rec, self.plane) for rec in recs)
 
     def value(self, text: str) -> float:
         return self.params[int(text[1:])] if text.startswith("#") else float(text)
@@ -68,9 +68,15 @@ class _Run:
             self.emit(self.comp.other(f"SET_FEED_RATE({vals['F']:.4f})"))
         if 40 in g:
             self.emit(self.comp.off())
+        if "T" in vals:
+            self.selected = int(vals["T"])
+        if vals.get("M") == 6:
+            self.tool = self.selected
         for code in g:
             if code in (41.1, 42.1):
                 self.emit(self.comp.on("left" if code == 41.1 else "right", vals["D"]))
+            if code in (41, 42):  # D omitted: the tool in the spindle
+                self.emit(self.comp.on("left" if code == 41 else "right", self.diameters[self.tool]))
         for code in g:
             if code in (0, 1, 2, 3):
                 self.motion = f"G{int(code)}"
@@ -158,6 +164,24 @@ def test_matches_linuxcnc_canon_output(case, units):
         pytest.skip(f"{folder} absent")
     mine = _Run(units).program((folder / "test.ngc").read_text())
     _compare(_calls(mine), _calls((folder / "expected").read_text().splitlines()))
+
+
+def test_gmoccapy_circles_offset_by_the_tool_radius():
+    """lcnc_gmoccapy_comp.ngc (corpus): two full circles of radius 20 and 15 about (50, 50) cut
+    with G41 (tool inside) by tools of diameter 6 and 2: compensated radii 17 and 14."""
+    path = SHARED / "gcode_corpus" / "lcnc_gmoccapy_comp.ngc"
+    if not path.is_file():
+        pytest.skip("../shared absent")
+    run = _Run("mm", diameters={3: 6.0, 1: 2.0})
+    run.program(path.read_text())
+    circles = []
+    for ln in run.out:
+        m = re.match(r"ARC_FEED\((.*)\)", ln)
+        if m:
+            e1, e2, c1, c2, turn = [float(v) for v in m.group(1).split(", ")[:5]]
+            if (c1, c2) == (50.0, 50.0):
+                circles.append(round(math.hypot(e1 - c1, e2 - c2), 4))
+    assert circles == [17.0, 14.0]
 
 
 def test_lcnc_bad_arc_exit():

@@ -281,8 +281,7 @@ class CutterComp:
         if not self.active:
             self._prog = self._cur = end
             return [Line(end, rapid)]
-        out = self._line_first(end, rapid) if self.first else self._line_next(end, rapid)
-        return out
+        return self._line_first(end, rapid) if self.first else self._line_next(end, rapid)
 
     def _line_first(self, end, rapid) -> list:
         cx, cy, _ = self._p(self._cur)
