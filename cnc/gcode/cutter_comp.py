@@ -18,9 +18,10 @@ Every G0/G1/G2/G3 move goes through the transformer, compensation on or off, in 
     computed, as LinuxCNC does, from the programmed start point (the previous programmed end);
     ``turn`` is LinuxCNC's turn count: +n for G3, -n for G2 with P n.
 ``on(side, diameter) -> list``
-    G41 (``side`` "left") / G42 ("right"); ``diameter`` is the tool table diameter of the D tool (G41,
-    G42) or the D word (G41.1, G42.1). A negative diameter swaps the side, as in LinuxCNC; zero
-    diameter leaves moves uncompensated.
+    G41 (``side`` "left") / G42 ("right"); ``diameter`` in program units: the tool table diameter of
+    the D tool (G41, G42; LinuxCNC converts it from machine to program units, so divide a mm table's
+    value by 25.4 under G20) or the D word as written (G41.1, G42.1). A negative diameter swaps the
+    side, as in LinuxCNC; zero diameter leaves moves uncompensated.
 ``off() -> list``
     G40: flushes the held move; the next move starts from the compensated point and goes straight
     to its programmed end (LinuxCNC's exit move); it must not be an arc.

@@ -16,8 +16,10 @@ Interface
     in file order, what ``SET_TOOL_TABLE_ENTRY``'s first argument counts) to the tool.
 
 Units: every length (``diameter``, ``x`` ... ``w``) is stored as written, in the machine's length
-units; LinuxCNC does not rescale a tool table for G20/G21. ``a``, ``b``, ``c`` are degrees, ``i``
-and ``j`` (lathe front and back angles) degrees, ``q`` the lathe orientation 0..9.
+units (mm for ``rs274`` and this project). LinuxCNC passes the offsets to USE_TOOL_LENGTH_OFFSET as
+they are, but converts the diameter into program units for G41/G42 (under G20 on a mm machine,
+``D6.35`` is a 0.25 in cutter). ``a``, ``b``, ``c`` are degrees, ``i`` and ``j`` (lathe front and back
+angles) degrees, ``q`` the lathe orientation 0..9.
 
 Format (LinuxCNC ``tooldata_read_entry``): one tool a line; everything after the first ``;`` is the
 comment (kept verbatim without the line ending; ``None`` where nothing follows the ``;``); a line that
