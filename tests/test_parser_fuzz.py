@@ -53,3 +53,27 @@ def test_byte_garbage_files(tmp_path, data):
         parse_file(f)
     except InputError as exc:
         assert str(exc).startswith(str(f))
+
+
+# expressions, parameters and O-words: every failure an InputError with a line, never a traceback
+expr_atom = st.sampled_from(["1", "-2.5", ".5", "0", "#1", "#2", "##1", "#<a>", "#<_g>", "#<nope>", "#5420", "#99999",
+                             "#[1+1]", "SIN[30]", "ATAN[1]/[0]", "ATAN[1]", "SQRT[-1]", "LN[0]", "EXP[999]",
+                             "ACOS[2]", "FIX[-1.5]", "ROUND[2.5]", "EXISTS[#<a>]", "EXISTS[1]", "1e3", "FOO[1]",
+                             "[", "]", "#", "#<", "**", "9" * 330])
+expr_op = st.sampled_from(["+", "-", "*", "/", "MOD", "**", "EQ", "NE", "GT", "GE", "LT", "LE", "AND", "OR", "XOR",
+                           "", "=", "%"])
+expression = st.lists(st.tuples(expr_atom, expr_op), min_size=1, max_size=5).map(
+    lambda parts: "[" + " ".join(a + " " + o for a, o in parts).rstrip("+-*/MODEQNGTLAXR%= ") + "]")
+expr_line = st.one_of(
+    st.tuples(st.sampled_from(["#1=", "#<a>=", "#<_g>=", "#5420=", "#[2]=", "G1 X", "G0 Y", "G2 X1 I", "F", "G",
+                               "o100 if ", "o100 while ", "o<s> call ", "o100 repeat ", "(DEBUG, #1 #<a>)"]),
+              expression).map("".join),
+    st.sampled_from(["o100 endif", "o100 endwhile", "o100 else", "o100 break", "o100 continue", "o100 do",
+                     "o100 endrepeat", "o<s> sub", "o<s> endsub", "o<s> return [1]", "M98 P100 L2", "M99",
+                     "O100", "G1 X1O Y2", "M2"]))
+
+
+@settings(max_examples=400, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(expr_line, max_size=10))
+def test_expression_and_oword_lines(lines):
+    _check("G21 F100\n" + "\n".join(lines))

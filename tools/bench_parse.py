@@ -3,7 +3,8 @@
 
     python tools/bench_parse.py [--lines 100000] [--runs 5] [--pygcode-lines 10000]
 
-Programs: a generated 100k-line 3-axis milling program (G1 zig-zag passes with G2/G3 corner arcs and Z steps)
+Programs: a generated 100k-line 3-axis milling program (G1 zig-zag passes with G2/G3 corner arcs and Z steps),
+a generated 100k-line program of parameter assignments and ``[ ]`` expressions (pygcode cannot read it),
 and the largest supported programs of ../shared/gcode_corpus (when present). Both parsers read the same file
 in the same run; every figure is the median of ``--runs`` runs. pygcode is timed on the first
 ``--pygcode-lines`` lines (it is ~15-30x slower) and reported per line. Three cnc figures are printed:
@@ -28,6 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from cnc.errors import InputError  # noqa: E402
 from cnc.gcode import Interpreter, parse_file, read_lines  # noqa: E402
 from cnc.gcode.lexer import lex_line  # noqa: E402
 from cnc.gcode.program import _run  # noqa: E402
@@ -57,6 +59,20 @@ def milling_program(n_lines: int) -> str:
             y, z = 0.0, z - 0.5
             out += ["G0 Z5", "G0 X0 Y0", f"G1 Z{z:.3f} F300", "F1200"]
     out += ["G0 Z5", "M2"]
+    return "\n".join(out[:n_lines - 1] + ["M2"]) + "\n"
+
+
+def expression_program(n_lines: int) -> str:
+    """A spiral written with parameters: every move's words are ``[ ]`` expressions of named and numbered
+    parameters (functions, operators of every precedence level), and each move is followed by two
+    parameter assignments (LinuxCNC programs from CAM "parametric" posts look like this)."""
+    out = ["(generated parameter/expression program for tools/bench_parse.py)", "G21 G90 G17 G94",
+           "#<r> = 5", "#<step> = 0.002", "#1 = 0", "#2 = 0", "#<feed> = 1200", "G0 X[#<r>] Y0 Z1",
+           "G1 Z-0.5 F[#<feed> / 4]"]
+    while len(out) < n_lines - 1:
+        out.append("G1 X[#<r> * COS[#1]] Y[#<r> * SIN[#1]] Z[-0.5 - #2 * 0.001] F[#<feed>]")
+        out.append("#1 = [#1 + 7.5] #2 = [#2 + 1]")
+        out.append("#<r> = [#<r> + #<step> * [1 + [#2 MOD 3] ** 2 / 9]]")
     return "\n".join(out[:n_lines - 1] + ["M2"]) + "\n"
 
 
@@ -119,6 +135,10 @@ def bench(path: Path, runs: int, py_limit: int) -> dict[str, float | None]:
         "interp": (lambda: sum(1 for _ in _run(_NoGeometry(file=str(path)), read_lines(path))), n),
         "lex": (lex_all, n),
     }
+    try:
+        lex_all()
+    except InputError:                        # expressions: the plain lexer alone cannot read them
+        del contenders["lex"]
     py, py_n = _pygcode_runner(path, py_limit)
     if py is not None:
         contenders["pygcode"] = (py, py_n)
@@ -128,6 +148,7 @@ def bench(path: Path, runs: int, py_limit: int) -> dict[str, float | None]:
             times[k].append(_time(fn))
     out: dict[str, float | None] = {k: contenders[k][1] / statistics.median(v) for k, v in times.items()}
     out.setdefault("pygcode", None)
+    out.setdefault("lex", None)
     out["lines"] = n
     return out
 
@@ -150,6 +171,9 @@ def main(argv: list[str] | None = None) -> int:
         gen = Path(tmp) / "milling.nc"
         gen.write_text(milling_program(args.lines))
         files.append((f"generated milling ({args.lines // 1000}k lines)", gen))
+        expr = Path(tmp) / "expressions.ngc"
+        expr.write_text(expression_program(args.lines))
+        files.append((f"generated parameters/expressions ({args.lines // 1000}k lines)", expr))
         for name in CORPUS_FILES:
             if (CORPUS / name).exists():
                 files.append((name, CORPUS / name))
@@ -164,8 +188,9 @@ def main(argv: list[str] | None = None) -> int:
             ratio = f"{r['cnc'] / py:.1f}x" if py else "-"
             ratio_i = f"{r['interp'] / py:.1f}x" if py else "-"
             pys = f"{py / 1e3:.1f}k" if py else "failed"
-            print(f"| {label} | {r['lines']} | {r['cnc'] / 1e3:.0f}k | {r['interp'] / 1e3:.0f}k | "
-                  f"{r['lex'] / 1e3:.0f}k | {pys} | {ratio} | {ratio_i} |")
+            lex = f"{r['lex'] / 1e3:.0f}k" if r["lex"] else "-"
+            print(f"| {label} | {r['lines']} | {r['cnc'] / 1e3:.0f}k | {r['interp'] / 1e3:.0f}k | {lex} | "
+                  f"{pys} | {ratio} | {ratio_i} |")
     print(f"\nmedian of {args.runs} interleaved runs (pygcode on the first {args.pygcode_lines} lines of each "
           f"file, per line); Python {sys.version.split()[0]}")
     return 0

@@ -12,6 +12,7 @@ Prints one line per case and the counts.
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from cnc.commands.canon import canon_lines  # noqa: E402
 from cnc.errors import InputError  # noqa: E402
 
 CASES = ROOT.parent / "shared" / "lcnc_interp"
+_CALL = re.compile(r"N(?:\.{5}|\d+) +")
 MOTION = ("STRAIGHT_TRAVERSE(", "STRAIGHT_FEED(", "ARC_FEED(", "DWELL(", "MESSAGE(")
 
 
@@ -35,8 +37,9 @@ def subset(lines: list[str]) -> list[str]:
     out = []
     for line in lines:
         body = line.strip()
-        if body.startswith("N..... "):
-            if body[7:].startswith(MOTION):
+        m = _CALL.match(body)
+        if m:
+            if body[m.end():].startswith(MOTION):
                 out.append(body)
         elif body:
             out.append(body)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cnc.config import load_machine
+from cnc.config import Axes, Machine, load_machine
 from cnc.errors import InputError
 from cnc.gcode.canon import Canon
 from cnc.gcode.interpreter import Interpreter
@@ -26,13 +26,19 @@ def canon_lines(program: str | Path, machine=None) -> list[str]:
     if Path(program).is_dir():
         raise InputError("cannot read the program: it is a directory", file=name, rule="readable file")
     out: list[str] = []
-    interp = Interpreter(machine, file=name, canon=Canon(out.append))
+    interp = Interpreter(machine if machine is not None else unlimited(), file=name, canon=Canon(out.append))
     _collect(interp, read_lines(program))
     return out
 
 
+def unlimited() -> Machine:
+    """The default machine without travel limits: LinuxCNC's stand-alone interpreter checks none."""
+    inf = float("inf")
+    return Machine(axes=Axes(min_mm=(-inf,) * 3, max_mm=(inf,) * 3))
+
+
 def run(args: argparse.Namespace) -> int:
-    machine = load_machine(args.machine)
+    machine = load_machine(args.machine) if args.machine else unlimited()
     if args.tool_table is not None and not Path(args.tool_table).is_file():
         raise InputError("tool table file not found", file=args.tool_table, rule="readable file")
     print("\n".join(canon_lines(args.program, machine)))

@@ -27,10 +27,13 @@ class Canon:
         self.write = write
         self.count = 0
         self.interp = None
+        self.number: tuple[int, int] = (0, 0)      # (source line, N number) of the last N word
 
     def call(self, text: str) -> None:
         self.count += 1
-        self.write(f"{self.count:5d} N..... {text}")
+        line, n = self.number
+        where = f"N{n:<5d}" if line == self.interp.lineno and line else "N....."
+        self.write(f"{self.count:5d} {where} {text}")
 
     def _xyz(self, machine_point) -> list[float]:
         return self.interp._program(machine_point)

@@ -108,7 +108,8 @@ class LineSource:
         self.pos = -1                     # buffer position of the current line
         self.now: Callable[[], tuple[int, str]] = lambda: (0, "")   # the line being run (streaming)
         self.calls: list[Call] = []
-        self.loops: dict[tuple[int, int], int] = {}      # (buffer id, loop line) -> iterations / repeats left
+        self.loops: dict[tuple[int, int], int] = {}      # (buffer id, loop line) -> iterations so far
+        self.repeats: dict[tuple[int, int], int] = {}    # (buffer id, repeat line) -> repeats left
         self._files: dict[str, Buffer] = {}
 
     def __iter__(self) -> Iterator[tuple[int, str]]:

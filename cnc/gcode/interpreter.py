@@ -27,7 +27,7 @@ from cnc.gcode.flow import FlowError, LineSource
 from cnc.gcode.lexer import PLAIN_RE, TAPE, lex_line
 from cnc.gcode.motion_arcs import ArcMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
-from cnc.gcode.ngc import OWord, ParamError, Reader, split_comments, squeeze, substitute
+from cnc.gcode.ngc import OWord, ParamError, Reader, split_comments, substitute
 from cnc.gcode.nurbs_blocks import FanucCurve, LinuxCurve
 from cnc.gcode.owords import OWordMoves
 from cnc.gcode.params import Parameters
@@ -168,11 +168,10 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
 
     def _ngc_line(self, raw: str, code: str, comments: list[str] | None, lineno: int) -> list | None:
         """A line with parameters, expressions or an O-word (:mod:`cnc.gcode.ngc`)."""
-        text, cols = squeeze(code)
-        if text.startswith("/") and self.block_delete:
+        if self.block_delete and code.lstrip().startswith("/"):
             return None
         self.lineno, self.raw = lineno, raw
-        line = self.reader.line(text, cols, raw, self.file, lineno)
+        line = self.reader.line(code, raw, self.file, lineno)
         try:
             for key, value in line.assigns:
                 self.params.set(key, value)
@@ -197,12 +196,11 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
 
     def _values(self, ow: OWord, raw: str, lineno: int | None = None) -> list[float]:
         """The ``[expr]`` values after an O-word's keyword."""
-        return self.reader.expression_list(ow.rest, ow.cols, raw, self.file, lineno or self.lineno)
+        return self.reader.values(ow.args, raw, self.file, lineno or self.lineno)
 
     def _read_oword(self, raw: str, lineno: int) -> OWord:
         code, _ = split_comments(raw, self.file, lineno)
-        text, cols = squeeze(code)
-        return self.reader.line(text, cols, raw, self.file, lineno).oword
+        return self.reader.line(code, raw, self.file, lineno).oword
 
     def _comments(self, bodies: list[str]) -> None:
         """( ) comments of the current line: MSG and DEBUG are messages, PRINT a printed line, the rest
@@ -288,8 +286,11 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
         if "N" in vals:
             if words[0][0] != "N":
                 raise Fault("N (line number) must be the first word of the block", "N word first", "N")
-            if not vals.pop("N").replace(".", "", 1).isdigit():
-                raise Fault("N (line number) must be a whole number", "N word integer", "N")
+            n = vals.pop("N")
+            if not n.replace(".", "", 1).isdigit():
+                raise Fault("N (line number) must be a number >= 0", "N word number", "N")
+            if self.canon is not None:
+                self.canon.number = (self.lineno, int(float(n)))
             if not vals and g is None and mw is None:
                 return None
         if mw is None and self.curve is None and vals.keys() <= _FAST_WORDS:
@@ -621,6 +622,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
             if "Q" in vals:
                 q = self._tolerance(vals, "Q")
                 used.add("Q")
+            if "R" in vals:                   # LinuxCNC's planner peak scale: no effect on the path here
+                used.add("R")
             self.blend = Blend("G64", p, q)
         if "90" in ks:
             self.absolute = True

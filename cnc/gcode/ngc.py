@@ -44,21 +44,34 @@ class ParamError(Exception):
     """A parameter access refused by the store (read-only, out of range, unset)."""
 
 
+Value = float | Callable[[], float]
+"""A compiled value: a constant, or a function of the parameters read when the line runs."""
+
+
 @dataclass
 class OWord:
     """An O-word line: ``name`` (``"100"`` or ``"<name>"`` lower-case), keyword (``""`` for a Fanuc
-    program number ``O100``), the text after the keyword (condition, arguments) and its columns."""
+    program number ``O100``) and the compiled ``[expr]`` values after the keyword."""
 
     name: str
     keyword: str
-    rest: str
-    cols: list[int]
+    args: list[Value]
+
+
+@dataclass
+class Compiled:
+    """A line compiled once (:meth:`Reader.compile`): words with compiled values, assignments, O-word."""
+
+    words: list[tuple[str, Value, int]]            # (LETTER, value, index of the letter)
+    assigns: list[tuple[int | str | Callable[[], float], Value, int]]
+    oword: OWord | None
+    block_delete: bool
 
 
 @dataclass
 class NgcLine:
-    """A line read by :func:`read_line`: words ``(LETTER, number text)``, assignments ``(key, value)``
-    (key an int or a lower-case name), the O-word or None, and whether it starts with ``/``."""
+    """A line evaluated: words ``(LETTER, number text)``, assignments ``(key, value)`` (key an int or a
+    lower-case name), the O-word or None, and whether it starts with ``/``."""
 
     words: list[tuple[str, str]]
     assigns: list[tuple[int | str, float]]
@@ -66,37 +79,91 @@ class NgcLine:
     block_delete: bool
 
 
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)")
+_CACHE_SIZE = 4096
+
+
 class Reader:
-    """Reads one line's text (comments removed) against a parameter store.
+    """Compiles a line's text (comments blanked) once and evaluates it against a parameter store.
 
     ``get(key) -> float`` reads a parameter (raises ParamError), ``exists(key) -> bool`` tests one.
+    Compiled lines are kept by their text (up to 4096; a loop body is compiled once), so evaluation is
+    the per-run cost.
     """
 
     def __init__(self, get: Callable[[int | str], float], exists: Callable[[int | str], bool]) -> None:
         self.get = get
         self.exists = exists
+        self.cache: dict[str, Compiled] = {}
+        self.code = self.raw = self.file = ""
+        self.lineno = 0
 
     # -- entry points ----------------------------------------------------------------------------
-    def line(self, text: str, cols: list[int], raw: str, file: str, lineno: int) -> NgcLine:
-        """Read a comment-free line ``text`` (``cols[i]`` = 1-based column in ``raw`` of ``text[i]``)."""
-        self._start(text, cols, raw, file, lineno)
-        s = self.s
+    def line(self, code: str, raw: str, file: str, lineno: int) -> NgcLine:
+        """Compile (or reuse) and evaluate the comment-free line ``code`` (same columns as ``raw``)."""
+        self.code, self.raw, self.file, self.lineno = code, raw, file, lineno
+        c = self.cache.get(code)
+        if c is None:
+            c = self._compile(code)
+            if len(self.cache) >= _CACHE_SIZE:
+                self.cache.clear()
+            self.cache[code] = c
+        words = []
+        for letter, v, at in c.words:
+            if v.__class__ is str:                         # the N word's text
+                words.append((letter, v))
+                continue
+            if v.__class__ is not float:
+                v = v()
+                if v - v != 0.0:
+                    raise self.fail(f"{letter} value is not a finite number", at, "number range")
+            words.append((letter, repr(v)))
+        assigns = []
+        for key, v, at in c.assigns:
+            if callable(key):
+                key = self._index(key(), at)
+            assigns.append((key, v if v.__class__ is float else v()))
+        return NgcLine(words, assigns, c.oword, c.block_delete)
+
+    def values(self, args: list[Value], raw: str, file: str, lineno: int) -> list[float]:
+        """Evaluate an O-word's compiled arguments (errors located in ``raw`` at ``lineno``)."""
+        if self.raw is not raw:
+            self.code, self.raw, self.file, self.lineno = raw, raw, file, lineno
+        return [v if v.__class__ is float else v() for v in args]
+
+    # -- errors ----------------------------------------------------------------------------------
+    def fail(self, message: str, at: int, rule: str = "expression syntax") -> InputError:
+        """An InputError at the ``at``-th character of the squeezed text (its column in the source)."""
+        k = -1
+        col = len(self.code) + 1
+        for pos, ch in enumerate(self.code):
+            if not ch.isspace():
+                k += 1
+                if k == at:
+                    col = pos + 1
+                    break
+        return InputError(message, file=self.file, line=self.lineno, col=col, text=self.raw.rstrip("\r\n"),
+                          rule=rule)
+
+    # -- compiler --------------------------------------------------------------------------------
+    def _compile(self, code: str) -> Compiled:
+        s = self.s = "".join(code.split()).lower()
+        self.n = len(s)
+        self.i = 0
         block_delete = False
         if s.startswith("/"):
             block_delete = True
             self.i = 1
-        words: list[tuple[str, str]] = []
-        assigns: list[tuple[int | str, float]] = []
-        oword = None
+        words: list = []
+        assigns: list = []
         if self.i < self.n and s[self.i] == "n":
             j = self.i + 1
             while j < self.n and (s[j].isdigit() or s[j] == "."):
                 j += 1
-            words.append(("N", s[self.i + 1:j].split(".")[0] or "x"))
+            words.append(("N", s[self.i + 1:j].split(".")[0] or "x", self.i))
             self.i = j
         if self.i < self.n and s[self.i] == "o":
-            oword = self._oword()
-            return NgcLine(words, assigns, oword, block_delete)
+            return Compiled([], [], self._oword(), block_delete)
         while self.i < self.n:
             c = s[self.i]
             if c == "#":
@@ -104,41 +171,33 @@ class Reader:
             elif "a" <= c <= "z":
                 if c == "o":
                     self._typo_o(words)
-                col = self.i
+                at = self.i
                 self.i += 1
                 if self.i >= self.n:
-                    raise self.fail(f"letter {c.upper()} without a number", col)
+                    raise self.fail(f"letter {c.upper()} without a number", at, "word syntax")
                 v = self.value()
-                if not math.isfinite(v):
-                    raise self.fail(f"{c.upper()} value is not a finite number", col, "number range")
-                words.append((c.upper(), repr(v)))
+                if v.__class__ is float and v - v != 0.0:
+                    raise self.fail(f"{c.upper()} value is not a finite number", at, "number range")
+                words.append((c.upper(), v, at))
             else:
-                raise self.fail(f"unexpected character {raw[self.cols[self.i] - 1]!r}", self.i)
-        return NgcLine(words, assigns, oword, block_delete)
+                raise self.fail(f"unexpected character {self.raw_char(self.i)!r}", self.i, "syntax")
+        return Compiled(words, assigns, None, block_delete)
 
-    def expression_list(self, text: str, cols: list[int], raw: str, file: str, lineno: int) -> list[float]:
-        """Values of a sequence of ``[expr]`` (O-word call arguments, conditions)."""
-        self._start(text, cols, raw, file, lineno)
-        out = []
-        while self.i < self.n:
-            if self.s[self.i] != "[":
-                raise self.fail("expected '[' starting an expression", self.i)
-            out.append(self.value())
-        return out
-
-    # -- machinery -------------------------------------------------------------------------------
-    def _start(self, text, cols, raw, file, lineno) -> None:
-        self.s, self.cols, self.raw, self.file, self.lineno = text, cols, raw, file, lineno
-        self.i, self.n = 0, len(text)
-
-    def fail(self, message: str, at: int, rule: str = "expression syntax") -> InputError:
-        col = self.cols[at] if at < len(self.cols) else (self.cols[-1] + 1 if self.cols else 1)
-        return InputError(message, file=self.file, line=self.lineno, col=col, text=self.raw.rstrip("\r\n"),
-                          rule=rule)
+    def raw_char(self, at: int) -> str:
+        k = -1
+        for ch in self.code:
+            if not ch.isspace():
+                k += 1
+                if k == at:
+                    return ch
+        return "end of line"
 
     def _typo_o(self, words) -> None:
         prev = words[-1] if words else None
-        hint = (f" (after {prev[0]}{prev[1]}: the letter O typed for a zero?)" if prev else "")
+        hint = ""
+        if prev is not None:
+            shown = prev[1] if prev[1].__class__ is str else (f"{prev[1]:g}" if prev[1].__class__ is float else "..")
+            hint = f" (after {prev[0]}{shown}: the letter O typed for a zero?)"
         raise self.fail("O word in the middle of a block: an O-word must start its line" + hint, self.i,
                         "O-word position")
 
@@ -149,7 +208,7 @@ class Reader:
         if self.i < self.n and s[self.i] == "<":
             end = s.find(">", self.i)
             if end < 0:
-                raise self.fail("named O-word not terminated: '<' without '>'", self.i)
+                raise self.fail("named O-word not terminated: '<' without '>'", self.i, "O-word syntax")
             name = s[self.i:end + 1]
             self.i = end + 1
         else:
@@ -157,23 +216,23 @@ class Reader:
             while j < self.n and s[j].isdigit():
                 j += 1
             if j == self.i:
-                if j < self.n and s[j] in "#[":
-                    name = str(int(self.value()))
-                    j = self.i
-                else:
-                    raise self.fail("O without a number or <name>", start, "O-word syntax")
-            else:
-                name = str(int(s[self.i:j]))
+                raise self.fail("O without a number or <name>", start, "O-word syntax")
+            name = str(int(s[self.i:j]))
             self.i = j
-        for kw in sorted(O_KEYWORDS, key=len, reverse=True):
+        for kw in _KEYWORDS_LONGEST_FIRST:
             if s.startswith(kw, self.i):
                 self.i += len(kw)
-                return OWord(name, kw, s[self.i:], self.cols[self.i:])
+                args = []
+                while self.i < self.n:
+                    if s[self.i] != "[":
+                        raise self.fail("expected '[' starting an expression", self.i, "O-word syntax")
+                    args.append(self.value())
+                return OWord(name, kw, args)
         if self.i < self.n:
             raise self.fail(f"unknown O-word keyword after O{name}", self.i, "O-word syntax")
-        return OWord(name, "", "", [])
+        return OWord(name, "", [])
 
-    def _assignment(self) -> tuple[int | str, float]:
+    def _assignment(self):
         at = self.i
         key = self._param_key()
         if self.i >= self.n or self.s[self.i] != "=":
@@ -181,10 +240,18 @@ class Reader:
         self.i += 1
         if self.i >= self.n:
             raise self.fail("no value after '=' in a parameter setting", at, "parameter setting")
-        return key, self.value()
+        return key, self.value(), at
 
-    def _param_key(self) -> int | str:
-        """After '#': a name ``<...>`` or the number of a numbered parameter (itself a value)."""
+    def _index(self, v: float, at: int) -> int:
+        if not abs(v) < 1e9:
+            raise self.fail(f"parameter number {v:g} out of range", at, "parameter syntax")
+        k = round(v)
+        if abs(v - k) > 1e-4:
+            raise self.fail(f"parameter number {v:g} is not a whole number", at, "parameter syntax")
+        return int(k)
+
+    def _param_key(self):
+        """After '#': a name ``<...>``, a parameter number, or a function giving one (``##1``, ``#[..]``)."""
         at = self.i
         self.i += 1
         s = self.s
@@ -200,19 +267,24 @@ class Reader:
         if self.i >= self.n:
             raise self.fail("'#' without a parameter number", at, "parameter syntax")
         v = self.value()
-        k = round(v)
-        if abs(v - k) > 1e-4:
-            raise self.fail(f"parameter number {v:g} is not a whole number", at, "parameter syntax")
-        return int(k)
+        if v.__class__ is float:
+            return self._index(v, at)
+        index = self._index
+        return lambda: index(v(), at)
 
-    def _read(self, key: int | str, at: int) -> float:
-        try:
-            return self.get(key)
-        except ParamError as exc:
-            raise self.fail(str(exc), at, "parameter") from None
+    def _reader(self, key, at: int) -> Callable[[], float]:
+        get, fail = self.get, self.fail
 
-    def value(self) -> float:
-        """A real value at the cursor: number, parameter, [expression], function, or +/- one of them."""
+        def read() -> float:
+            k = key() if callable(key) else key
+            try:
+                return get(k)
+            except ParamError as exc:
+                raise fail(str(exc), at, "parameter") from None
+        return read
+
+    def value(self) -> Value:
+        """A value at the cursor: number, parameter, [expression], function, or +/- one of them."""
         s, i = self.s, self.i
         if i >= self.n:
             raise self.fail("value expected", i)
@@ -221,30 +293,22 @@ class Reader:
             return self._bracket()
         if c == "#":
             key = self._param_key()
-            return self._read(key, i)
+            return self._reader(key, i)
         if c in "+-" and i + 1 < self.n and not (s[i + 1].isdigit() or s[i + 1] == "."):
             self.i += 1
             v = self.value()
-            return -v if c == "-" else v
+            if c == "+":
+                return v
+            return -v if v.__class__ is float else (lambda: -v())
         if "a" <= c <= "z":
             return self._function()
-        j = i
-        if j < self.n and s[j] in "+-":
-            j += 1
-        k = j
-        while k < self.n and s[k].isdigit():
-            k += 1
-        if k < self.n and s[k] == ".":
-            k += 1
-            while k < self.n and s[k].isdigit():
-                k += 1
-        if s[j:k] in ("", "."):
-            shown = self.raw[self.cols[i] - 1] if i < self.n else "end of line"
-            raise self.fail(f"number expected, found {shown!r}", i, "number syntax")
-        self.i = k
-        return float(s[i:k])
+        m = _NUMBER.match(s, i)
+        if m is None:
+            raise self.fail(f"number expected, found {self.raw_char(i)!r}", i, "number syntax")
+        self.i = m.end()
+        return float(m.group())
 
-    def _bracket(self) -> float:
+    def _bracket(self) -> Value:
         """``[ expr ]``: operands and operators reduced by precedence (left-associative)."""
         open_at = self.i
         self.i += 1
@@ -277,21 +341,28 @@ class Reader:
             if s.startswith(w, i):
                 self.i += len(w)
                 return w, i
-        raise self.fail(f"unknown operator at {self.raw[self.cols[i] - 1]!r}", i, "expression syntax")
+        raise self.fail(f"unknown operator at {self.raw_char(i)!r}", i, "expression syntax")
 
-    def _reduce(self, values: list[float], ops: list[tuple[str, int]]) -> None:
+    def _reduce(self, values: list, ops: list[tuple[str, int]]) -> None:
         op, at = ops.pop()
         b = values.pop()
         a = values.pop()
-        values.append(self._binary(op, a, b, at))
+        binary = self._binary
+        if a.__class__ is float and b.__class__ is float:
+            try:
+                values.append(binary(op, a, b, at))          # constant folding
+                return
+            except InputError:
+                pass                                          # the fault happens when the line runs
+        fa = a if callable(a) else (lambda: a)
+        fb = b if callable(b) else (lambda: b)
+        fast = _FAST_OPS.get(op)
+        if fast is not None:
+            values.append(lambda: fast(fa(), fb()))
+        else:
+            values.append(lambda: binary(op, fa(), fb(), at))
 
     def _binary(self, op: str, a: float, b: float, at: int) -> float:
-        if op == "+":
-            return a + b
-        if op == "-":
-            return a - b
-        if op == "*":
-            return a * b
         if op == "/":
             if b == 0.0:
                 raise self.fail("division by zero", at, "division by zero")
@@ -310,25 +381,9 @@ class Reader:
                 return math.pow(a, b)
             except OverflowError:
                 raise self.fail("power overflows", at, "power domain") from None
-        if op == "eq":
-            return 1.0 if abs(a - b) < EQUAL_TOLERANCE else 0.0
-        if op == "ne":
-            return 0.0 if abs(a - b) < EQUAL_TOLERANCE else 1.0
-        if op == "gt":
-            return 1.0 if a > b else 0.0
-        if op == "ge":
-            return 1.0 if a >= b else 0.0
-        if op == "lt":
-            return 1.0 if a < b else 0.0
-        if op == "le":
-            return 1.0 if a <= b else 0.0
-        if op == "and":
-            return 0.0 if a == 0.0 or b == 0.0 else 1.0
-        if op == "or":
-            return 1.0 if a != 0.0 or b != 0.0 else 0.0
-        return 1.0 if (a == 0.0) != (b == 0.0) else 0.0       # xor
+        return _FAST_OPS[op](a, b)
 
-    def _function(self) -> float:
+    def _function(self) -> Value:
         s, at = self.s, self.i
         name = next((f for f in _FUNCTIONS if s.startswith(f, at)), None)
         if name is None:
@@ -344,10 +399,23 @@ class Reader:
                 raise self.fail("ATAN needs two arguments: ATAN[y]/[x]", self.i, "function syntax")
             self.i += 1
             x = self._bracket()
-            return math.degrees(math.atan2(arg, x))
-        return self._unary(name, arg, at)
+            if arg.__class__ is float and x.__class__ is float:
+                return math.degrees(math.atan2(arg, x))
+            fy = arg if callable(arg) else (lambda: arg)
+            fx = x if callable(x) else (lambda: x)
+            return lambda: math.degrees(math.atan2(fy(), fx()))
+        unary = self._unary
+        if arg.__class__ is float:
+            try:
+                return unary(name, arg, at)
+            except InputError:
+                pass
+            return lambda: unary(name, arg, at)
+        if name == "abs":
+            return lambda: abs(arg())
+        return lambda: unary(name, arg(), at)
 
-    def _exists(self) -> float:
+    def _exists(self) -> Value:
         open_at = self.i
         self.i += 1
         if self.i >= self.n or self.s[self.i] != "#":
@@ -357,50 +425,57 @@ class Reader:
             raise self.fail("']' expected after the parameter of EXISTS", self.i if self.i < self.n else open_at,
                             "function syntax")
         self.i += 1
-        return 1.0 if self.exists(key) else 0.0
+        exists = self.exists
+        return lambda: 1.0 if exists(key() if callable(key) else key) else 0.0
 
     def _unary(self, name: str, v: float, at: int) -> float:
-        if name == "abs":
-            return abs(v)
         if name in ("acos", "asin"):
             if not -1.0 <= v <= 1.0:
                 raise self.fail(f"argument {v:g} to {name.upper()} out of range [-1, 1]", at, "function domain")
             return math.degrees(math.acos(v) if name == "acos" else math.asin(v))
-        if name == "cos":
-            return math.cos(math.radians(v))
-        if name == "sin":
-            return math.sin(math.radians(v))
-        if name == "tan":
-            return math.tan(math.radians(v))
         if name == "exp":
             try:
                 return math.exp(v)
             except OverflowError:
                 raise self.fail(f"EXP[{v:g}] overflows", at, "function domain") from None
-        if name == "fix":
-            return float(math.floor(v))
-        if name == "fup":
-            return float(math.ceil(v))
         if name == "ln":
             if v <= 0.0:
                 raise self.fail(f"LN of zero or a negative number ({v:g})", at, "function domain")
             return math.log(v)
-        if name == "round":
-            return float(math.floor(v + 0.5) if v >= 0.0 else -math.floor(-v + 0.5))
-        if v < 0.0:                                                    # sqrt
-            raise self.fail(f"SQRT of a negative number ({v:g})", at, "function domain")
-        return math.sqrt(v)
+        if name == "sqrt":
+            if v < 0.0:
+                raise self.fail(f"SQRT of a negative number ({v:g})", at, "function domain")
+            return math.sqrt(v)
+        if v - v != 0.0 and name != "abs":
+            raise self.fail(f"{name.upper()} of a number that is not finite", at, "function domain")
+        return _FAST_FUNCTIONS[name](v)
 
 
-def squeeze(text: str) -> tuple[str, list[int]]:
-    """``text`` without whitespace, lower-cased, and the 1-based column of each kept character."""
-    out: list[str] = []
-    cols: list[int] = []
-    for k, ch in enumerate(text, 1):
-        if not ch.isspace():
-            out.append(ch)
-            cols.append(k)
-    return "".join(out).lower(), cols
+def _round(v: float) -> float:
+    """LinuxCNC's ROUND: halves away from zero."""
+    return float(math.floor(v + 0.5) if v >= 0.0 else -math.floor(-v + 0.5))
+
+
+_FAST_OPS: dict[str, Callable[[float, float], float]] = {
+    "+": lambda a, b: a + b, "-": lambda a, b: a - b, "*": lambda a, b: a * b,
+    "eq": lambda a, b: 1.0 if abs(a - b) < EQUAL_TOLERANCE else 0.0,
+    "ne": lambda a, b: 0.0 if abs(a - b) < EQUAL_TOLERANCE else 1.0,
+    "gt": lambda a, b: 1.0 if a > b else 0.0, "ge": lambda a, b: 1.0 if a >= b else 0.0,
+    "lt": lambda a, b: 1.0 if a < b else 0.0, "le": lambda a, b: 1.0 if a <= b else 0.0,
+    "and": lambda a, b: 0.0 if a == 0.0 or b == 0.0 else 1.0,
+    "or": lambda a, b: 1.0 if a != 0.0 or b != 0.0 else 0.0,
+    "xor": lambda a, b: 1.0 if (a == 0.0) != (b == 0.0) else 0.0,
+}
+"""Binary operators that cannot fail (``/``, ``MOD`` and ``**`` are checked in ``Reader._binary``)."""
+
+_FAST_FUNCTIONS: dict[str, Callable[[float], float]] = {
+    "abs": abs, "cos": lambda v: math.cos(math.radians(v)), "sin": lambda v: math.sin(math.radians(v)),
+    "tan": lambda v: math.tan(math.radians(v)), "fix": lambda v: float(math.floor(v)),
+    "fup": lambda v: float(math.ceil(v)), "round": _round,
+}
+"""Functions defined for every finite argument (``Reader._unary`` checks the argument first)."""
+
+_KEYWORDS_LONGEST_FIRST = sorted(O_KEYWORDS, key=len, reverse=True)
 
 
 def split_comments(raw: str, file: str, lineno: int) -> tuple[str, list[str]]:

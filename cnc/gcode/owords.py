@@ -83,22 +83,26 @@ class OWordMoves:
             if len(values) != 1:
                 raise Fault(f"O{name} repeat needs one count [n]", "O-word syntax", "O")
             key = (id(buf), pos)
+            if not values[0] < 1e15:                          # also NaN and inf
+                raise Fault(f"O{name} repeat count {values[0]:g} is too large", "O-word syntax", "O")
             n = int(round(values[0]))
             if n <= 0:
                 self._after_loop(name, pos, {"endrepeat"})
             else:
-                src.loops[key] = n
+                src.repeats[key] = n
         elif kw == "endrepeat":
             start = buf.previous(name, pos, {"repeat"})
             if start is None:
                 raise Fault(f"O{name} endrepeat without O{name} repeat", "O-word structure", "O")
             key = (id(buf), start)
-            left = src.loops.get(key, 1) - 1
+            left = src.repeats.get(key, 1) - 1
             if left > 0:
-                src.loops[key] = left
+                src.count(start, f"O{name} repeat")
+                src.repeats[key] = left
                 src.goto(start + 1)
             else:
-                src.loops.pop(key, None)
+                src.repeats.pop(key, None)
+                src.leave(start)
         elif kw == "break":
             start = buf.previous(name, pos, {"while", "do", "repeat"})
             if start is not None:
@@ -108,7 +112,10 @@ class OWordMoves:
         elif kw == "continue":
             end = self._loop_end(name, pos)
             kind = next(k for p, k in buf.where[name] if p == end)
-            src.goto(buf.previous(name, end, {"while"}) if kind == "endwhile" else end)
+            target = buf.previous(name, end, {"while"}) if kind == "endwhile" else end
+            if target is None:
+                raise Fault(f"O{name} continue outside an O{name} loop", "O-word structure", "O")
+            src.goto(target)
 
     # ----------------------------------------------------------------------------------------------
     def _loop_end(self, name: str, pos: int) -> int:
@@ -171,7 +178,7 @@ class OWordMoves:
             raise Fault("M98 needs P (the O number of the subprogram)", "M98 needs P", "M")
         p = float(vals["P"])
         loops = float(vals.get("L", "1"))
-        if p != int(p) or p < 0 or loops != int(loops) or loops < 0:
+        if not (0 <= p < 1e9 and 0 <= loops < 1e15) or p != int(p) or loops != int(loops):
             raise Fault("M98 P and L must be whole numbers >= 0", "M98 words", "P")
         src = self.source
         src.materialize()
