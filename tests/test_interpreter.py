@@ -200,8 +200,8 @@ def test_n_word_must_come_first():
     ("G13 X1", 1, "unknown G code G13"),
     ("M123", 1, "unknown M code M123"),
     ("G93 G1 X1 F1", 1, "inverse-time feed G93 is not supported yet"),
-    ("G81 X1 Y1 Z-1 R1", 1, "canned cycles"),
-    ("G83 X1 Z-1 Q1 R1", 1, "canned cycles"),
+    ("G81 X1 Y1 Z-1 R1", 5, "Cannot feed with zero feed rate"),
+    ("G74 X1 Z-1 R1", 1, "G74 is not supported yet"),
     ("G41 D1", 1, "cutter radius compensation"),
     ("G42", 1, "cutter radius compensation"),
     ("M98 P100", 5, "no O100 subprogram"),
@@ -237,7 +237,7 @@ def test_lenient_turns_unknown_m_codes_into_warnings():
     d = Diagnostics()
     got = list(iter_items(["M123", "G0 X1"], file="x.nc", lenient=True, diagnostics=d))
     assert len(got) == 1 and len(d.warnings) == 1 and "M123" in d.warnings[0] and "x.nc:1" in d.warnings[0]
-    assert "not supported" in err("G81 X1 Z-1 R1", lenient=True).message   # refused codes stay errors
+    assert "not supported" in err("G74 X1 Z-1 R1", lenient=True).message   # refused codes stay errors
 
 
 def test_lenient_feed_before_f_uses_max_feed_with_warning():

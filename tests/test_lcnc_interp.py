@@ -31,14 +31,6 @@ KNOWN_GAPS = {
     "g10__g10-with-g92": "G10 L2 not supported yet",
     "g33.1": "spindle-synchronized motion G33.1 not wired into the interpreter yet",
     "g76": "the G76 threading cycle not wired into the interpreter yet",
-    "g81__g19__g98": "canned cycles not wired into the interpreter yet",
-    "g81__g19__g99": "canned cycles not wired into the interpreter yet",
-    "g84__g17__g98": "canned cycles not wired into the interpreter yet",
-    "g84__g17__g99": "canned cycles not wired into the interpreter yet",
-    "g84__g18__g98": "canned cycles not wired into the interpreter yet",
-    "g84__g19__g98": "canned cycles not wired into the interpreter yet",
-    "g84__g19__g99": "canned cycles not wired into the interpreter yet",
-    "m98m99__05-M98-loops": "its subprogram drills with a canned cycle (G81), not wired in yet",
 }
 
 

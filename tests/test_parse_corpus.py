@@ -19,10 +19,9 @@ CORPUS = Path(__file__).resolve().parents[2] / "shared" / "gcode_corpus"
 EXTENSIONS = {".nc", ".ngc", ".gcode", ".tap"}
 
 # numeric manifest columns: any use refuses the program
-REFUSED_COLUMNS = ("canned_G81-G89", "cutter_comp_G41/G42")
+REFUSED_COLUMNS = ("cutter_comp_G41/G42",)
 # feature tags (features_summary / other_features) that refuse the program
-REFUSED_TAGS = {"canned_G8x", "cutter_comp", "G5.1", "G93", "rotary_ABC", "UVW", "polar_@^",
-                "G33/G33.1", "G10", "G38_probe", "canned_L_repeat"}
+REFUSED_TAGS = {"cutter_comp", "G5.1", "G93", "rotary_ABC", "UVW", "polar_@^", "G33/G33.1", "G10", "G38_probe"}
 
 # Manifest subtleties, investigated one by one:
 REFUSED_DESPITE_MANIFEST = {
@@ -76,9 +75,9 @@ def test_manifest_lists_every_corpus_program():
 
 def test_expected_split_is_the_documented_one():
     supported, refused = expected_split()
-    # a guard against the manifest-derived rule silently changing: 12 programs parse (9 before parameters,
-    # expressions and O-words were read), 15 are refused
-    assert len(supported) == 12 and len(refused) == 15, (sorted(supported), sorted(refused))
+    # a guard against the manifest-derived rule silently changing: 14 programs parse (9 before parameters,
+    # expressions, O-words and canned cycles were read), 13 are refused
+    assert len(supported) == 14 and len(refused) == 13, (sorted(supported), sorted(refused))
 
 
 def _outcome(path: Path, machine=None, lenient=False) -> str | InputError:

@@ -8,7 +8,8 @@ from __future__ import annotations
 # --- G codes: key -> modal group (0 = non-modal) ---------------------------------------------------
 G_GROUPS: dict[str, int] = {
     "0": 1, "1": 1, "2": 1, "3": 1, "5.2": 1, "5.3": 1, "6.2": 1,
-    "80": 9,          # accepted as a no-op in its own group (canned cycles are refused anyway)
+    "73": 1, "81": 1, "82": 1, "83": 1, "84": 1, "85": 1, "86": 1, "87": 1, "88": 1, "89": 1,
+    "80": 9,          # cancels a canned cycle (LinuxCNC's group 1; kept apart so 'G80 G0' is one block)
     "4": 0, "28": 0, "30": 0, "53": 0, "92": 0, "92.1": 0,
     "17": 2, "18": 2, "19": 2,
     "90": 3, "91": 3,
@@ -23,7 +24,7 @@ G_GROUPS: dict[str, int] = {
     "61": 13, "61.1": 13, "64": 13,
 }
 
-MOTION = {"0", "1", "2", "3", "5.2", "6.2"}
+MOTION = {"0", "1", "2", "3", "5.2", "6.2", "73", "81", "82", "83", "84", "85", "86", "87", "88", "89"}
 """Group-1 codes that move (G5.3 ends a G5.2 block)."""
 
 AXIS_USERS = {"28", "30", "92"}
@@ -47,8 +48,7 @@ G_REFUSED: dict[str, str] = {
     **_refuse("43.1 43.2", "dynamic tool length offsets G43.1/G43.2 are not supported yet"),
     **_refuse("52", "local coordinate systems G52 are not supported yet"),
     **_refuse("59.1 59.2 59.3", "coordinate systems G59.1-G59.3 are not supported yet"),
-    **_refuse("73 74 81 82 83 84 85 86 87 88 89",
-              "canned cycles (G73, G74, G81-G89) are not supported yet"),
+    **_refuse("74", "the left-hand tapping cycle G74 is not supported yet"),
     **_refuse("92.2 92.3", "G92.2/G92.3 (suspending/restoring G92 offsets) are not supported yet"),
     **_refuse("93", "inverse-time feed G93 is not supported yet (use G94 units per minute)"),
     **_refuse("95", "feed per revolution G95 is not supported yet (use G94 units per minute)"),

@@ -25,7 +25,9 @@ from cnc.gcode.diagnostics import Diagnostics
 from cnc.gcode.fault import Fault
 from cnc.gcode.flow import FlowError, LineSource
 from cnc.gcode.lexer import PLAIN_RE, TAPE, lex_line
+from cnc.gcode.cycles import CycleModal
 from cnc.gcode.motion_arcs import ArcMoves
+from cnc.gcode.motion_cycles import CYCLES, CycleMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
 from cnc.gcode.ngc import OWord, ParamError, Reader, split_comments, substitute
 from cnc.gcode.nurbs_blocks import FanucCurve, LinuxCurve
@@ -52,7 +54,7 @@ def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str
     return {a: v for a, v in zip(AXES, (vx, vy, vz)) if v is not None}
 
 
-class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
+class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
     """RS274/NGC modal state machine for one program; feed it lines with :meth:`feed_line`.
 
     Arc and NURBS moves live in the :class:`ArcMoves` and :class:`NurbsMoves` mixins (same state).
@@ -105,6 +107,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
         self.params.globals.update({"_value": 0.0, "_value_returned": 0.0})
         self.reader = Reader(self.params.get, self.params.exists)
         self.blocks_run = 0
+        self.retract = "G98"                # G98 / G99: canned-cycle retract level
+        self.cycle_modal = CycleModal()
+        self.cycle_previous: str | None = None
         self._offset()
         if canon is not None:
             canon.begin(self)
@@ -136,6 +141,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
                 self.blocks_run += 1
                 if g is not None:
                     self.motion = g
+                    if self.cycle_previous is not None:
+                        self._end_cycles()
                 try:
                     return self._plain_line(mode, vx, vy, vz, vf)
                 except Fault as f:
@@ -298,6 +305,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
             if mode is not None and (mode == "1" or mode == "0"):
                 if g is not None:
                     self.motion = mode
+                    if self.cycle_previous is not None:
+                        self._end_cycles()
                 return self._fast_line(mode, vals)
         gk = self._gcodes(g) if g else ()
         mk = self._mcodes(mw) if mw else ()
@@ -504,6 +513,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
                     raise Fault("G5.3 without a G5.2 curve to end", "G5.3 ends a G5.2 curve", "G")
                 else:
                     self.motion = motion_code
+                    if self.cycle_previous is not None and motion_code not in CYCLES:
+                        self._end_cycles()
             if axes or (motion_code is not None and motion_code in MOTION):
                 mode = self.motion
                 if mode is None:
@@ -625,6 +636,13 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
             if "R" in vals:                   # LinuxCNC's planner peak scale: no effect on the path here
                 used.add("R")
             self.blend = Blend("G64", p, q)
+        if "98" in ks or "99" in ks:
+            self.retract = "G98" if "98" in ks else "G99"
+        if "80" in ks:
+            if self.motion in CYCLES:
+                self.motion = None
+            if self.cycle_previous is not None:
+                self._end_cycles()
         if "90" in ks:
             self.absolute = True
         if "91" in ks:
@@ -720,6 +738,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves):
                 self._no_feed("G1", vals)
             seg = self._line(self._target(vals, g53), mode == "0", first_axis(vals))
             return ([seg] if seg is not None else None), None
+        if mode in CYCLES:
+            return self._cycle(mode, vals)
         self._need_feed(mode, vals)
         if mode == "2" or mode == "3":
             return self._arc(mode == "2", vals)

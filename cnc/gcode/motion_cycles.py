@@ -1,0 +1,76 @@
+"""Canned cycles (G73, G81-G89) of the interpreter: each block expanded by :mod:`cnc.gcode.cycles` into
+LinuxCNC's moves, which become the interpreter's own straight moves (same limits, same canon calls).
+
+A mixin of :class:`cnc.gcode.interpreter.Interpreter`; the cycle works in program units and coordinates,
+the moves are turned into machine mm here.
+"""
+
+from __future__ import annotations
+
+from cnc.gcode import cycles
+from cnc.gcode.fault import Fault
+from cnc.gcode.words import first_axis
+from cnc.geometry import Dwell
+
+CYCLES = {"73", "81", "82", "83", "84", "85", "86", "87", "88", "89"}
+"""Motion-group keys of the canned cycles."""
+
+CYCLE_WORDS = frozenset("RQPLIJKD")
+"""Letters a canned cycle consumes besides the axes."""
+
+_PLANE = {2: "G17", 1: "G18", 0: "G19"}
+_SPINDLE = {"M3": "cw", "M4": "ccw", "M5": "off"}
+
+
+class CycleMoves:
+    """G73, G81-G89 for the interpreter (program units in, machine mm out)."""
+
+    def _cycle(self, mode: str, vals) -> tuple[list | None, set[str]]:
+        words = {k: float(v) for k, v in vals.items() if k in "XYZABCUVWRQPLIJKD"}
+        u = self.units
+        try:
+            result = cycles.expand_cycle(
+                "G" + mode, words, position=tuple(self._program(self.pos)), plane=_PLANE[self.plane],
+                retract=self.retract, incremental=not self.absolute, previous_motion=self.cycle_previous,
+                modal=self.cycle_modal, spindle_direction=_SPINDLE.get(self.spindle, "off"),
+                exact_path=self.blend.mode == "G61.1", feed_rate=self.feed * 60.0 / u,
+                peck_clearance=1.0 if u == 1.0 else 0.05, max_moves=100_000)
+        except Fault as f:
+            if f.letter is None:
+                f.letter = first_axis(vals) or "G"
+            raise
+        self.cycle_previous, self.cycle_modal = "G" + mode, result.modal
+        items: list = []
+        off = self.off
+        for ev in result.events:
+            if isinstance(ev, cycles.Move):
+                end = [ev.end[i] * u + off[i] for i in range(3)]
+                seg = self._line(end, ev.kind == "traverse", first_axis(vals))
+                if seg is not None:
+                    items.append(seg)
+            elif isinstance(ev, cycles.Dwell):
+                if self.canon is not None:
+                    self.canon.dwell(ev.seconds)
+                items.append(Dwell(ev.seconds, self.lineno))
+            elif self.canon is not None:
+                if isinstance(ev, cycles.PathMode):
+                    self._path_mode(ev.exact)
+                else:
+                    self.canon.call(ev.text)
+        self.pos = [result.position[i] * u + off[i] for i in range(3)]
+        self._pos_list, self._pos_tuple = self.pos, tuple(self.pos)
+        return items or None, set(vals.keys() & CYCLE_WORDS)
+
+    def _path_mode(self, exact: bool) -> None:
+        if exact:
+            self.canon.call("SET_MOTION_CONTROL_MODE(CANON_EXACT_PATH)")
+            return
+        p = (self.blend.p or 0.0) / self.units
+        q = (self.blend.q or 0.0) / self.units
+        self.canon.call(f"SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, {p:.6f})")
+        self.canon.call(f"SET_NAIVECAM_TOLERANCE({q:.4f})")
+
+    def _end_cycles(self) -> None:
+        """Any other motion ends a series of cycles (LinuxCNC's initial level is forgotten)."""
+        self.cycle_modal = self.cycle_modal.end_series()
+        self.cycle_previous = None
