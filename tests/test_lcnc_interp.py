@@ -21,8 +21,6 @@ report = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(report)
 
 KNOWN_GAPS = {
-    "crazy-paths": "cutter radius compensation G41.1/G42.1 not wired into the interpreter yet",
-    "inside-corners": "cutter radius compensation G41.1/G42.1 not wired into the interpreter yet",
     "exists": "rotary axis words (A) are not supported yet",
     "unit-conversion": "rotary axis words (A/B/C) and G10 are not supported yet",
     "g10__g10-l1-l10": "G10 L1/L10 and tool tables not supported yet",

@@ -14,14 +14,15 @@ import pytest
 from cnc.config import machine_from_dict
 from cnc.errors import InputError
 from cnc.gcode import parse_file
+from cnc.gcode.tooltable import parse_tool_table
 
 CORPUS = Path(__file__).resolve().parents[2] / "shared" / "gcode_corpus"
 EXTENSIONS = {".nc", ".ngc", ".gcode", ".tap"}
 
 # numeric manifest columns: any use refuses the program
-REFUSED_COLUMNS = ("cutter_comp_G41/G42",)
+REFUSED_COLUMNS: tuple[str, ...] = ()
 # feature tags (features_summary / other_features) that refuse the program
-REFUSED_TAGS = {"cutter_comp", "G5.1", "G93", "rotary_ABC", "UVW", "polar_@^", "G33/G33.1", "G10", "G38_probe"}
+REFUSED_TAGS = {"G5.1", "G93", "rotary_ABC", "UVW", "polar_@^", "G33/G33.1", "G10", "G38_probe"}
 
 # Manifest subtleties, investigated one by one:
 REFUSED_DESPITE_MANIFEST = {
@@ -75,14 +76,19 @@ def test_manifest_lists_every_corpus_program():
 
 def test_expected_split_is_the_documented_one():
     supported, refused = expected_split()
-    # a guard against the manifest-derived rule silently changing: 14 programs parse (9 before parameters,
-    # expressions, O-words and canned cycles were read), 13 are refused
-    assert len(supported) == 14 and len(refused) == 13, (sorted(supported), sorted(refused))
+    # a guard against the manifest-derived rule silently changing: 17 programs parse (9 before parameters,
+    # expressions, O-words, canned cycles and cutter compensation were read), 10 are refused
+    assert len(supported) == 17 and len(refused) == 10, (sorted(supported), sorted(refused))
+
+
+# G41/G42 D<tool> programs come without their tool table: they are read with one giving every tool a
+# 3 mm cutter (LinuxCNC refuses a D tool it does not know, and so does cnc).
+TOOL_TABLE = parse_tool_table("\n".join(f"T{n} P{n} D3.0" for n in range(100)))
 
 
 def _outcome(path: Path, machine=None, lenient=False) -> str | InputError:
     try:
-        program = parse_file(path, machine, lenient=lenient)
+        program = parse_file(path, machine, lenient=lenient, tool_table=TOOL_TABLE)
     except InputError as exc:
         return exc
     assert program.items, path.name

@@ -65,7 +65,8 @@ def run_case(case: dict) -> tuple[str, str]:
     program = d / case["program"]
     want = expected_of(case)
     try:
-        got = awk(canon_lines(program))
+        table = d / case["tool_table"] if case.get("tool_table") else None
+        got = awk(canon_lines(program, tool_table=table))
     except InputError as exc:
         if want is None:
             return ("refused" if exc.line > 0 else "fail"), str(exc)

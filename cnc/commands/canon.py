@@ -10,6 +10,7 @@ from cnc.errors import InputError
 from cnc.gcode.canon import Canon
 from cnc.gcode.interpreter import Interpreter
 from cnc.gcode.program import _collect, read_lines
+from cnc.gcode.tooltable import load_tool_table
 
 HELP = "print the canonical machining calls of a program as LinuxCNC's rs274 -g does (program units)"
 
@@ -20,13 +21,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--tool-table", metavar="FILE", help="LinuxCNC tool table (T1 P1 D6.35 Z10 ;comment)")
 
 
-def canon_lines(program: str | Path, machine=None) -> list[str]:
+def canon_lines(program: str | Path, machine=None, tool_table: str | Path | None = None) -> list[str]:
     """The output lines of ``cnc canon`` for ``program`` (InputError if the program is refused)."""
     name = str(program)
     if Path(program).is_dir():
         raise InputError("cannot read the program: it is a directory", file=name, rule="readable file")
     out: list[str] = []
-    interp = Interpreter(machine if machine is not None else unlimited(), file=name, canon=Canon(out.append))
+    table = load_tool_table(tool_table) if tool_table is not None else None
+    interp = Interpreter(machine if machine is not None else unlimited(), file=name, canon=Canon(out.append),
+                         tool_table=table)
     _collect(interp, read_lines(program))
     return out
 
@@ -39,7 +42,5 @@ def unlimited() -> Machine:
 
 def run(args: argparse.Namespace) -> int:
     machine = load_machine(args.machine) if args.machine else unlimited()
-    if args.tool_table is not None and not Path(args.tool_table).is_file():
-        raise InputError("tool table file not found", file=args.tool_table, rule="readable file")
-    print("\n".join(canon_lines(args.program, machine)))
+    print("\n".join(canon_lines(args.program, machine, args.tool_table)))
     return 0

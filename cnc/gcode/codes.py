@@ -16,7 +16,7 @@ G_GROUPS: dict[str, int] = {
     "90.1": 4, "91.1": 4,
     "94": 5,
     "20": 6, "21": 6,
-    "40": 7,
+    "40": 7, "41": 7, "42": 7, "41.1": 7, "42.1": 7,
     "43": 8, "49": 8,
     "97": 14,
     "98": 10, "99": 10,
@@ -44,7 +44,6 @@ G_REFUSED: dict[str, str] = {
     **_refuse("28.1 30.1", "G28.1/G30.1 (storing home positions) are not supported yet"),
     **_refuse("33 33.1 76", "threading G33/G33.1/G76 is not supported yet"),
     **_refuse("38.2 38.3 38.4 38.5", "probing G38.x is not supported yet"),
-    **_refuse("41 42 41.1 42.1", "cutter radius compensation G41/G42 is not supported yet"),
     **_refuse("43.1 43.2", "dynamic tool length offsets G43.1/G43.2 are not supported yet"),
     **_refuse("52", "local coordinate systems G52 are not supported yet"),
     **_refuse("59.1 59.2 59.3", "coordinate systems G59.1-G59.3 are not supported yet"),
@@ -73,7 +72,7 @@ M_REFUSED: dict[str, str] = {
 STOPS = {"0": "M0", "1": "M1", "2": "M2", "30": "M30"}
 
 # --- letters ----------------------------------------------------------------------------------------
-LETTERS = set("FGHIJKLMNPQRSTXYZ")
+LETTERS = set("DFGHIJKLMNPQRSTXYZ")
 """Word letters the interpreter understands."""
 
 LETTER_REFUSED: dict[str, str] = {
@@ -83,7 +82,6 @@ LETTER_REFUSED: dict[str, str] = {
     "U": "axis words U/V/W are not supported yet (3 linear axes X, Y, Z)",
     "V": "axis words U/V/W are not supported yet (3 linear axes X, Y, Z)",
     "W": "axis words U/V/W are not supported yet (3 linear axes X, Y, Z)",
-    "D": "D words (cutter compensation radius/number) are not supported yet",
     "E": "E words are not supported yet (and exponent notation like 1e-3 is not G-code)",
     "O": "O-word control flow and subroutines are not supported yet",
 }

@@ -27,6 +27,7 @@ from cnc.gcode.flow import FlowError, LineSource
 from cnc.gcode.lexer import PLAIN_RE, TAPE, lex_line
 from cnc.gcode.cycles import CycleModal
 from cnc.gcode.motion_arcs import ArcMoves
+from cnc.gcode.motion_comp import CompMoves
 from cnc.gcode.motion_cycles import CYCLES, CycleMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
 from cnc.gcode.ngc import OWord, ParamError, Reader, split_comments, substitute
@@ -54,7 +55,7 @@ def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str
     return {a: v for a, v in zip(AXES, (vx, vy, vz)) if v is not None}
 
 
-class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
+class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
     """RS274/NGC modal state machine for one program; feed it lines with :meth:`feed_line`.
 
     Arc and NURBS moves live in the :class:`ArcMoves` and :class:`NurbsMoves` mixins (same state).
@@ -65,7 +66,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
 
     def __init__(self, machine: Machine | None = None, *, file: str = "<input>", lenient: bool = False,
                  diagnostics: Diagnostics | None = None, block_delete: bool = True, canon=None,
-                 sub_path: tuple[str, ...] = ()) -> None:
+                 sub_path: tuple[str, ...] = (), tool_table=None) -> None:
         self.machine = m = machine or Machine()
         self.file = file
         self.lenient = lenient
@@ -110,6 +111,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
         self.retract = "G98"                # G98 / G99: canned-cycle retract level
         self.cycle_modal = CycleModal()
         self.cycle_previous: str | None = None
+        self.tool_table = tool_table        # a cnc.gcode.tooltable.ToolTable (G41/G42 D) or None
+        self.comp = None                    # the cutter compensation transformer, from the first G41/G42
         self._offset()
         if canon is not None:
             canon.begin(self)
@@ -133,7 +136,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
         if self.ended:
             return None
         m = _PLAIN(raw)
-        if m is not None and m.lastindex is not None and self.curve is None:
+        if m is not None and m.lastindex is not None and self.curve is None and self.comp is None:
             g, vx, vy, vz, vf = m.groups()          # a plain G0/G1 X Y Z F line, lexed by one regex
             mode = self.motion if g is None else g
             if mode == "1" or mode == "0":
@@ -269,13 +272,20 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
         return InputError(f.message, file=self.file, line=lineno, col=col, text=raw.rstrip("\r\n"),
                           rule=f.rule)
 
-    def finish(self) -> None:
-        """End of input: an unfinished NURBS curve is an error naming its first line."""
+    def finish(self) -> list | None:
+        """End of input: an unfinished NURBS curve is an error naming its first line; a move cutter
+        compensation still holds (a program without M2/M30) is returned."""
         if self.curve is not None:
             what = ("G06.2 curve" if isinstance(self.curve, FanucCurve) else "G5.2 curve (no G5.3)")
             raise InputError(f"{what} starting here is not finished at the end of the program",
                              file=self.file, line=self.curve.line, col=1,
                              rule="NURBS curve must be closed")
+        if self.comp is not None and not self.ended:
+            try:
+                return self._comp_emit(self.comp.flush())
+            except Fault as f:
+                raise self._input_error(f, self.raw, self.lineno) from None
+        return None
 
     # ----------------------------------------------------------------------------------------------
     def _offset(self) -> None:
@@ -300,7 +310,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
                 self.canon.number = (self.lineno, int(float(n)))
             if not vals and g is None and mw is None:
                 return None
-        if mw is None and self.curve is None and vals.keys() <= _FAST_WORDS:
+        if mw is None and self.curve is None and self.comp is None and vals.keys() <= _FAST_WORDS:
             mode = self.motion if g is None else _FAST_G.get(g[0]) if len(g) == 1 else None
             if mode is not None and (mode == "1" or mode == "0"):
                 if g is not None:
@@ -364,7 +374,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
             y = p[1] if vy is None else p[1] + float(vy) * u
             z = p[2] if vz is None else p[2] + float(vz) * u
         if x == p[0] and y == p[1] and z == p[2]:
-            if self.canon is not None:
+            if self.canon is not None and (vx is not None or vy is not None or vz is not None):
                 self.canon.straight(mode == "0", p)
             return None
         if mode == "1" and self.feed <= 0.0:
@@ -497,6 +507,12 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
             items = self._mcodes_before(mk)
         if gk and (len(gk) > 1 or motion_code is None):
             used = self._modal_gcodes(gk, vals)
+            g7 = next((k for k in gk if G_GROUPS[k] == 7), None)
+            if g7 is not None:
+                more, used7 = self._comp_mode(g7, vals)
+                used |= used7
+                if more:
+                    items = (items or []) + more
             if group0 == "4":
                 items = (items or []) + [self._dwell(vals)]
         axes = "X" in vals or "Y" in vals or "Z" in vals
@@ -505,6 +521,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
                 raise Fault(f"G{group0} and G{motion_code} both use the axis words: put them in separate "
                             "blocks", "one axis-word user per block", "G")
             more = self._group0_move(group0, vals)
+            self._comp_sync()
             if more:
                 items = (items or []) + more
         else:
@@ -568,6 +585,10 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
                 items = (items or []) + [Stop(code, self.lineno, self.pending_message)]
                 self.pending_message = ""
                 if k in ("2", "30"):
+                    if self.comp is not None:
+                        more = self._comp_emit(self.comp.flush())
+                        if more:
+                            items[-1:-1] = more
                     self.ended = True
                     if self.source is not None:
                         self.source.end_program()
@@ -668,9 +689,10 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
         return v * self.units
 
     # ----------------------------------------------------------------------------------------------
-    def _target(self, vals: dict[str, str], machine: bool = False) -> list[float]:
-        """End point (machine mm) of a move from the block's axis words."""
-        p, u = self.pos, self.units
+    def _target(self, vals: dict[str, str], machine: bool = False, base: list[float] | None = None) -> list[float]:
+        """End point (machine mm) of a move from the block's axis words (from ``base``, default the
+        current position; with cutter compensation the programmed one)."""
+        p, u = self.pos if base is None else base, self.units
         t = list(p)
         if machine:
             for a, i in IDX.items():
@@ -731,15 +753,24 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves):
     def _motion(self, mode: str, vals, axes: bool, g53: bool) -> tuple[list | None, set[str] | None]:
         if g53 and mode not in ("0", "1"):
             raise Fault("G53 needs G0 or G1 motion", "G53 with G0/G1", "G")
+        if self.comp is not None and mode in ("0", "1", "2", "3") and not (g53 and self._comp_idle()):
+            if not axes and mode in ("0", "1"):
+                return None, None
+            return self._comp_motion(mode, vals, g53)
         if mode == "0" or mode == "1":
             if not axes:
                 return None, None
             if mode == "1" and self.feed <= 0.0:
                 self._no_feed("G1", vals)
             seg = self._line(self._target(vals, g53), mode == "0", first_axis(vals))
+            self._comp_sync()
             return ([seg] if seg is not None else None), None
         if mode in CYCLES:
-            return self._cycle(mode, vals)
+            if self.comp is not None and self.comp.active:
+                raise Fault("Cannot use canned cycles with cutter compensation on", "cycles without comp", "G")
+            more = self._cycle(mode, vals)
+            self._comp_sync()
+            return more
         self._need_feed(mode, vals)
         if mode == "2" or mode == "3":
             return self._arc(mode == "2", vals)

@@ -20,6 +20,24 @@ class ArcMoves:
     """G2/G3 for the interpreter (mm; angles rad)."""
 
     def _arc(self, clockwise: bool, vals) -> tuple[list | None, set[str]]:
+        start = self.pos
+        end, centre, turns, used = self._arc_geometry(clockwise, vals, start)
+        plane = self.plane
+        i, j = PLANE_AXES[plane]
+        sweep = sweep_angle(start[i], start[j], end[i], end[j], centre[i], centre[j], clockwise, turns)
+        lo, hi = arc_extremes(start, end, centre, plane, sweep)
+        self._check_limits(lo, hi, first_axis(vals))
+        try:
+            seg = self._make_arc(start, end, centre, plane, clockwise, turns)
+        except ValueError as exc:
+            raise Fault(f"{'G2' if clockwise else 'G3'}: {exc}", "arc geometry", first_axis(vals) or "G") from None
+        self.feeds.add(self.feed)
+        self.pos = end
+        return [seg], used
+
+    def _arc_geometry(self, clockwise: bool, vals, start) -> tuple[list, list, int, set[str]]:
+        """End point, centre (machine mm), turns and the words used of the block's arc from ``start``;
+        LinuxCNC's centre-format and radius rules."""
         plane = self.plane
         i, j = PLANE_AXES[plane]
         wi, wj = CENTRE_WORDS[plane]
@@ -38,8 +56,7 @@ class ArcMoves:
                 raise Fault(f"{name} P{vals['P']}: the number of turns must be a whole number >= 1",
                             "arc turns P >= 1", "P")
             turns = int(p)
-        start = self.pos
-        end = self._target(vals)
+        end = self._target(vals, base=start)
         u = self.units
         tol = self._arc_tolerance()                     # program units
         centre = list(start)
@@ -74,16 +91,7 @@ class ArcMoves:
             if radius_mismatch(r0, r1, tol):
                 raise Fault(self._radius_message(start, centre, end, r0, r1), "arc radius mismatch",
                             wi if wi in vals else wj)
-        sweep = sweep_angle(start[i], start[j], end[i], end[j], centre[i], centre[j], clockwise, turns)
-        lo, hi = arc_extremes(start, end, centre, plane, sweep)
-        self._check_limits(lo, hi, first_axis(vals))
-        try:
-            seg = self._make_arc(start, end, centre, plane, clockwise, turns)
-        except ValueError as exc:
-            raise Fault(f"{name}: {exc}", "arc geometry", first_axis(vals) or "G") from None
-        self.feeds.add(self.feed)
-        self.pos = end
-        return [seg], used
+        return end, centre, turns, used
 
     def _arc_tolerance(self) -> float:
         """The end-radius tolerance in program units: the machine's ``arc_radius_tolerance`` (mm) or

@@ -48,7 +48,7 @@ def _run(interp: Interpreter, lines: Iterable[str]) -> Iterator:
                 yield from items
         if interp.ended:
             break
-    interp.finish()
+    yield from interp.finish() or ()
 
 
 def _located(interp: Interpreter, source: LineSource) -> Iterator[tuple[int, str]]:
@@ -102,7 +102,7 @@ def _collect(interp: Interpreter, lines: Iterable[str]) -> list:
     finally:
         if was_enabled:
             gc.enable()
-    interp.finish()
+    items.extend(interp.finish() or ())
     return items
 
 
@@ -115,9 +115,9 @@ def _program(interp: Interpreter, lines: Iterable[str], file: str) -> Program:
 
 
 def parse_text(text: str, machine: Machine | None = None, *, file: str = "<input>", lenient: bool = False,
-               block_delete: bool = True) -> Program:
-    """Parse a whole program given as text."""
-    interp = Interpreter(machine, file=file, lenient=lenient, block_delete=block_delete)
+               block_delete: bool = True, tool_table=None) -> Program:
+    """Parse a whole program given as text (``tool_table``: a cnc.gcode.tooltable.ToolTable for G41/G42 D)."""
+    interp = Interpreter(machine, file=file, lenient=lenient, block_delete=block_delete, tool_table=tool_table)
     return _program(interp, text.split("\n"), file)
 
 
@@ -164,10 +164,11 @@ def _lines_one_by_one(path: str | Path, name: str, skip: int) -> Iterator[str]:
 
 
 def parse_file(path: str | Path, machine: Machine | None = None, *, lenient: bool = False,
-               block_delete: bool = True) -> Program:
-    """Read and parse a program file (UTF-8)."""
+               block_delete: bool = True, tool_table=None) -> Program:
+    """Read and parse a program file (UTF-8); ``tool_table``: a cnc.gcode.tooltable.ToolTable for G41/G42 D.
+    Subroutine files are looked up in the program's directory."""
     name = str(path)
     if Path(path).is_dir():
         raise InputError("cannot read the program: it is a directory", file=name, rule="readable file")
-    interp = Interpreter(machine, file=name, lenient=lenient, block_delete=block_delete)
+    interp = Interpreter(machine, file=name, lenient=lenient, block_delete=block_delete, tool_table=tool_table)
     return _program(interp, read_lines(path), name)
