@@ -51,7 +51,7 @@ class Canon:
     def _g5x(self, rotation: bool = True) -> None:
         i = self.interp
         n = ("G54", "G55", "G56", "G57", "G58", "G59").index(i.work) + 1
-        w = [v / i.units for v in i.machine.offsets[i.work]]
+        w = [v / i.units for v in i.work_offsets[i.work]]
         self.call(f"SET_G5X_OFFSET({n}, {', '.join(_f(v) for v in w + [0.0, 0.0, 0.0])})")
         if rotation:
             self.call("SET_XY_ROTATION(0.0000)")

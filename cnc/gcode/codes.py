@@ -10,14 +10,14 @@ G_GROUPS: dict[str, int] = {
     "0": 1, "1": 1, "2": 1, "3": 1, "5.2": 1, "5.3": 1, "6.2": 1,
     "73": 1, "81": 1, "82": 1, "83": 1, "84": 1, "85": 1, "86": 1, "87": 1, "88": 1, "89": 1,
     "80": 9,          # cancels a canned cycle (LinuxCNC's group 1; kept apart so 'G80 G0' is one block)
-    "4": 0, "28": 0, "30": 0, "53": 0, "92": 0, "92.1": 0,
+    "4": 0, "10": 0, "28": 0, "30": 0, "53": 0, "92": 0, "92.1": 0,
     "17": 2, "18": 2, "19": 2,
     "90": 3, "91": 3,
     "90.1": 4, "91.1": 4,
     "94": 5,
     "20": 6, "21": 6,
     "40": 7, "41": 7, "42": 7, "41.1": 7, "42.1": 7,
-    "43": 8, "49": 8,
+    "43": 8, "43.1": 8, "49": 8,
     "97": 14,
     "98": 10, "99": 10,
     "54": 12, "55": 12, "56": 12, "57": 12, "58": 12, "59": 12,
@@ -27,7 +27,7 @@ G_GROUPS: dict[str, int] = {
 MOTION = {"0", "1", "2", "3", "5.2", "6.2", "73", "81", "82", "83", "84", "85", "86", "87", "88", "89"}
 """Group-1 codes that move (G5.3 ends a G5.2 block)."""
 
-AXIS_USERS = {"28", "30", "92"}
+AXIS_USERS = {"10", "28", "30", "92"}
 """Non-modal codes that consume the block's axis words (cannot share a block with a motion code)."""
 
 
@@ -38,13 +38,12 @@ def _refuse(keys: str, reason: str) -> dict[str, str]:
 G_REFUSED: dict[str, str] = {
     **_refuse("5 5.1", "cubic/quadratic spline G5/G5.1 is not supported yet"),
     **_refuse("7 8", "lathe diameter/radius mode G7/G8 is not supported yet"),
-    **_refuse("10", "G10 (setting offsets/tool tables from the program) is not supported yet"),
     **_refuse("15 16", "Fanuc polar coordinates G15/G16 are not supported yet"),
     **_refuse("17.1 18.1 19.1", "UVW planes G17.1/G18.1/G19.1 are not supported yet"),
     **_refuse("28.1 30.1", "G28.1/G30.1 (storing home positions) are not supported yet"),
     **_refuse("33 33.1 76", "threading G33/G33.1/G76 is not supported yet"),
     **_refuse("38.2 38.3 38.4 38.5", "probing G38.x is not supported yet"),
-    **_refuse("43.1 43.2", "dynamic tool length offsets G43.1/G43.2 are not supported yet"),
+    **_refuse("43.2", "additional tool length offsets G43.2 are not supported yet"),
     **_refuse("52", "local coordinate systems G52 are not supported yet"),
     **_refuse("59.1 59.2 59.3", "coordinate systems G59.1-G59.3 are not supported yet"),
     **_refuse("74", "the left-hand tapping cycle G74 is not supported yet"),

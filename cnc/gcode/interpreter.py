@@ -15,6 +15,7 @@ So ``F`` is read in the units in force before the block's G20/G21, exactly as Li
 
 from __future__ import annotations
 
+import math
 import re
 
 from cnc.config import Machine
@@ -46,7 +47,7 @@ _PLAIN = PLAIN_RE.fullmatch
 _following = Line.following
 _GKEYS: dict[str, str] = {}
 _MKEYS: dict[str, str] = {}
-_NGC = re.compile(r"[#\[\]oO]").search
+_NGC = re.compile(r"[#\[\]oO@^]").search
 _MSG_KINDS = re.compile(r"\s*(msg|print|debug)\s*,", re.IGNORECASE)
 
 
@@ -113,6 +114,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         self.cycle_previous: str | None = None
         self.tool_table = tool_table        # a cnc.gcode.tooltable.ToolTable (G41/G42 D) or None
         self.comp = None                    # the cutter compensation transformer, from the first G41/G42
+        self.work_offsets = {k: tuple(m.offsets[k]) for k in _WORK}   # G54..G59, mm; G10 L2/L20 set them
         self._offset()
         if canon is not None:
             canon.begin(self)
@@ -244,7 +246,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             if 5221 <= key <= 5400 and (key - 5221) % 20 < 9:
                 n, axis = divmod(key - 5221, 20)
                 if n < len(_WORK):
-                    return self.machine.offsets[_WORK[n]][axis] if axis < 3 else 0.0
+                    return self.work_offsets[_WORK[n]][axis] if axis < 3 else 0.0
                 return 0.0
             if 5211 <= key <= 5219:
                 return self.g92[key - 5211] / self.units if key < 5214 else 0.0
@@ -289,7 +291,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
 
     # ----------------------------------------------------------------------------------------------
     def _offset(self) -> None:
-        w = self.machine.offsets[self.work]
+        w = self.work_offsets[self.work]
         g = self.g92
         self.off = [w[0] + g[0], w[1] + g[1], w[2] + g[2] + self.tool_length]
 
@@ -310,6 +312,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 self.canon.number = (self.lineno, int(float(n)))
             if not vals and g is None and mw is None:
                 return None
+        if "@" in vals or "^" in vals:
+            self._polar(vals)
         if mw is None and self.curve is None and self.comp is None and vals.keys() <= _FAST_WORDS:
             mode = self.motion if g is None else _FAST_G.get(g[0]) if len(g) == 1 else None
             if mode is not None and (mode == "1" or mode == "0"):
@@ -515,7 +519,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                     items = (items or []) + more
             if group0 == "4":
                 items = (items or []) + [self._dwell(vals)]
-        axes = "X" in vals or "Y" in vals or "Z" in vals
+        axes = ("X" in vals or "Y" in vals or "Z" in vals) and "43.1" not in gk   # G43.1 Z is an offset
         if group0 in AXIS_USERS:
             if motion_code is not None and axes:
                 raise Fault(f"G{group0} and G{motion_code} both use the axis words: put them in separate "
@@ -625,6 +629,17 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             self.units = 1.0
             if self.canon is not None:
                 self.canon.units(False)
+        if "10" in ks:
+            used |= self._g10(vals)
+        if "43.1" in ks:
+            if "Z" not in vals:
+                raise Fault("G43.1 needs Z (the tool length offset)", "G43.1 needs Z", "G")
+            self.tool_length = float(vals["Z"]) * self.units
+            self._offset()
+            used.add("Z")
+            if self.canon is not None:
+                self.canon.call(f"USE_TOOL_LENGTH_OFFSET(0.0000, 0.0000, {self.tool_length / self.units:.4f}, "
+                                "0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000)")
         if "43" in ks:
             if "H" in vals:
                 h = whole(vals["H"], "H", "tool length offset number")
@@ -681,6 +696,54 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             raise Fault("G53 (machine coordinates) cannot be used in G91 incremental mode",
                         "G53 needs G90", "G")
         return used
+
+    def _polar(self, vals: dict[str, str]) -> None:
+        """``@`` radius and ``^`` angle (degrees) -> X, Y words (G17 only): from the work origin in G90, from
+        the current point in G91; a missing one is the current point's."""
+        if self.plane != 2:
+            raise Fault("polar coordinates (@ ^) only in the G17 (XY) plane", "polar in XY", "@" if "@" in vals else "^")
+        if "X" in vals or "Y" in vals:
+            raise Fault("polar coordinates (@ ^) cannot be combined with X or Y words", "polar or XY", "X" if "X" in vals else "Y")
+        if self.absolute:
+            x, y, _ = self._program(self.pos)
+            r0, a0 = math.hypot(x, y), math.degrees(math.atan2(y, x))
+        else:
+            r0, a0 = 0.0, 0.0
+        r = float(vals.pop("@")) if "@" in vals else r0
+        a = math.radians(float(vals.pop("^")) if "^" in vals else a0)
+        vals["X"], vals["Y"] = repr(r * math.cos(a)), repr(r * math.sin(a))
+
+    def _g10(self, vals) -> set[str]:
+        """G10 L2 P<n> (work offset n = the axis words, mm after units) and G10 L20 P<n> (offset n such
+        that the current point has the axis words' coordinates); P0 is the system in force."""
+        if "L" not in vals or "P" not in vals:
+            raise Fault("G10 needs L and P words", "G10 words", "G")
+        lv, pv = float(vals["L"]), float(vals["P"])
+        if lv not in (2.0, 20.0):
+            raise Fault(f"G10 L{vals['L']} (tool table from the program) is not supported yet; G10 L2 and "
+                        "L20 are", "G10 L not supported", "L")
+        if pv != int(pv) or not 0 <= pv <= 6:
+            raise Fault(f"G10 P{vals['P']}: coordinate system must be 0 (in force) or 1..6 (G54..G59; "
+                        "G59.1-G59.3 are not supported yet)", "G10 P range", "P")
+        if "R" in vals and float(vals["R"]) != 0.0:
+            raise Fault("G10 R (XY rotation of a coordinate system) is not supported yet", "G10 R not supported",
+                        "R")
+        name = self.work if pv == 0 else _WORK[int(pv) - 1]
+        w = list(self.work_offsets[name])
+        u = self.units
+        for a, i in IDX.items():
+            if a in vals:
+                v = float(vals[a]) * u
+                if lv == 2.0:
+                    w[i] = v
+                else:
+                    w[i] = self.pos[i] - v - self.g92[i] - (self.tool_length if i == 2 else 0.0)
+        self.work_offsets[name] = tuple(w)
+        if name == self.work:
+            self._offset()
+            if self.canon is not None:
+                self.canon.offsets()
+        return {"L", "P", "R", "X", "Y", "Z"} & vals.keys()
 
     def _tolerance(self, vals, letter: str) -> float:
         v = float(vals[letter])
@@ -780,11 +843,13 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
 
     # ----------------------------------------------------------------------------------------------
     def _group0_move(self, code: str, vals) -> list | None:
+        if code == "10":
+            return None                       # G10 set its offsets with the modal codes
         axes = "X" in vals or "Y" in vals or "Z" in vals
         if code == "92":
             if not axes:
                 raise Fault("G92 needs at least one axis word", "G92 needs axes", "G")
-            u, w = self.units, self.machine.offsets[self.work]
+            u, w = self.units, self.work_offsets[self.work]
             for a, i in IDX.items():
                 if a in vals:
                     self.g92[i] = self.pos[i] - w[i] - (self.tool_length if i == 2 else 0.0) - float(vals[a]) * u

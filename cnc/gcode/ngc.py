@@ -168,7 +168,7 @@ class Reader:
             c = s[self.i]
             if c == "#":
                 assigns.append(self._assignment())
-            elif "a" <= c <= "z":
+            elif "a" <= c <= "z" or c == "@" or c == "^":
                 if c == "o":
                     self._typo_o(words)
                 at = self.i

@@ -1,0 +1,104 @@
+"""RS274NGC language: parameters, expressions, O-words, polar words, G10/G43.1 — against hand-derived values."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from cnc.errors import InputError
+from cnc.gcode import flow, parse_file, parse_text
+from cnc.geometry import Line
+
+
+def ends(text: str) -> list[tuple[float, ...]]:
+    return [tuple(np.round(s.end, 9)) for s in parse_text(text).items if isinstance(s, Line)]
+
+
+def x_of(expr: str) -> float:
+    (end,) = ends(f"G0 X{expr} Y1")
+    return end[0]
+
+
+@pytest.mark.parametrize("expr, value", [
+    ("[1 + 2 * 3]", 7.0),                 # * before +
+    ("[2 ** 3 ** 2]", 64.0),              # ** left to right (LinuxCNC), not 2 ** 9
+    ("[10 - 4 - 3]", 3.0),                # left to right
+    ("[7 MOD 3]", 1.0), ("[-7 MOD 3]", 2.0),   # MOD is never negative
+    ("[1 + 1 EQ 2]", 1.0),                # comparison below arithmetic
+    ("[1 EQ 1 AND 0]", 0.0), ("[0 OR 2 GT 1]", 1.0), ("[1 XOR 1]", 0.0),
+    ("[1.00001 EQ 1]", 1.0),              # EQ within 1e-4
+    ("ATAN[1]/[1]", 45.0), ("[SIN[30] + COS[60]]", 1.0), ("[SQRT[16] + ABS[-2]]", 6.0),
+    ("[FIX[-1.5] + FUP[1.2]]", 0.0), ("ROUND[2.5]", 3.0), ("ROUND[-2.5]", -3.0),
+    ("[EXP[LN[5]]]", 5.0), ("-[2]", -2.0), ("[ACOS[0] + ASIN[1]]", 180.0),
+])
+def test_expressions_precedence_and_functions(expr, value):
+    assert x_of(expr) == pytest.approx(value, abs=1e-9)
+
+
+def test_assignments_take_effect_after_the_line():
+    # the X word sees the old #1; the next line the new one
+    assert ends("#1 = 5\n#1 = 7 G0 X#1\nG0 Y#1") == [(5.0, 0.0, 0.0), (5.0, 7.0, 0.0)]
+
+
+def test_named_local_and_global_parameters():
+    text = ("#<_g> = 1\n#<loc> = 2\no<s> sub\n#<loc> = 30\nG0 X[#<_g> + #1]\no<s> endsub\n"
+            "o<s> call [4]\nG0 Y#<loc>\nM2")
+    assert ends(text) == [(5.0, 0.0, 0.0), (5.0, 2.0, 0.0)]       # the sub's #<loc> is its own
+    with pytest.raises(InputError, match="not defined"):
+        parse_text("o<s> sub\nG0 X#<loc>\no<s> endsub\n#<loc> = 1\no<s> call\nM2")
+
+
+def test_loops_and_branches():
+    text = ("#1 = 10\no1 while [#1 LT 13]\nG0 X#1\n#1 = [#1 + 1]\no1 endwhile\n"
+            "o2 repeat [2]\nG0 Y[#1]\n#1 = [#1 + 1]\no2 endrepeat\n"
+            "o3 do\n#1 = [#1 - 1]\no3 while [#1 GT 13]\n"
+            "o4 if [#1 EQ 12]\nG0 Z1\no4 elseif [#1 EQ 13]\nG0 Z3\no4 else\nG0 Z9\no4 endif\nM2")
+    xs = ends(text)
+    assert [p[0] for p in xs[:3]] == [10.0, 11.0, 12.0] and [p[1] for p in xs[3:5]] == [13.0, 14.0]
+    assert xs[-1][2] == 3.0 and len(xs) == 6                          # do-while ran down to 13
+
+
+def test_endless_loop_ends_with_an_error_naming_it(monkeypatch):
+    monkeypatch.setattr(flow, "LOOP_BUDGET", 50)
+    with pytest.raises(InputError) as e:
+        parse_text("G0 X0\no7 while [1]\no7 endwhile\nM2", file="t.ngc")
+    assert "O7 while at line 2" in e.value.message and "budget" in e.value.message
+
+
+def test_subroutine_file_on_the_program_directory(tmp_path):
+    (tmp_path / "square.ngc").write_text("o<square> sub\nG1 X#1 F100\nG1 Y#1\no<square> endsub\nM2\n")
+    main = tmp_path / "main.ngc"
+    main.write_text("o<square> call [3]\nM2\n")
+    assert [tuple(s.end) for s in parse_file(main).items if isinstance(s, Line)] == \
+        [(3.0, 0.0, 0.0), (3.0, 3.0, 0.0)]
+
+
+def test_fanuc_subprogram_repeats_and_program_number():
+    text = "O0100 (program number)\n#1 = 0\nM98 P7 L3\nG0 Y#1\nM30\nO7\n#1 = [#1 + 2]\nM99\n"
+    assert ends(text) == [(0.0, 6.0, 0.0)]
+
+
+def test_print_and_debug_substitute_parameters():
+    p = parse_text("#1 = 2.5\n#<d> = 1.23456\n(PRINT, one=#1)\n(DEBUG, %f#<d> #<d>)\nM2")
+    assert p.messages == ["1.2346 1.234560"]
+
+
+def test_letter_o_for_zero_is_a_typo():
+    with pytest.raises(InputError, match="letter O typed for a zero") as e:
+        parse_text("G1 X1O Y5 F100")
+    assert (e.value.line, e.value.col) == (1, 6)
+
+
+def test_polar_words():
+    # G90: from the work origin; G91: from the current point
+    got = ends("G21 F100\nG1 @10 ^90\nG91 @2 ^0\nM2")
+    assert got[0] == pytest.approx((0.0, 10.0, 0.0)) and got[1] == pytest.approx((2.0, 10.0, 0.0))
+
+
+def test_g10_l2_l20_and_g43_1():
+    # L2 sets G54 to (10, 5); L20 makes the current point X1 (G54 X becomes 9); G43.1 Z2 lifts Z by 2
+    got = ends("G21\nG10 L2 P1 X10 Y5\nG0 X0 Y0\nG10 L20 P0 X1\nG0 X0\nG43.1 Z2\nG0 Z0\nM2")
+    assert got == [(10.0, 5.0, 0.0), (9.0, 5.0, 0.0), (9.0, 5.0, 2.0)]
+    assert math.isclose(x_of("[#5420 + 1]"), 1.0)
