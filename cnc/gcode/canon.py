@@ -29,6 +29,12 @@ class Canon:
         self.interp = None
         self.number: tuple[int, int] = (0, 0)      # (source line, N number) of the last N word
 
+    def queued(self, text: str) -> None:
+        """A call LinuxCNC queues behind a move cutter compensation holds (feed, dwell, spindle, comment)."""
+        comp = self.interp.comp
+        for item in comp.other(text) if comp is not None else (text,):
+            self.call(item)
+
     def call(self, text: str) -> None:
         self.count += 1
         line, n = self.number
@@ -61,8 +67,10 @@ class Canon:
         self.call(f"SET_G92_OFFSET({', '.join(_f(v) for v in g + [0.0, 0.0, 0.0])})")
 
     def end(self, code: str) -> None:
-        """M2 or M30: LinuxCNC's program-end sequence."""
+        """M2 or M30: LinuxCNC's program-end sequence (it resets the plane to XY)."""
         self._g5x()
+        if self.interp.plane != 2:
+            self.call("SELECT_PLANE(CANON_PLANE_XY)")
         self.call("SET_FEED_MODE(0, 0)")
         self.call("SET_FEED_RATE(0.0000)")
         self.call("STOP_SPINDLE_TURNING(0)")
@@ -73,9 +81,15 @@ class Canon:
         self.call("ON_RESET()")
         self.call("ON_RESET()")
 
+    def finish(self) -> None:
+        """The program ran out (end of file or closing %) without M2/M30."""
+        self.call("FINISH()")
+        self.call("ON_RESET()")
+        self.call("ON_RESET()")
+
     # -- state -----------------------------------------------------------------------------------
     def feed(self, per_minute: float) -> None:
-        self.call(f"SET_FEED_RATE({_f(per_minute)})")
+        self.queued(f"SET_FEED_RATE({_f(per_minute)})")
 
     def units(self, inch: bool) -> None:
         self.call(f"USE_LENGTH_UNITS({'CANON_UNITS_INCHES' if inch else 'CANON_UNITS_MM'})")
@@ -96,7 +110,7 @@ class Canon:
             self.call(f"START_SPINDLE_{'CLOCKWISE' if code == 'M3' else 'COUNTERCLOCKWISE'}(0)")
 
     def speed(self, rpm: float) -> None:
-        self.call(f"SET_SPINDLE_SPEED(0, {_f(rpm)})")
+        self.queued(f"SET_SPINDLE_SPEED(0, {_f(rpm)})")
 
     def tool_change(self, tool: int) -> None:
         self.call(f"CHANGE_TOOL({tool})")
@@ -106,7 +120,7 @@ class Canon:
 
     # -- text ------------------------------------------------------------------------------------
     def comment(self, text: str) -> None:
-        self.call(f'COMMENT("{text.lstrip()}")')
+        self.queued(f'COMMENT("{text.lstrip()}")')
 
     def message(self, text: str) -> None:
         self.call(f'MESSAGE("{text}")')
@@ -128,4 +142,4 @@ class Canon:
                   "0.0000, 0.0000, 0.0000)")
 
     def dwell(self, seconds: float) -> None:
-        self.call(f"DWELL({_f(seconds)})")
+        self.queued(f"DWELL({_f(seconds)})")

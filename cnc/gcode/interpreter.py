@@ -109,11 +109,13 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         self.params.globals.update({"_value": 0.0, "_value_returned": 0.0})
         self.reader = Reader(self.params.get, self.params.exists)
         self.blocks_run = 0
+        self.program_ended = False          # by M2/M30 (not by the end of the file or a closing %)
         self.retract = "G98"                # G98 / G99: canned-cycle retract level
         self.cycle_modal = CycleModal()
         self.cycle_previous: str | None = None
         self.tool_table = tool_table        # a cnc.gcode.tooltable.ToolTable (G41/G42 D) or None
         self.comp = None                    # the cutter compensation transformer, from the first G41/G42
+        self._comp_items: list | None = None    # moves G40 flushed, for the block's items
         self.work_offsets = {k: tuple(m.offsets[k]) for k in _WORK}   # G54..G59, mm; G10 L2/L20 set them
         self._offset()
         if canon is not None:
@@ -190,7 +192,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         except ParamError as exc:
             raise InputError(str(exc), file=self.file, line=lineno, col=raw.find("#") + 1,
                              text=raw.rstrip("\r\n"), rule="parameter setting") from None
-        if comments:
+        if comments and line.oword is None:        # LinuxCNC ignores comments on O-word lines
             self._comments(comments)
         try:
             if line.oword is not None:
@@ -282,12 +284,15 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             raise InputError(f"{what} starting here is not finished at the end of the program",
                              file=self.file, line=self.curve.line, col=1,
                              rule="NURBS curve must be closed")
+        more = None
         if self.comp is not None and not self.ended:
             try:
-                return self._comp_emit(self.comp.flush())
+                more = self._comp_emit(self.comp.flush())
             except Fault as f:
                 raise self._input_error(f, self.raw, self.lineno) from None
-        return None
+        if self.canon is not None and not self.program_ended:
+            self.canon.finish()
+        return more
 
     # ----------------------------------------------------------------------------------------------
     def _offset(self) -> None:
@@ -511,12 +516,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             items = self._mcodes_before(mk)
         if gk and (len(gk) > 1 or motion_code is None):
             used = self._modal_gcodes(gk, vals)
-            g7 = next((k for k in gk if G_GROUPS[k] == 7), None)
-            if g7 is not None:
-                more, used7 = self._comp_mode(g7, vals)
-                used |= used7
-                if more:
-                    items = (items or []) + more
+            if self._comp_items:
+                items = (items or []) + self._comp_items
+                self._comp_items = None
             if group0 == "4":
                 items = (items or []) + [self._dwell(vals)]
         axes = ("X" in vals or "Y" in vals or "Z" in vals) and "43.1" not in gk   # G43.1 Z is an offset
@@ -589,6 +591,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 items = (items or []) + [Stop(code, self.lineno, self.pending_message)]
                 self.pending_message = ""
                 if k in ("2", "30"):
+                    self.program_ended = True
                     if self.comp is not None:
                         more = self._comp_emit(self.comp.flush())
                         if more:
@@ -614,8 +617,13 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         """Non-motion G codes in execution order; returns the letters they consume."""
         used: set[str] = set()
         ks = set(gk)
+        c = self.canon
         if "4" in ks:
             used.add("P")
+        if "94" in ks and c is not None:
+            c.comment("interpreter: feed mode set to units per minute")
+            c.call("SET_FEED_MODE(0, 0)")
+            c.call("SET_FEED_RATE(0.0000)")
         for k in ("17", "18", "19"):
             if k in ks:
                 self.plane = {"17": 2, "18": 1, "19": 0}[k]
@@ -629,6 +637,11 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             self.units = 1.0
             if self.canon is not None:
                 self.canon.units(False)
+        g7 = ks & {"40", "41", "42", "41.1", "42.1"}
+        if g7:
+            more, used7 = self._comp_mode(g7.pop(), vals)
+            used |= used7
+            self._comp_items = more
         if "10" in ks:
             used |= self._g10(vals)
         if "43.1" in ks:
@@ -651,16 +664,26 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if "49" in ks:
             self.tool_length = 0.0
             self._offset()
+            if c is not None:
+                c.call("USE_TOOL_LENGTH_OFFSET(0.0000 0.0000 0.0000, 0.0000 0.0000 0.0000, 0.0000 0.0000 0.0000)")
         for k in _WORK:
             if k[1:] in ks:
+                same = k == self.work
                 self.work = k
                 self._offset()
-                if self.canon is not None:
-                    self.canon.offsets()
+                if c is not None:
+                    if same:
+                        c.comment("interpreter: continuing to use same coordinate system")
+                    else:
+                        c.offsets()
         if "61" in ks:
             self.blend = Blend("G61")
+            if c is not None:
+                c.call("SET_MOTION_CONTROL_MODE(CANON_EXACT_PATH)")
         if "61.1" in ks:
             self.blend = Blend("G61.1")
+            if c is not None:
+                c.call("SET_MOTION_CONTROL_MODE(CANON_EXACT_STOP)")
         if "64" in ks:
             p = q = None
             if "P" in vals:
@@ -672,17 +695,31 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             if "R" in vals:                   # LinuxCNC's planner peak scale: no effect on the path here
                 used.add("R")
             self.blend = Blend("G64", p, q)
+            if c is not None:
+                pp = (p or 0.0) / self.units
+                qq = pp if q is None else q / self.units
+                c.call(f"SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, {pp:.6f})")
+                c.call(f"SET_NAIVECAM_TOLERANCE({qq:.4f})")
+                if "R" in vals:                 # LinuxCNC keeps the peak scale within 0.1 .. 1
+                    r = float(vals["R"])
+                    scale = min(max(r, 0.1), 1.0) if r > 0 else -1.0
+                    c.call(f"SET_PLANNER_MODE(type={1 if r > 0 else 0}, peak_scale={scale:.6f})")
+        if "90" in ks or "91" in ks:
+            absolute = "90" in ks
+            if c is not None and absolute != self.absolute:
+                c.comment(f"interpreter: distance mode changed to {'absolute' if absolute else 'incremental'}")
+            self.absolute = absolute
         if "98" in ks or "99" in ks:
             self.retract = "G98" if "98" in ks else "G99"
+            if c is not None:
+                c.comment(f"interpreter: retract mode set to {'old_z' if '98' in ks else 'r_plane'}")
         if "80" in ks:
             if self.motion in CYCLES:
                 self.motion = None
             if self.cycle_previous is not None:
                 self._end_cycles()
-        if "90" in ks:
-            self.absolute = True
-        if "91" in ks:
-            self.absolute = False
+            if c is not None:
+                c.comment("interpreter: motion mode set to none")
         if "90.1" in ks:
             self.arc_absolute = True
         if "91.1" in ks:

@@ -29,9 +29,10 @@ class CompMoves:
     def _comp_mode(self, code: str, vals) -> tuple[list | None, set[str]]:
         """A group-7 code: G40 turns compensation off, G41/G42 (D tool) and G41.1/G42.1 (D diameter) on."""
         if code == "40":
-            if self.comp is None:
-                return None, set()
-            return self._comp_emit(self.comp.off()), set()
+            items = self._comp_emit(self.comp.off()) if self.comp is not None else None
+            if self.canon is not None:
+                self.canon.comment("interpreter: cutter radius compensation off")
+            return items, set()
         prog = self._program(self.pos)
         if self.comp is None:
             self.comp = CutterComp(prog, _PLANE[self.plane], "mm" if self.units == 1.0 else "in")
@@ -50,7 +51,10 @@ class CompMoves:
                 raise Fault(f"G{code} D{number}: tool {number} is not in the tool table "
                             "(--tool-table FILE)", "tool in the tool table", "D" if "D" in vals else "G")
             diameter = (tool.diameter if tool is not None else 0.0) / self.units
-        return self._comp_emit(self.comp.on(_SIDE[code], diameter)), {"D"} & vals.keys()
+        items = self._comp_emit(self.comp.on(_SIDE[code], diameter))
+        if self.canon is not None:
+            self.canon.comment(f"interpreter: cutter radius compensation on {self.comp.side or _SIDE[code]}")
+        return items, {"D"} & vals.keys()
 
     def _comp_motion(self, mode: str, vals, g53: bool) -> tuple[list | None, set[str] | None]:
         """A G0/G1/G2/G3 block through the transformer (program units in, segments out)."""
@@ -77,6 +81,10 @@ class CompMoves:
         items: list = []
         u, off = self.units, self.off
         for rec in records:
+            if isinstance(rec, str):                     # a canonical call queued behind a held move
+                if self.canon is not None:
+                    self.canon.call(rec)
+                continue
             end = [rec.end[k] * u + off[k] for k in range(3)]
             if isinstance(rec, CompArc):
                 i, j = PLANE_AXES[self.plane]
