@@ -104,7 +104,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         self._pos_tuple = tuple(self.pos)
         self.canon = canon                  # a cnc.gcode.canon.Canon told every canonical call, or None
         self.sub_path = sub_path
-        self.source: LineSource | None = None
+        self.source = LineSource((), file)   # replaced by lines(); feed_line alone has no jump targets
+        self.source.now = lambda: (self.lineno, self.raw)
         self.params = Parameters(self._predefined)
         self.params.globals.update({"_value": 0.0, "_value_returned": 0.0})
         self.reader = Reader(self.params.get, self.params.exists)
