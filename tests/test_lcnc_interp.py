@@ -27,8 +27,7 @@ KNOWN_GAPS = {
     "g10__g10-l11": "G10 L11 and tool tables not supported yet",
     "g10__g10-l2-while-active": "G10 L2 not supported yet",
     "g10__g10-with-g92": "G10 L2 not supported yet",
-    "g33.1": "spindle-synchronized motion G33.1 not wired into the interpreter yet",
-    "g76": "the G76 threading cycle not wired into the interpreter yet",
+    "g76": "the G76 threading cycle (and its E word) not wired into the interpreter yet",
 }
 
 

@@ -866,6 +866,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             seg = self._line(self._target(vals, g53), mode == "0", first_axis(vals))
             self._comp_sync()
             return ([seg] if seg is not None else None), None
+        if mode == "33" or mode == "33.1":
+            return self._spindle_sync(mode, vals)
         if mode in CYCLES:
             if self.comp is not None and self.comp.active:
                 raise Fault("Cannot use canned cycles with cutter compensation on", "cycles without comp", "G")

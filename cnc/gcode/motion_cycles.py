@@ -1,5 +1,7 @@
 """Canned cycles (G73, G81-G89) of the interpreter: each block expanded by :mod:`cnc.gcode.cycles` into
-LinuxCNC's moves, which become the interpreter's own straight moves (same limits, same canon calls).
+LinuxCNC's moves, which become the interpreter's own straight moves (same limits, same canon calls);
+and spindle-synchronized G33/G33.1 (:mod:`cnc.gcode.threading`), which only the canonical output can
+show: without a spindle position to follow, the motion pipeline refuses them.
 
 A mixin of :class:`cnc.gcode.interpreter.Interpreter`; the cycle works in program units and coordinates,
 the moves are turned into machine mm here.
@@ -7,7 +9,7 @@ the moves are turned into machine mm here.
 
 from __future__ import annotations
 
-from cnc.gcode import cycles
+from cnc.gcode import cycles, threading
 from cnc.gcode.fault import Fault
 from cnc.gcode.words import first_axis
 from cnc.geometry import Dwell
@@ -74,3 +76,20 @@ class CycleMoves:
         """Any other motion ends a series of cycles (LinuxCNC's initial level is forgotten)."""
         self.cycle_modal = self.cycle_modal.end_series()
         self.cycle_previous = None
+
+    def _spindle_sync(self, mode: str, vals) -> tuple[list | None, set[str]]:
+        """G33 X.. Z.. K<pitch> / G33.1 (rigid tap): canonical calls only; refused for motion."""
+        name = "G" + mode
+        if self.canon is None:
+            raise Fault(threading.REFUSAL.format(code=name), f"{name} not supported", "G")
+        if "K" not in vals:
+            raise Fault(f"{name} needs K (the pitch)", f"{name} needs K", "G")
+        end = self._target(vals)
+        prog_end = tuple(self._program(end))
+        expand = threading.expand_g33 if mode == "33" else threading.expand_g33_1
+        for ev in expand(prog_end, float(vals["K"]), spindle_direction=_SPINDLE.get(self.spindle, "off")):
+            if isinstance(ev, cycles.Move):
+                self._line(end, False, first_axis(vals))
+            else:
+                self.canon.call(ev.text)
+        return None, {"K"}
