@@ -159,18 +159,18 @@ def test_other_method_or_machine_is_changed_config_differs(small, tmp_path):
 def test_refused_programs(tmp_path):
     d = tmp_path / "corpus"
     d.mkdir()
-    (d / "params.ngc").write_text("#1=2\nG1 X#1 F100\nM2\n")
+    (d / "probe.ngc").write_text("G38.2 Z-1 F100\nM2\n")           # probing: refused as not supported
     shutil.copy(SAMPLES / "helical_bore.nc", d / "helical_bore.nc")
     strict = _run("regress", str(d))
     assert strict.returncode == 1
     allowed = _run("regress", str(d), "--allow-refused")
-    row = _table_rows(allowed.stdout)["params.ngc"]
+    row = _table_rows(allowed.stdout)["probe.ngc"]
     assert "refused: " in row and "line 1" in row
     assert _table_rows(allowed.stdout)["helical_bore.nc"].rstrip().endswith("new")
     assert allowed.returncode == 1                       # the new part still fails without --update
     updated = _run("regress", str(d), "--allow-refused", "--update")
     assert updated.returncode == 0
-    assert not (d / "params.ngc.golden.json").exists()
+    assert not (d / "probe.ngc.golden.json").exists()
 
 
 def test_corrupt_golden_fails_and_empty_directory_is_an_error(small, tmp_path):

@@ -4,7 +4,8 @@
     python tools/bench_parse.py [--lines 100000] [--runs 5] [--pygcode-lines 10000]
 
 Programs: a generated 100k-line 3-axis milling program (G1 zig-zag passes with G2/G3 corner arcs and Z steps),
-a generated 100k-line program of parameter assignments and ``[ ]`` expressions (pygcode cannot read it),
+two generated 100k-line programs of parameter assignments and ``[ ]`` expressions (three lines repeated as
+in a loop, and every line distinct; pygcode cannot read them),
 and the largest supported programs of ../shared/gcode_corpus (when present). Both parsers read the same file
 in the same run; every figure is the median of ``--runs`` runs. pygcode is timed on the first
 ``--pygcode-lines`` lines (it is ~15-30x slower) and reported per line. Three cnc figures are printed:
@@ -62,17 +63,21 @@ def milling_program(n_lines: int) -> str:
     return "\n".join(out[:n_lines - 1] + ["M2"]) + "\n"
 
 
-def expression_program(n_lines: int) -> str:
+def expression_program(n_lines: int, distinct: bool = False) -> str:
     """A spiral written with parameters: every move's words are ``[ ]`` expressions of named and numbered
     parameters (functions, operators of every precedence level), and each move is followed by two
-    parameter assignments (LinuxCNC programs from CAM "parametric" posts look like this)."""
+    parameter assignments. The same three lines repeat, as a loop body's do (the interpreter compiles a
+    line's text once); ``distinct`` gives every line its own constants, so every line is compiled."""
     out = ["(generated parameter/expression program for tools/bench_parse.py)", "G21 G90 G17 G94",
            "#<r> = 5", "#<step> = 0.002", "#1 = 0", "#2 = 0", "#<feed> = 1200", "G0 X[#<r>] Y0 Z1",
            "G1 Z-0.5 F[#<feed> / 4]"]
+    k = 0
     while len(out) < n_lines - 1:
-        out.append("G1 X[#<r> * COS[#1]] Y[#<r> * SIN[#1]] Z[-0.5 - #2 * 0.001] F[#<feed>]")
-        out.append("#1 = [#1 + 7.5] #2 = [#2 + 1]")
+        c = f"{1e-3 + k * 1e-9:.9f}" if distinct else "0.001"
+        out.append(f"G1 X[#<r> * COS[#1]] Y[#<r> * SIN[#1]] Z[-0.5 - #2 * {c}] F[#<feed>]")
+        out.append(f"#1 = [#1 + {7.5 + k * 1e-6 if distinct else 7.5}] #2 = [#2 + 1]")
         out.append("#<r> = [#<r> + #<step> * [1 + [#2 MOD 3] ** 2 / 9]]")
+        k += 1
     return "\n".join(out[:n_lines - 1] + ["M2"]) + "\n"
 
 
@@ -173,7 +178,11 @@ def main(argv: list[str] | None = None) -> int:
         files.append((f"generated milling ({args.lines // 1000}k lines)", gen))
         expr = Path(tmp) / "expressions.ngc"
         expr.write_text(expression_program(args.lines))
-        files.append((f"generated parameters/expressions ({args.lines // 1000}k lines)", expr))
+        files.append((f"generated parameters/expressions, loop-like ({args.lines // 1000}k lines)", expr))
+        distinct = Path(tmp) / "expressions_distinct.ngc"
+        distinct.write_text(expression_program(args.lines, distinct=True))
+        files.append((f"generated parameters/expressions, every line distinct ({args.lines // 1000}k lines)",
+                      distinct))
         for name in CORPUS_FILES:
             if (CORPUS / name).exists():
                 files.append((name, CORPUS / name))
