@@ -363,6 +363,12 @@ class Reader:
             values.append(lambda: binary(op, fa(), fb(), at))
 
     def _binary(self, op: str, a: float, b: float, at: int) -> float:
+        try:
+            return self._checked_binary(op, a, b, at)
+        except (ValueError, OverflowError):              # e.g. MOD or ** of an infinite operand
+            raise self.fail(f"{op.upper()} of a number that is not finite", at, "number range") from None
+
+    def _checked_binary(self, op: str, a: float, b: float, at: int) -> float:
         if op == "/":
             if b == 0.0:
                 raise self.fail("division by zero", at, "division by zero")
