@@ -14,13 +14,12 @@ import importlib
 import importlib.metadata
 import os
 import sys
+import textwrap
 
 from . import errors
 from .errors import InputError, one_line
 
 COMMANDS = ("parse", "post", "stream", "servo_sim", "regress", "canon")
-FAST_EXIT = ("post",)     # commands after which the ``cnc`` process ends without the interpreter's teardown
-_ended: str | None = None   # the command ``main`` last ran
 
 DESCRIPTION = ("Turn G-code programs into exact, jerk-limited motion: per-period axis setpoints written to "
                "files (post) or streamed over a CAN bus to servo drives (stream).")
@@ -49,10 +48,21 @@ def version() -> str:
 
 
 def exit_epilog(module) -> str:
-    """The ``exit status:`` paragraph of a command's ``--help``."""
+    """The ``exit status:`` paragraph of a command's ``--help`` (one code a line, wrapped under its text)."""
     notes = {**EXIT_MEANING, **getattr(module, "EXIT_NOTES", {})}
     codes = getattr(module, "EXITS", DEFAULT_EXITS)
-    return "exit status:\n" + "\n".join(f"  {c:<3}  {notes[c]}" for c in codes)
+    return "exit status:\n" + "\n".join(
+        textwrap.fill(notes[c], 79, initial_indent=f"  {c:<3}  ", subsequent_indent=" " * 7) for c in codes)
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Wraps a description paragraph by paragraph; the exit-status epilog is printed as built."""
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if text.startswith("exit status:"):
+            return text
+        return "\n\n".join(textwrap.fill(" ".join(p.split()), width, initial_indent=indent,
+                                         subsequent_indent=indent) for p in text.split("\n\n"))
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -70,7 +80,7 @@ def build_parser() -> argparse.ArgumentParser:
             raise
         p = sub.add_parser(name.replace("_", "-"), help=module.HELP,
                            description=getattr(module, "DESCRIPTION", module.HELP[:1].upper() + module.HELP[1:] + "."),
-                           epilog=exit_epilog(module), formatter_class=argparse.RawDescriptionHelpFormatter)
+                           epilog=exit_epilog(module), formatter_class=_HelpFormatter)
         module.add_arguments(p)
         p.set_defaults(_run=module.run)
         parser.subcommands[p.prog.split()[-1]] = p
@@ -87,9 +97,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    global _ended
     args = parse_args(argv)
-    _ended = args.command
     try:
         return int(args._run(args) or 0)
     except InputError as exc:
@@ -109,17 +117,8 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def run() -> None:
-    """The ``cnc`` command (console script, ``python -m cnc``): ``main``, then the exit status.
-
-    After ``cnc post`` the process ends with ``os._exit`` once stdout and stderr are flushed: its files are
-    renamed into place and no thread or child process is left, so freeing the interpreter's objects (the
-    cut program, the scheduler's caches) would only add time."""
-    rc = main()
-    if _ended in FAST_EXIT:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os._exit(rc)
-    sys.exit(rc)
+    """The ``cnc`` command (console script, ``python -m cnc``): ``main``, then the exit status."""
+    sys.exit(main())
 
 
 if __name__ == "__main__":
