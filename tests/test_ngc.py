@@ -102,3 +102,13 @@ def test_g10_l2_l20_and_g43_1():
     got = ends("G21\nG10 L2 P1 X10 Y5\nG0 X0 Y0\nG10 L20 P0 X1\nG0 X0\nG43.1 Z2\nG0 Z0\nM2")
     assert got == [(10.0, 5.0, 0.0), (9.0, 5.0, 0.0), (9.0, 5.0, 2.0)]
     assert math.isclose(x_of("[#5420 + 1]"), 1.0)
+
+
+def test_g10_rotation_turns_the_program_frame_about_the_work_origin():
+    # R90 about the G54 origin (10, 0): program X+1 is machine Y+1; G92 applies before the rotation
+    got = ends("G21\nG10 L2 P1 X10 Y0 R90\nG0 X1 Y0\nG91 X0 Y1\nG90 G92 X0 Y0\nG0 X1\nM2")
+    assert got == [(10.0, 1.0, 0.0), (9.0, 1.0, 0.0), (9.0, 2.0, 0.0)]
+    # an arc's centre words are in the rotated frame: a quarter circle about program (0, 0) = machine (10, 0)
+    (arc,) = [s for s in parse_text("G21 F100\nG10 L2 P1 X10 R90\nG0 X1 Y0\nG3 X0 Y1 I-1 J0\nM2").items
+              if not isinstance(s, Line) and hasattr(s, "center")]
+    assert tuple(np.round(arc.center[:2], 9)) == (10.0, 0.0) and tuple(np.round(arc.end, 9)) == (9.0, 0.0, 0.0)

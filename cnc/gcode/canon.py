@@ -60,7 +60,7 @@ class Canon:
         w = [v / i.units for v in i.work_offsets[i.work]]
         self.call(f"SET_G5X_OFFSET({n}, {', '.join(_f(v) for v in w + [0.0, 0.0, 0.0])})")
         if rotation:
-            self.call("SET_XY_ROTATION(0.0000)")
+            self.call(f"SET_XY_ROTATION({_f(i.rot)})")
 
     def _g92(self) -> None:
         g = [v / self.interp.units for v in self.interp.g92]

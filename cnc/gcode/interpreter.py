@@ -51,6 +51,14 @@ _NGC = re.compile(r"[#\[\]oO@^]").search
 _MSG_KINDS = re.compile(r"\s*(msg|print|debug)\s*,", re.IGNORECASE)
 
 
+def _cos_sin(degrees: float) -> tuple[float, float]:
+    """cos and sin of an angle in degrees, exact at multiples of 90 (so 90 degrees maps X to Y exactly)."""
+    if degrees % 90.0 == 0.0:
+        return {0: (1.0, 0.0), 1: (0.0, 1.0), 2: (-1.0, 0.0), 3: (0.0, -1.0)}[int(degrees // 90.0) % 4]
+    r = math.radians(degrees)
+    return math.cos(r), math.sin(r)
+
+
 def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str]:
     """The axis words present among X, Y, Z (for error messages of the plain-line path)."""
     return {a: v for a, v in zip(AXES, (vx, vy, vz)) if v is not None}
@@ -118,6 +126,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         self.comp = None                    # the cutter compensation transformer, from the first G41/G42
         self._comp_items: list | None = None    # moves G40 flushed, for the block's items
         self.work_offsets = {k: tuple(m.offsets[k]) for k in _WORK}   # G54..G59, mm; G10 L2/L20 set them
+        self.rotations = {k: 0.0 for k in _WORK}     # G10 R: XY rotation of each system, degrees
+        self.rot = 0.0                               # the rotation in force, and its cos/sin
+        self._cs = (1.0, 0.0)
         self._offset()
         if canon is not None:
             canon.begin(self)
@@ -141,7 +152,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if self.ended:
             return None
         m = _PLAIN(raw)
-        if m is not None and m.lastindex is not None and self.curve is None and self.comp is None:
+        if m is not None and m.lastindex is not None and self.curve is None and self.comp is None \
+                and self.rot == 0.0:
             g, vx, vy, vz, vf = m.groups()          # a plain G0/G1 X Y Z F line, lexed by one regex
             mode = self.motion if g is None else g
             if mode == "1" or mode == "0":
@@ -300,6 +312,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         w = self.work_offsets[self.work]
         g = self.g92
         self.off = [w[0] + g[0], w[1] + g[1], w[2] + g[2] + self.tool_length]
+        self.rot = self.rotations[self.work]
+        self._cs = _cos_sin(self.rot)
 
     def _block(self, words: list[tuple[str, str]]) -> list | None:
         vals = dict(words)
@@ -320,7 +334,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 return None
         if "@" in vals or "^" in vals:
             self._polar(vals)
-        if mw is None and self.curve is None and self.comp is None and vals.keys() <= _FAST_WORDS:
+        if mw is None and self.curve is None and self.comp is None and self.rot == 0.0 \
+                and vals.keys() <= _FAST_WORDS:
             mode = self.motion if g is None else _FAST_G.get(g[0]) if len(g) == 1 else None
             if mode is not None and (mode == "1" or mode == "0"):
                 if g is not None:
@@ -763,19 +778,26 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if pv != int(pv) or not 0 <= pv <= 6:
             raise Fault(f"G10 P{vals['P']}: coordinate system must be 0 (in force) or 1..6 (G54..G59; "
                         "G59.1-G59.3 are not supported yet)", "G10 P range", "P")
-        if "R" in vals and float(vals["R"]) != 0.0:
-            raise Fault("G10 R (XY rotation of a coordinate system) is not supported yet", "G10 R not supported",
-                        "R")
         name = self.work if pv == 0 else _WORK[int(pv) - 1]
+        if "R" in vals:
+            if self.plane != 2 and float(vals["R"]) != 0.0:
+                raise Fault("G10 R rotation needs the G17 (XY) plane", "G10 R in XY", "R")
+            self.rotations[name] = float(vals["R"])
         w = list(self.work_offsets[name])
-        u = self.units
-        for a, i in IDX.items():
-            if a in vals:
-                v = float(vals[a]) * u
-                if lv == 2.0:
-                    w[i] = v
-                else:
-                    w[i] = self.pos[i] - v - self.g92[i] - (self.tool_length if i == 2 else 0.0)
+        u, m, g = self.units, self.pos, self.g92
+        if lv == 2.0:
+            for a, i in IDX.items():
+                if a in vals:
+                    w[i] = float(vals[a]) * u
+        else:                                   # L20: the origin that gives the current point these values
+            c, s = _cos_sin(self.rotations[name])
+            dx, dy = m[0] - w[0], m[1] - w[1]
+            qx = float(vals["X"]) * u if "X" in vals else c * dx + s * dy - g[0]
+            qy = float(vals["Y"]) * u if "Y" in vals else c * dy - s * dx - g[1]
+            x, y = qx + g[0], qy + g[1]
+            w[0], w[1] = m[0] - (c * x - s * y), m[1] - (s * x + c * y)
+            if "Z" in vals:
+                w[2] = m[2] - float(vals["Z"]) * u - g[2] - self.tool_length
         self.work_offsets[name] = tuple(w)
         if name == self.work:
             self._offset()
@@ -799,6 +821,12 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             for a, i in IDX.items():
                 if a in vals:
                     t[i] = float(vals[a]) * u
+        elif self.rot != 0.0:
+            q = self._program(p)
+            for a, i in IDX.items():
+                if a in vals:
+                    q[i] = float(vals[a]) if self.absolute else q[i] + float(vals[a])
+            t = self._machine(q)
         elif self.absolute:
             o = self.off
             for a, i in IDX.items():
@@ -875,6 +903,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             self._comp_sync()
             return more
         self._need_feed(mode, vals)
+        if self.rot != 0.0 and mode in ("5.2", "6.2"):
+            raise Fault("NURBS curves in a rotated coordinate system (G10 R) are not supported yet",
+                        "NURBS without rotation", "G")
         if mode == "2" or mode == "3":
             return self._arc(mode == "2", vals)
         if mode == "6.2":
@@ -890,9 +921,12 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             if not axes:
                 raise Fault("G92 needs at least one axis word", "G92 needs axes", "G")
             u, w = self.units, self.work_offsets[self.work]
+            c, s = self._cs
+            dx, dy = self.pos[0] - w[0], self.pos[1] - w[1]
+            unrotated = [c * dx + s * dy, c * dy - s * dx, self.pos[2] - w[2] - self.tool_length]
             for a, i in IDX.items():
                 if a in vals:
-                    self.g92[i] = self.pos[i] - w[i] - (self.tool_length if i == 2 else 0.0) - float(vals[a]) * u
+                    self.g92[i] = unrotated[i] - float(vals[a]) * u
             self._offset()
             if self.canon is not None:
                 self.canon.g92()
@@ -914,6 +948,23 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
 
     def _program(self, p: list[float]) -> list[float]:
         """Machine mm -> program coordinates in the current units (for messages)."""
-        return [(v - o) / self.units for v, o in zip(p, self.off)]
+        if self.rot == 0.0:
+            return [(v - o) / self.units for v, o in zip(p, self.off)]
+        c, s = self._cs
+        w, g, u = self.work_offsets[self.work], self.g92, self.units
+        dx, dy = p[0] - w[0], p[1] - w[1]
+        return [(c * dx + s * dy - g[0]) / u, (c * dy - s * dx - g[1]) / u, (p[2] - self.off[2]) / u]
+
+    def _machine(self, q) -> list[float]:
+        """Program coordinates (current units) -> machine mm: G92, then the G10 R rotation about the work
+        origin, then the work offset and tool length (LinuxCNC's order)."""
+        u = self.units
+        if self.rot == 0.0:
+            o = self.off
+            return [q[0] * u + o[0], q[1] * u + o[1], q[2] * u + o[2]]
+        c, s = self._cs
+        w, g = self.work_offsets[self.work], self.g92
+        x, y = q[0] * u + g[0], q[1] * u + g[1]
+        return [w[0] + c * x - s * y, w[1] + s * x + c * y, q[2] * u + self.off[2]]
 
 

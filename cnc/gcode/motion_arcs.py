@@ -75,6 +75,9 @@ class ArcMoves:
             if bad in vals:
                 raise Fault(f"{bad} word in a {PLANE_NAMES[plane]} arc (centre words there are {wi} and {wj})",
                             "centre words of the plane", bad)
+            if self.rot != 0.0 and plane != 2:
+                raise Fault(f"{name} in {PLANE_NAMES[plane]} with a rotated coordinate system (G10 R) is not "
+                            "supported yet", "rotated arcs in XY", first_axis(vals) or "G")
             for w, axis in ((wi, i), (wj, j)):
                 if self.arc_absolute:
                     if w not in vals:
@@ -83,6 +86,15 @@ class ArcMoves:
                     centre[axis] = float(vals[w]) * u + self.off[axis]
                 elif w in vals:
                     centre[axis] = start[axis] + float(vals[w]) * u
+            if self.rot != 0.0:                   # the centre words are in the rotated program frame
+                q = self._program(start)
+                if self.arc_absolute:
+                    q[i], q[j] = float(vals[wi]), float(vals[wj])
+                else:
+                    q[i] += float(vals.get(wi, "0"))
+                    q[j] += float(vals.get(wj, "0"))
+                mc = self._machine(q)
+                centre[i], centre[j] = mc[i], mc[j]
             r0 = math.hypot(start[i] - centre[i], start[j] - centre[j]) / u
             r1 = math.hypot(end[i] - centre[i], end[j] - centre[j]) / u
             if r0 < 0.1 * tol or r1 < 0.1 * tol:

@@ -60,8 +60,7 @@ class CompMoves:
         """A G0/G1/G2/G3 block through the transformer (program units in, segments out)."""
         if g53:
             raise Fault("G53 is not allowed with cutter radius compensation", "G53 with comp", "G")
-        u, off = self.units, self.off
-        start = [v * u + o for v, o in zip(self.comp.programmed[:3], off)]
+        start = self._machine(self.comp.programmed[:3])
         if mode in ("0", "1"):
             if mode == "1" and self.feed <= 0.0:
                 self._no_feed("G1", vals)
@@ -79,17 +78,19 @@ class CompMoves:
     def _comp_emit(self, records: list) -> list | None:
         """The transformer's records as segments from the tool's position (machine mm)."""
         items: list = []
-        u, off = self.units, self.off
         for rec in records:
             if isinstance(rec, str):                     # a canonical call queued behind a held move
                 if self.canon is not None:
                     self.canon.call(rec)
                 continue
-            end = [rec.end[k] * u + off[k] for k in range(3)]
+            end = self._machine(rec.end[:3])
             if isinstance(rec, CompArc):
                 i, j = PLANE_AXES[self.plane]
+                q = list(rec.end[:3])
+                q[i], q[j] = rec.center
+                mc = self._machine(q)
                 centre = list(end)
-                centre[i], centre[j] = rec.center[0] * u + off[i], rec.center[1] * u + off[j]
+                centre[i], centre[j] = mc[i], mc[j]
                 seg = self._emit_arc(end, centre, rec.turn < 0, max(abs(rec.turn), 1))
             else:
                 seg = self._line(end, rec.rapid)

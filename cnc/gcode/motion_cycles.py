@@ -43,10 +43,9 @@ class CycleMoves:
             raise
         self.cycle_previous, self.cycle_modal = "G" + mode, result.modal
         items: list = []
-        off = self.off
         for ev in result.events:
             if isinstance(ev, cycles.Move):
-                end = [ev.end[i] * u + off[i] for i in range(3)]
+                end = self._machine(ev.end[:3])
                 seg = self._line(end, ev.kind == "traverse", first_axis(vals))
                 if seg is not None:
                     items.append(seg)
@@ -59,7 +58,7 @@ class CycleMoves:
                     self._path_mode(ev.exact)
                 else:
                     self.canon.call(ev.text)
-        self.pos = [result.position[i] * u + off[i] for i in range(3)]
+        self.pos = self._machine(result.position[:3])
         self._pos_list, self._pos_tuple = self.pos, tuple(self.pos)
         return items or None, set(vals.keys() & CYCLE_WORDS)
 
