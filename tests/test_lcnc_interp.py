@@ -24,8 +24,7 @@ KNOWN_GAPS = {
     "exists": "rotary axis words (A) are not supported yet",
     "unit-conversion": "rotary axis words (A/B/C) and G10 are not supported yet",
     "g10__g10-l1-l10": "G10 L1/L10 and tool tables not supported yet",
-    "g10__g10-l11": "G10 L11 (tool table edits) and G59.1-G59.3 not supported yet",
-    "g10__g10-with-g92": "G59.1-G59.3 (G10 L2 P7..P9) not supported yet",
+    "g10__g10-l11": "G10 L11 (tool table edits) not supported yet",
     "g76": "the G76 threading cycle (and its E word) not wired into the interpreter yet",
 }
 

@@ -56,7 +56,7 @@ class Canon:
 
     def _g5x(self, rotation: bool = True) -> None:
         i = self.interp
-        n = ("G54", "G55", "G56", "G57", "G58", "G59").index(i.work) + 1
+        n = ("G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3").index(i.work) + 1
         w = [v / i.units for v in i.work_offsets[i.work]]
         self.call(f"SET_G5X_OFFSET({n}, {', '.join(_f(v) for v in w + [0.0, 0.0, 0.0])})")
         if rotation:

@@ -20,7 +20,7 @@ G_GROUPS: dict[str, int] = {
     "43": 8, "43.1": 8, "49": 8,
     "97": 14,
     "98": 10, "99": 10,
-    "54": 12, "55": 12, "56": 12, "57": 12, "58": 12, "59": 12,
+    "54": 12, "55": 12, "56": 12, "57": 12, "58": 12, "59": 12, "59.1": 12, "59.2": 12, "59.3": 12,
     "61": 13, "61.1": 13, "64": 13,
 }
 
@@ -45,7 +45,6 @@ G_REFUSED: dict[str, str] = {
     **_refuse("38.2 38.3 38.4 38.5", "probing G38.x is not supported yet"),
     **_refuse("43.2", "additional tool length offsets G43.2 are not supported yet"),
     **_refuse("52", "local coordinate systems G52 are not supported yet"),
-    **_refuse("59.1 59.2 59.3", "coordinate systems G59.1-G59.3 are not supported yet"),
     **_refuse("74", "the left-hand tapping cycle G74 is not supported yet"),
     **_refuse("92.2 92.3", "G92.2/G92.3 (suspending/restoring G92 offsets) are not supported yet"),
     **_refuse("93", "inverse-time feed G93 is not supported yet (use G94 units per minute)"),

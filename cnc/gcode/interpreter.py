@@ -39,7 +39,8 @@ from cnc.gcode.words import AXES, IDX, column_of_nth, first_axis, whole
 from cnc.geometry import Blend, Dwell, Line, Stop
 
 _INCH = 25.4
-_WORK = ("G54", "G55", "G56", "G57", "G58", "G59")
+_WORK = ("G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3")
+"""The coordinate systems, P1..P9 of G10; G59.1-G59.3 start at zero (the machine config has G54..G59)."""
 _ALWAYS_USED = {"F", "S", "T", "X", "Y", "Z"}
 _FAST_WORDS = {"X", "Y", "Z", "F"}
 _FAST_G = {"0": "0", "00": "0", "1": "1", "01": "1"}
@@ -125,7 +126,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         self.tool_table = tool_table        # a cnc.gcode.tooltable.ToolTable (G41/G42 D) or None
         self.comp = None                    # the cutter compensation transformer, from the first G41/G42
         self._comp_items: list | None = None    # moves G40 flushed, for the block's items
-        self.work_offsets = {k: tuple(m.offsets[k]) for k in _WORK}   # G54..G59, mm; G10 L2/L20 set them
+        self.work_offsets = {k: tuple(m.offsets.get(k, (0.0, 0.0, 0.0))) for k in _WORK}   # mm; G10 sets them
         self.rotations = {k: 0.0 for k in _WORK}     # G10 R: XY rotation of each system, degrees
         self.rot = 0.0                               # the rotation in force, and its cos/sin
         self._cs = (1.0, 0.0)
@@ -279,7 +280,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             "_incremental": float(not self.absolute), "_feed": self.feed * 60.0 / self.units,
             "_rpm": self.speed, "_current_tool": float(self.tool),
             "_selected_tool": float(self.selected_tool if self.selected_tool is not None else -1),
-            "_coord_system": 540.0 + 10 * _WORK.index(self.work),
+            "_coord_system": float(self.work[1:].replace(".", "")) * (10.0 if "." not in self.work else 1.0),
             "_plane": {2: 170.0, 1: 180.0, 0: 190.0}[self.plane],
             "_motion_mode": float(self.motion.replace(".", "")) * 10 if self.motion else 800.0,
         }.get(key)
@@ -775,9 +776,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if lv not in (2.0, 20.0):
             raise Fault(f"G10 L{vals['L']} (tool table from the program) is not supported yet; G10 L2 and "
                         "L20 are", "G10 L not supported", "L")
-        if pv != int(pv) or not 0 <= pv <= 6:
-            raise Fault(f"G10 P{vals['P']}: coordinate system must be 0 (in force) or 1..6 (G54..G59; "
-                        "G59.1-G59.3 are not supported yet)", "G10 P range", "P")
+        if pv != int(pv) or not 0 <= pv <= 9:
+            raise Fault(f"G10 P{vals['P']}: coordinate system must be 0 (in force) or 1..9 (G54..G59.3)",
+                        "G10 P range", "P")
         name = self.work if pv == 0 else _WORK[int(pv) - 1]
         if "R" in vals:
             if self.plane != 2 and float(vals["R"]) != 0.0:
