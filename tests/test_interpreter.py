@@ -200,12 +200,11 @@ def test_n_word_must_come_first():
     ("G13 X1", 1, "unknown G code G13"),
     ("M123", 1, "unknown M code M123"),
     ("G93 G1 X1 F1", 1, "inverse-time feed G93 is not supported yet"),
-    ("G81 X1 Y1 Z-1 R1", 1, "canned cycles"),
-    ("G83 X1 Z-1 Q1 R1", 1, "canned cycles"),
-    ("G41 D1", 1, "cutter radius compensation"),
-    ("G42", 1, "cutter radius compensation"),
-    ("M98 P100", 1, "M98/M99 subprogram calls are not supported yet"),
-    ("M99", 1, "not supported yet"),
+    ("G81 X1 Y1 Z-1 R1", 5, "Cannot feed with zero feed rate"),
+    ("G74 X1 Z-1 R1", 1, "G74 is not supported yet"),
+    ("G41 D1", 5, "tool 1 is not in the tool table"),
+    ("G41.1", 1, "G41.1 needs D"),
+    ("M98 P100", 5, "no O100 subprogram"),
     ("G0 X1 A90", 7, "rotary axis words A/B/C are not supported yet"),
     ("G0 B1", 4, "not supported yet"),
     ("G0 C1", 4, "not supported yet"),
@@ -213,9 +212,14 @@ def test_n_word_must_come_first():
     ("E5 G1 X1", 1, "E words are not supported yet"),
     ("G0 G13 X1", 4, "unknown G code G13"),
     ("G1 X1e3 F1", 6, "exponent notation"),
-    ("O100 sub", 1, "O-word control flow and subroutines are not supported yet"),
-    ("G1 X#1", 5, "parameters are not supported yet"),
-    ("G1 X[1]", 5, "expressions are not supported yet"),
+    ("O100 sub", 1, "O100 sub without O100 endsub"),
+    ("G1 X#<a>", 5, "#<a> is not defined"),
+    ("G1 X[1", 5, "unclosed '['"),
+    ("G1 X[1/0]", 7, "division by zero"),
+    ("G1 X[SQRT[-1]]", 6, "SQRT of a negative number"),
+    ("G1 X[1 FOO 2]", 8, "unknown operator"),
+    ("G1 X[BAR[2]]", 6, "unknown word or function"),
+    ("G1 X1O Y5", 6, "letter O typed for a zero"),
     ("G1 X1 P2 F60", 7, "P word not used"),
     ("G0 X1 H1", 7, "H word not used"),
     ("G1 X1", 4, "feed rate 0"),
@@ -233,7 +237,7 @@ def test_lenient_turns_unknown_m_codes_into_warnings():
     d = Diagnostics()
     got = list(iter_items(["M123", "G0 X1"], file="x.nc", lenient=True, diagnostics=d))
     assert len(got) == 1 and len(d.warnings) == 1 and "M123" in d.warnings[0] and "x.nc:1" in d.warnings[0]
-    assert "not supported" in err("M98 P1", lenient=True).message         # refused codes stay errors
+    assert "not supported" in err("G74 X1 Z-1 R1", lenient=True).message   # refused codes stay errors
 
 
 def test_lenient_feed_before_f_uses_max_feed_with_warning():
@@ -329,13 +333,27 @@ def test_modal_arc_continuation():
     assert segs[-1].center[:2].tolist() == [0.0, 0.0]
 
 
-def test_radius_mismatch_rule_names_line_and_both_radii():
-    # LinuxCNC's rule: the difference must be <= 0.002 mm AND <= 0.1 % of the larger radius
-    arc("G0 X1\nG3 X-1.0009 I-1 F60")                    # r = 1: 0.9 um off is accepted (a spiral)
-    e = err("G0 X1\nG3 X-1.0011 I-1 F60")                # 1.1 um > 0.1 % of 1.0011 mm
-    assert e.line == 2 and "1.000000" in e.message and "1.001100" in e.message
-    arc("G0 X100\nG3 X-100.0019 I-100 F60")              # 1.9 um on r = 100 mm: inside both
-    assert "differs" in err("G0 X100\nG3 X-100.0021 I-100 F60").message   # 2.1 um > 0.002 mm
+def test_radius_mismatch_rule_is_linuxcnc_three_regions():
+    # LinuxCNC's rule (tests/interp/bad/README.arc-radius-tolerance): tol = 2 * 0.01 mm * sqrt(2) in G21;
+    # an error if abs_err > 100 tol, or abs_err > tol and rel_err > 0.1 %. The old rule here (2 um and
+    # 0.1 %, both) refused arcs LinuxCNC accepts.
+    tol = 2 * 0.01 * 2 ** 0.5
+    # small region (r < tol / 0.001 = 28.28 mm): only the absolute tolerance counts
+    arc(f"G0 X1\nG3 X{-1 - 0.99 * tol:.6f} I-1 F60")          # 28 um on r = 1 mm: a spiral, accepted
+    e = err(f"G0 X1\nG3 X{-1 - 1.01 * tol:.6f} I-1 F60")
+    assert e.line == 2 and e.message.startswith("Radius to end of arc differs from radius to start: "
+                                                "start=(X1.0000,Y0.0000) center=(X0.0000,Y0.0000) "
+                                                "end=(X-1.0286,Y0.0000) r1=1.0000 r2=1.0286 abs_err=0.02857")
+    # middle region: the relative tolerance counts
+    arc("G0 X100\nG3 X-100.099 I-100 F60")                     # 99 um on r = 100 mm: 0.099 %
+    assert "rel_err=0.1099%" in err("G0 X100\nG3 X-100.11 I-100 F60").message
+    # inch: tol = 2 * 0.001 in * sqrt(2), in program units
+    arc("G20 G0 X1\nG3 X-1.0028 I-1 F60")
+    assert "abs_err=0.0029" in err("G20 G0 X1\nG3 X-1.0029 I-1 F60").message
+    # a machine-config tolerance (mm) replaces LinuxCNC's default
+    tight = machine_from_dict({"motion": {"arc_radius_tolerance": 0.001}})
+    assert "differs" in err("G0 X1\nG3 X-1.0011 I-1 F60", tight).message
+    arc("G0 X1\nG3 X-1.0009 I-1 F60", tight)
 
 
 def test_arc_centre_errors():

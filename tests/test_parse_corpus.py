@@ -14,31 +14,33 @@ import pytest
 from cnc.config import machine_from_dict
 from cnc.errors import InputError
 from cnc.gcode import parse_file
+from cnc.gcode.tooltable import parse_tool_table
 
 CORPUS = Path(__file__).resolve().parents[2] / "shared" / "gcode_corpus"
 EXTENSIONS = {".nc", ".ngc", ".gcode", ".tap"}
 
 # numeric manifest columns: any use refuses the program
-REFUSED_COLUMNS = ("O-words", "#params", "canned_G81-G89", "cutter_comp_G41/G42")
+REFUSED_COLUMNS: tuple[str, ...] = ()
 # feature tags (features_summary / other_features) that refuse the program
-REFUSED_TAGS = {"O-words", "#params", "canned_G8x", "cutter_comp", "G5.1", "expressions", "named_params",
-                "indirect_##_params", "G93", "rotary_ABC", "UVW", "polar_@^", "M98/M99", "M98/M99 Fanuc subs",
-                "G33/G33.1", "G10", "G38_probe", "canned_L_repeat"}
+REFUSED_TAGS = {"G5.1", "G93", "rotary_ABC", "UVW", "G33/G33.1", "G38_probe"}
 
 # Manifest subtleties, investigated one by one:
 REFUSED_DESPITE_MANIFEST = {
     # Tagged only 'G6.2', but its curve is 'G6.2 ... P6 Q1': rank 6 (degree 5, a LinuxCNC 2.10 extension)
     # and a Q word; Fanuc G06.2 rank is 2..4 (REFERENCE section 4), so it is refused as not supported.
     "lcnc_g62_ruota_dentata.ngc",
+    # Tagged for its parameters (now read); its curves are 'G6.2 ... P4 Q1': the Q word of LinuxCNC's
+    # G6.2 extension is not Fanuc G06.2 (REFERENCE section 4).
+    "lcnc_g62_mazatrol_3planes.ngc",
 }
 INVALID = {
     # Programs with supported features only that are nevertheless wrong under RS274/NGC; LinuxCNC rejects
     # them too, so they raise an InputError that is NOT a "not supported" refusal: (line, rule).
     # N55 'X.75' follows 'G2 I-1.1' without a G1: a modal G2 with no centre word (the manifest says so).
     "cncjs_full_circle_no_xyz.gcode": (11, "arc needs IJK or R"),
-    # I/J/X/Y rounded to 0.05 mm: the first arc's radii differ by 5.7 um on r = 3.07 mm (> 2 um and > 0.1 %),
-    # up to 80 um on r = 0.1 mm later; LinuxCNC's default rule rejects it as well.
-    "pygcode_colt_vectric.tap": (14, "arc radius mismatch"),
+    # I/J/X/Y rounded to 0.05 mm: N280 (line 20) has radii 3.85 and 3.90 mm, 50 um apart, beyond LinuxCNC's
+    # 28.3 um (2 * 0.01 mm * sqrt(2)) and 1.3 % of the radius; the earlier 5.7 um mismatches are within it.
+    "pygcode_colt_vectric.tap": (20, "arc radius mismatch"),
     # Fusion 360 grbl post: the first 'G1 X77.219 Y29.85' comes before any F word (grbl error 22 too).
     "gsender_sheeptile_fusion360.nc": (14, "feed > 0"),
 }
@@ -74,13 +76,19 @@ def test_manifest_lists_every_corpus_program():
 
 def test_expected_split_is_the_documented_one():
     supported, refused = expected_split()
-    # a guard against the manifest-derived rule silently changing: 9 programs parse, 18 are refused
-    assert len(supported) == 9 and len(refused) == 18, (sorted(supported), sorted(refused))
+    # a guard against the manifest-derived rule silently changing: 18 programs parse (9 before parameters,
+    # expressions, O-words, canned cycles, cutter compensation and polar words were read), 9 are refused
+    assert len(supported) == 18 and len(refused) == 9, (sorted(supported), sorted(refused))
+
+
+# G41/G42 D<tool> programs come without their tool table: they are read with one giving every tool a
+# 3 mm cutter (LinuxCNC refuses a D tool it does not know, and so does cnc).
+TOOL_TABLE = parse_tool_table("\n".join(f"T{n} P{n} D3.0" for n in range(100)))
 
 
 def _outcome(path: Path, machine=None, lenient=False) -> str | InputError:
     try:
-        program = parse_file(path, machine, lenient=lenient)
+        program = parse_file(path, machine, lenient=lenient, tool_table=TOOL_TABLE)
     except InputError as exc:
         return exc
     assert program.items, path.name
@@ -109,12 +117,9 @@ def test_invalid_programs_parse_once_their_one_problem_is_allowed():
     if not CORPUS.exists():
         pytest.skip("../shared/gcode_corpus not present")
     # the feed problem: --lenient uses the machine max feed for G1 before any F word
-    # ... and then its small arcs (r = 0.19 mm off by 0.25 um = 0.13 %) break the 0.1 % relative rule, which
-    # LinuxCNC applies too (the well-known "radius to end of arc differs" error with Fusion 360 posts)
+    # ... and its small arcs (r = 0.19 mm off by 0.25 um) are within LinuxCNC's absolute tolerance
     sheep = CORPUS / "gsender_sheeptile_fusion360.nc"
-    assert getattr(_outcome(sheep, lenient=True), "rule", None) == "arc radius mismatch"
-    loose_rel = machine_from_dict({"motion": {"arc_radius_tolerance_rel": 0.01}})
-    assert _outcome(sheep, loose_rel, lenient=True) == "ok"
-    # the rounding problem: looser arc radius tolerances (largest mismatch in the file: 0.080 mm on r = 0.1)
-    loose = machine_from_dict({"motion": {"arc_radius_tolerance_mm": 0.1, "arc_radius_tolerance_rel": 1.0}})
+    assert _outcome(sheep, lenient=True) == "ok"
+    # the rounding problem: a looser arc radius tolerance (largest mismatch in the file: 0.080 mm)
+    loose = machine_from_dict({"motion": {"arc_radius_tolerance": 0.1}})
     assert _outcome(CORPUS / "pygcode_colt_vectric.tap", loose) == "ok"
