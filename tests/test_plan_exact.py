@@ -312,6 +312,26 @@ def test_fewest_periods_against_brute_force(seed):
         assert best is None          # reduced end velocity only when ve cannot be reached exactly
 
 
+def test_periods_never_below_the_continuous_bound():
+    """The continuous S-curve is time-optimal under the same limits, so no integer-period profile reaching
+    ve is shorter than ceil(T_continuous / Ts); most spans meet the bound or exceed it by one period."""
+    rng = np.random.default_rng(41)
+    gaps = []
+    for _ in range(300):
+        S, vs, ve = 10 ** rng.uniform(-1, 2.7), rng.uniform(0, 100), rng.uniform(0, 100)
+        cont = continuous_profile(S, vs, ve, TABLE1)
+        if cont.shape in ("accel", "decel"):
+            continue
+        try:
+            prof = schedule(S, vs, ve, TABLE1, 0.001)
+        except InfeasibleSpan:
+            continue
+        if prof.v_end == ve:
+            gaps.append(prof.periods - math.ceil(cont.duration / 0.001 - 1e-9))
+    assert len(gaps) > 150 and min(gaps) >= 0
+    assert np.mean(np.array(gaps) <= 1) > 0.95
+
+
 @pytest.mark.parametrize("seed", range(4))
 def test_unreachable_bound_against_brute_force(seed):
     """Spans the bound calls too short to reach ve > vs (even with a dip) have no profile reaching ve in
@@ -327,8 +347,8 @@ def test_unreachable_bound_against_brute_force(seed):
         hits += 1
         assert brute_force_min_periods(S, vs, ve, TABLE1, ts) is None
         _, centers, total = exact._part_lengths(S, vs, ve, TABLE1, ts)
-        for pairs in (exact._pairs([centers], ladder=True), exact._wide_pairs([centers], total)):
-            assert exact._two_sided(S, vs, ve, TABLE1, ts, pairs, int(total) + 400) is None
+        for pairs in (exact._pairs([centers], TABLE1, ts, ladder=True), exact._wide_pairs([centers], total, TABLE1, ts)):
+            assert exact._two_sided(S, vs, ve, TABLE1, ts, pairs) is None
     assert hits >= 5
 
 
@@ -367,9 +387,8 @@ def test_one_ramp_search_against_brute_force(seed):
         if shape not in ("accel", "decel"):
             continue
         sums = [centers[0] + centers[1]]                          # the ramp-length centre, as search uses
-        top = int(sums[0]) + 2 * exact.HALF + 8 + exact._LADDER_TOP
-        got = exact._one_sided(S, vs, ve, TABLE1, ts, sums, top)
-        parts = sorted(set(exact._singles(sums)[1].tolist()))
+        got = exact._one_sided(S, vs, ve, TABLE1, ts, sums)
+        parts = sorted(set(exact.one_sided_lengths(sums)))
         want = brute_force_one_ramp(S, vs, ve, TABLE1, ts, parts)
         if got is None:
             assert want == -math.inf
@@ -396,6 +415,38 @@ def test_quick_rejections_agree_with_the_full_search():
         with pytest.raises(InfeasibleSpan):
             search(S, vs, ve, TABLE1, 0.001)
     assert refused > 100
+
+
+def test_caches_keep_limits_and_periods_apart():
+    """Capacity tables, candidate arrays and the off-grid memo are keyed by everything they depend on: a
+    result computed after other limits and periods filled the caches equals the one from empty caches."""
+    from cnc.plan import exact
+    rng = np.random.default_rng(77)
+    spans = [(10 ** rng.uniform(-1.5, 1.5), rng.uniform(0, 50), rng.uniform(0, 50)) for _ in range(40)]
+    setups = [(TABLE1, 0.001), (Limits(50.0, 400.0, 9000.0), 0.001), (TABLE1, 0.002), (Limits(100.0, 1000.0, 3e5), 0.001)]
+
+    def run(lim, ts):
+        out = []
+        for S, vs, ve in spans:
+            try:
+                p = schedule(S, vs, ve, lim, ts)
+                out.append((p.counts, p.jerks, p.v_end))
+            except InfeasibleSpan as exc:
+                out.append(str(exc))
+        return out
+
+    def clear():
+        for cache in (exact._CAP_CACHE, exact._PAIR_CACHE, exact._GRID_CACHE):
+            cache.clear()
+
+    fresh = []
+    for lim, ts in setups:
+        clear()
+        fresh.append(run(lim, ts))
+    clear()
+    for _ in range(2):                                  # interleaved, caches warm with the other setups
+        for (lim, ts), want in zip(setups, fresh):
+            assert run(lim, ts) == want
 
 
 def test_readme_examples():
