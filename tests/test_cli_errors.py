@@ -89,6 +89,17 @@ def test_bad_machine_file_is_one_line(capsys, tmp_path, prog, command, case):
         assert line.startswith(f"cnc: {cfg}:2: ")               # the line of the key
 
 
+@pytest.mark.parametrize("case", ["missing", "directory", "bad word"])
+def test_bad_tool_table_is_one_line(capsys, tmp_path, prog, case):
+    table = tmp_path / "tools.tbl"
+    if case == "directory":
+        table.mkdir()
+    elif case == "bad word":
+        table.write_text("T1 P1 D6.35\nT2 P2 K3\n")
+    line = one_error(capsys, ["canon", str(prog), "--tool-table", str(table)], EXIT_INPUT, tmp_path)
+    assert line.startswith(f"cnc: {table}" + (":2:" if case == "bad word" else ": cannot read tool table"))
+
+
 def test_program_directory_same_message_in_parse_and_post(capsys, tmp_path):
     d = tmp_path / "dir.nc"
     d.mkdir()

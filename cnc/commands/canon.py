@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from cnc.commands import add_machine_argument
 from cnc.config import Axes, Machine, load_machine
 from cnc.errors import InputError
 from cnc.gcode.canon import Canon
@@ -16,8 +17,8 @@ HELP = "print the canonical machining calls of a program as LinuxCNC's rs274 -g 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("program", help="G-code file (UTF-8)")
-    parser.add_argument("--machine", metavar="FILE", help="machine configuration TOML (default: built-in)")
+    parser.add_argument("program", metavar="PROGRAM", help="G-code file (UTF-8)")
+    add_machine_argument(parser)
     parser.add_argument("--tool-table", metavar="FILE", help="LinuxCNC tool table (T1 P1 D6.35 Z10 ;comment)")
 
 
