@@ -112,3 +112,10 @@ def test_g10_rotation_turns_the_program_frame_about_the_work_origin():
     (arc,) = [s for s in parse_text("G21 F100\nG10 L2 P1 X10 R90\nG0 X1 Y0\nG3 X0 Y1 I-1 J0\nM2").items
               if not isinstance(s, Line) and hasattr(s, "center")]
     assert tuple(np.round(arc.center[:2], 9)) == (10.0, 0.0) and tuple(np.round(arc.end, 9)) == (9.0, 0.0, 0.0)
+
+
+def test_o_word_without_a_number_is_an_input_error_naming_its_line():
+    """``O call`` (a space where the number belongs) after a subroutine is refused at its line, not a crash."""
+    with pytest.raises(InputError, match="O without a number") as e:
+        parse_text("O1 sub\nG0 X1\nO1 endsub\nO call []\nM2\n")
+    assert (e.value.line, e.value.col) == (4, 1)

@@ -32,7 +32,7 @@ LOOP_BUDGET = 100_000
 MAX_CALL_DEPTH = 200
 """Nested O calls / M98 calls allowed (deeper is an error: runaway recursion)."""
 
-_O_LINE = re.compile(r"\s*(?:/\s*)?(?:[nN][\d.\s]*)?[oO]\s*(<[^>]*>|[\d\s]+)\s*([a-zA-Z]*)")
+_O_LINE = re.compile(r"\s*(?:/\s*)?(?:[nN][\d.\s]*)?[oO]\s*(<[^>]*>|\d[\d\s]*)\s*([a-zA-Z]*)")
 _M99 = re.compile(r"[mM]\s*0*99(?![\d.])")
 
 
