@@ -1,11 +1,11 @@
 """THE method: integer-period S-curve with zero rounding error and no limit ever exceeded.
 
-This is where "rounding is eliminated" (issue 3). Every phase lasts a whole number of periods Ts,
+This is where rounding is eliminated. Every phase lasts a whole number of periods Ts,
 the displacement is exactly S, v and a are continuous, and 0 <= v <= v_max, |a| <= a_max,
 |j| <= j_max hold at every instant (relative tolerance 1e-9).
 
 Why a search is cheap. With integer counts fixed, the profile is linear in the unknowns
-(REFERENCE §1.1, the corrected Eq. 12 in compact form): with Da = (2 n1 + n2) Ts, Dd = (2 n7 + n6) Ts,
+(the paper's Eq. 12, corrected, in compact form; see docs/design.md): with Da = (2 n1 + n2) Ts, Dd = (2 n7 + n6) Ts,
 T4 = n4 Ts,
 
     vc = (2 S - vs Da - ve Dd) / (Da + 2 T4 + Dd)               (constant displacement, Eqs. 10-11)
@@ -238,7 +238,7 @@ def _min_cruise(q: np.ndarray, base: np.ndarray, hi: np.ndarray):
 def _two_sided(S, vs, ve, lim, ts, pairs):
     """Best (Da, Dd, n4, vc) reaching ve exactly (fewest periods; tie: longest ramps, least jerk), or None.
 
-    Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (REFERENCE §1.1)."""
+    Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (compact form of Eq. 12)."""
     DA, DD, FA, FD, base, c1, c2, tie = pairs[:8]
     lo = np.maximum(np.maximum(vs - c1, ve - c2) - SLACK * lim.v_max, 0.0)
     hi = np.minimum(np.minimum(vs + c1, ve + c2), lim.v_max * (1 + SLACK))
@@ -283,7 +283,7 @@ def _one_sided(S, vs, ve, lim, ts, sums):
     """Best pure-ACC or pure-DEC profile with v_end' <= ve: (v_end', D, n4, is_acc) or None.
 
     ACC: ramp vs -> v_end' over D periods, then n4 periods of cruise at v_end'. DEC: n4 periods of cruise at
-    vs, then a ramp to v_end'. Both are one ramp and one cruise (compact form, REFERENCE §1.1):
+    vs, then a ramp to v_end'. Both are one ramp and one cruise (compact form of Eq. 12):
     2S/Ts = vs a + v_end' b with (a, b) = (D, D + 2 n4) for ACC and (D + 2 n4, D) for DEC, so v_end' falls
     as n4 grows and the fewest n4 with v_end' <= hi is n4 >= (2S/Ts - (vs + hi) D) / (2 x), x = hi (ACC) or
     vs (DEC). Ramp lengths: ``one_sided_lengths(sums)``, all ACC first, then all DEC; the best v_end' wins
