@@ -14,7 +14,7 @@ import sys
 
 from .errors import InputError
 
-COMMANDS = ("parse", "post", "stream", "servo_sim", "regress")
+COMMANDS = ("parse", "post", "stream", "servo_sim", "regress", "audit")
 FAST_EXIT = ("post",)     # commands after which the ``cnc`` process ends without the interpreter's teardown
 _ended: str | None = None   # the command ``main`` last ran
 

@@ -29,6 +29,7 @@ normal_acceleration_mm_s2 = 1000.0
 normal_jerk_mm_s3 = 30000.0
 arc_radius_tolerance_mm = 0.002       # G2/G3 start/end radius mismatch allowed (absolute) ...
 arc_radius_tolerance_rel = 0.001      # ... or relative to the radius, whichever is larger
+blend_tolerance_mm = 0.01             # corner-blend path tolerance of G64 without P
 
 [axes]
 names = ["X", "Y", "Z"]
@@ -36,6 +37,9 @@ counts_per_mm = [10000, 10000, 10000] # encoder resolution
 min_mm = [-1000.0, -1000.0, -1000.0]  # travel limits (machine coordinates)
 max_mm = [1000.0, 1000.0, 1000.0]
 start_mm = [0.0, 0.0, 0.0]            # machine position at program start
+max_velocity_mm_s = [100.0, 100.0, 100.0]          # per-axis limits, held at every period
+max_acceleration_mm_s2 = [1000.0, 1000.0, 1000.0]
+max_jerk_mm_s3 = [30000.0, 30000.0, 30000.0]
 
 [offsets]                             # work offsets, mm (machine coordinates of the work zero)
 G54 = [0.0, 0.0, 0.0]
@@ -67,17 +71,25 @@ class Motion:
     normal_jerk_mm_s3: float = 30000.0
     arc_radius_tolerance_mm: float = 0.002
     arc_radius_tolerance_rel: float = 0.001
+    blend_tolerance_mm: float = 0.01
 
 
 @dataclass(frozen=True)
 class Axes:
-    """Linear axes: names, resolution (counts/mm), travel limits and start position (mm)."""
+    """Linear axes: names, resolution (counts/mm), travel limits and start position (mm), and the
+    per-axis velocity, acceleration and jerk limits (mm/s, mm/s^2, mm/s^3) every period must respect."""
 
     names: tuple[str, ...] = ("X", "Y", "Z")
     counts_per_mm: tuple[float, ...] = (10000.0, 10000.0, 10000.0)
     min_mm: tuple[float, ...] = (-1000.0, -1000.0, -1000.0)
     max_mm: tuple[float, ...] = (1000.0, 1000.0, 1000.0)
     start_mm: tuple[float, ...] = (0.0, 0.0, 0.0)
+    max_velocity_mm_s: tuple[float, ...] = (100.0, 100.0, 100.0)
+    max_acceleration_mm_s2: tuple[float, ...] = (1000.0, 1000.0, 1000.0)
+    max_jerk_mm_s3: tuple[float, ...] = (30000.0, 30000.0, 30000.0)
+
+
+AXIS_LIMITS = ("max_velocity_mm_s", "max_acceleration_mm_s2", "max_jerk_mm_s3")
 
 
 def _zero3() -> tuple[float, float, float]:
@@ -149,10 +161,12 @@ def _axes(source: str, table: dict[str, Any]) -> Axes:
         raise config_error(source, "[axes] names must be [\"X\", \"Y\", \"Z\"] (3 linear axes; others not supported yet)")
     n = len(names)
     values: dict[str, Any] = {"names": tuple(names)}
-    for key in ("counts_per_mm", "min_mm", "max_mm", "start_mm"):
+    for key in ("counts_per_mm", "min_mm", "max_mm", "start_mm", *AXIS_LIMITS):
         if key in table:
             values[key] = _vector(source, f"[axes] {key}", table[key], n)
     axes = Axes(**values)
+    if any(not 0 < x < float("inf") for key in AXIS_LIMITS for x in getattr(axes, key)):
+        raise config_error(source, f"[axes] {', '.join(AXIS_LIMITS)} must be positive and finite")
     if any(c <= 0 for c in axes.counts_per_mm):
         raise config_error(source, "[axes] counts_per_mm must be positive")
     if any(lo >= hi for lo, hi in zip(axes.min_mm, axes.max_mm)):

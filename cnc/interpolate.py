@@ -121,6 +121,11 @@ class Interpolator:
         self.span_length = array("d")         # mm
         self.span_s_end = array("d")          # s written at each span's end row, mm
         self.max_chord_error_mm = 0.0
+        # contour deviation: pieces that leave the programmed path (corner blends) carry ``deviation_mm``, the
+        # largest distance of their points from it, computed for the curve; the worst piece relative to its
+        # tolerance (G64 P, else the machine's blend_tolerance_mm) is kept
+        self.blend_tolerance = machine.motion.blend_tolerance_mm
+        self.contour_deviation_mm, self.contour_tolerance_mm = 0.0, self.blend_tolerance
         self._rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
         self._n = 0
         self._k0 = 0
@@ -154,7 +159,19 @@ class Interpolator:
         return chunk
 
     # -- items ---------------------------------------------------------------------------------------------
+    def _deviation(self, span: Span) -> None:
+        """Raise the contour deviation to that of the span's pieces (0 for pieces of the programmed path)."""
+        for g in span.segments:
+            dev = getattr(g, "deviation_mm", 0.0)
+            if dev > 0.0:
+                p = getattr(getattr(g, "blend", None), "p", None)
+                tol = self.blend_tolerance if p is None else p
+                worst = self.contour_deviation_mm - self.contour_tolerance_mm
+                if dev - tol > worst or (dev > self.contour_deviation_mm and dev - tol == worst):
+                    self.contour_deviation_mm, self.contour_tolerance_mm = float(dev), float(tol)
+
     def _span(self, span: Span, prof) -> Iterator[SetpointChunk]:
+        self._deviation(span)
         n = prof.periods
         length = span.length
         chord = self.chord and not span.straight

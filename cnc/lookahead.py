@@ -44,7 +44,8 @@ import numpy as np
 from cnc.config import Machine
 from cnc.plan import InfeasibleSpan, Limits, Profile, schedule
 from cnc.plan.continuous import ramp_distance
-from cnc.spans import CAP_PERIODS, Hold, Span, curvature_velocity
+from cnc.spans import CAP_PERIODS, Hold, Span
+from cnc.spans.limits import Budget
 
 WINDOW_SPANS = 256          # spans held by the look-ahead at most
 MIN_WINDOW_SPANS = 8        # plan once the window holds this many spans and ...
@@ -55,6 +56,7 @@ MAX_REPAIRS = 400           # repairs (merge / backtrack / split) per window bef
 V_MATCH = 1e-11             # mm/s, velocities this close meet at a split point (jerk error < 1e-5 mm/s^3)
 REL = 1e-9                  # relative tolerance of limit comparisons
 TURN_SLACK = 1.1            # slack of the per-period tangent-turn check (kinks inside NURBS)
+KINK_SHARE = 0.5            # share of the axis jerk a kink between two samples may take (below)
 V_FLOOR = 1e-3              # mm/s, lowest span v_max the curvature check sets
 SPLIT_NEAR_FACTOR = 1.25    # the capped piece reaches this many times the violation's distance from its end
 # The integer-period reach (one 0.2-0.5 ms scheduler call) is skipped where the continuous reach (4 us)
@@ -68,7 +70,7 @@ PLAN_MARGIN_A = 1e-7
 PLAN_MARGIN_J = 1e-5
 REACH_FACTOR = 1.3
 REACH_MARGIN = 1.0          # mm/s
-# Scheduler results by value (length, v_start, v_end, v_max): a pure function of them (a_max, j_max, Ts
+# Scheduler results by value (length, v_start, v_end, v_max, a_max): a pure function of them (j_max follows a_max, Ts
 # and the method are fixed per look-ahead), so they are shared across re-planned windows, repaired spans
 # and the reach confirmations. Bounded: cleared when full (a cache, results never depend on it).
 RAW_MEMO_SIZE = 65536
@@ -109,12 +111,15 @@ class Lookahead:
         # (bidirectional scan + Algorithm 1 only): no in-span curvature check, their profiles taken as
         # they come (du2015/naive: the end velocity they reach is carried, capped at the next v_max).
         self.safe = method == "exact"
-        self.a_max, self.j_max = m.tangential_acceleration_mm_s2, m.tangential_jerk_mm_s3
-        if self.safe:       # plan margin: the finite-difference figures stay <= the limits (see PLAN_MARGIN_*)
-            self.a_max *= 1.0 - PLAN_MARGIN_A
-            self.j_max *= 1.0 - PLAN_MARGIN_J
-        self.keep = 1.25 * stop_distance(max(m.max_feed_mm_s, m.rapid_feed_mm_s), self.a_max, self.j_max) \
-            + 1e-3
+        self.budget = Budget.of(machine)
+        # (a_max, j_max) of spans of lines only and of spans with curved pieces (cnc.spans.limits.Budget)
+        fa, fj = (1.0 - PLAN_MARGIN_A, 1.0 - PLAN_MARGIN_J) if self.safe else (1.0, 1.0)
+        self.tangential = {c: (a * fa, j * fj) for c in (False, True)
+                           for a, j in [self.budget.tangential(c)]}
+        self.a_max, self.j_max = self.tangential[False]
+        # plan margin: the finite-difference figures stay <= the limits (see PLAN_MARGIN_*); the keep distance
+        # is the longer braking distance, that of the curved spans' smaller bounds
+        self.keep = 1.25 * stop_distance(max(m.max_feed_mm_s, m.rapid_feed_mm_s), *self.tangential[True]) + 1e-3
         self.repairs = 0          # statistics: repairs made over the whole program
         self.splits = 0           # spans split by the in-span curvature check
         self.schedules = 0        # scheduler calls
@@ -124,18 +129,22 @@ class Lookahead:
         self._back: dict[tuple[Span, float, float], Profile] = {}    # the scan's decelerations (see _reach)
         self._sched_memo: dict[tuple[Span, float, float], Profile | None] = {}
         self._raw_memo: dict[tuple[float, float, float, float], Profile | tuple] = {}
-        self._limits: dict[float, Limits] = {}      # Limits by span v_max (immutable, shared)
+        self._limits: dict[tuple[float, bool], Limits] = {}      # Limits by span v_max, curved (immutable, shared)
         # scheduler results computed elsewhere (``learn``), moved into _raw_memo on first use
         self._hints: dict[tuple[float, float, float, float], Profile | tuple] = {}
         self.fresh: list | None = None    # when a list: every result this one computes is appended (``learn``)
 
     # -- helpers ---------------------------------------------------------------------------------------
     def limits(self, span: Span) -> Limits:
-        lim = self._limits.get(span.v_max)
+        """The scheduler's bounds for ``span``: its v_max, the tangential a and j of its kind (lines only or
+        with curved pieces, cnc.spans.limits.Budget)."""
+        key = (span.v_max, not span.lines_only)
+        lim = self._limits.get(key)
         if lim is None:
             if len(self._limits) >= RAW_MEMO_SIZE:
                 self._limits.clear()
-            lim = self._limits[span.v_max] = Limits(v_max=span.v_max, a_max=self.a_max, j_max=self.j_max)
+            a, j = self.tangential[key[1]]
+            lim = self._limits[key] = Limits(v_max=span.v_max, a_max=a, j_max=j)
         return lim
 
     def _raw(self, length: float, vs: float, ve: float, lim: Limits, period: float,
@@ -143,7 +152,7 @@ class Lookahead:
         """``cnc.plan.schedule`` memoized by value (raises its ValueError / InfeasibleSpan again)."""
         if (vs == 0.0 and math.copysign(1.0, vs) < 0.0) or (ve == 0.0 and math.copysign(1.0, ve) < 0.0):
             return schedule(length, vs, ve, lim, period, method=method or self.method)   # keep -0.0 exact
-        key = (length, vs, ve, lim.v_max)
+        key = (length, vs, ve, lim.v_max, lim.a_max)
         hit = self._raw_memo.get(key)
         if hit is None:
             if len(self._raw_memo) >= RAW_MEMO_SIZE:
@@ -165,7 +174,7 @@ class Lookahead:
 
     def learn(self, results: Iterable[tuple[tuple[float, float, float, float], Profile | tuple]]) -> None:
         """Take scheduler results another look-ahead of the same machine and method computed (its ``fresh``
-        list; cnc.speculate). ``schedule`` is a pure function of the key (length, v_start, v_end, v_max), so a
+        list; cnc.speculate). ``schedule`` is a pure function of the key (length, v_start, v_end, v_max, a_max), so a
         result taken is the one this look-ahead would compute: the plan does not change, only its cost."""
         self._hints.update(results)
 
@@ -255,11 +264,20 @@ class Lookahead:
         motion = self.machine.motion
         s, v, _, _ = p.sample()
         with np.errstate(divide="ignore", invalid="ignore"):
-            vc = curvature_velocity(span.curvature(s), motion)
+            vc = span.velocity_limit(s, self.budget)
             tan = span.tangent(s)
             turn = np.linalg.norm(np.diff(tan, axis=0), axis=1)
             vt = np.where(turn > 0, TURN_SLACK * motion.normal_acceleration_mm_s2 * motion.period_s / turn,
                           np.inf)
+            # a kink between samples (the tangent turns more than twice the curvature there explains, e.g. a
+            # cusp where the NURBS reverses): the velocity vector turns by v |dt| there, an axis jerk of
+            # v |dt| / Ts^2, so v <= KINK_SHARE J Ts^2 / |dt|
+            k = span.curvature(s)
+            bound = 2.0 * np.maximum(k[:-1], k[1:]) * np.diff(s) + 1e-9
+            kink = ~(turn <= bound)
+            if kink.any():
+                vk = KINK_SHARE * float(self.budget.j_axis.min()) * motion.period_s ** 2 / turn
+                vt = np.where(kink, np.minimum(vt, vk * TURN_SLACK), vt)
             vt = np.where(np.isnan(vt), 0.0, vt)
             vlim = vc.copy()
             vlim[:-1] = np.minimum(vlim[:-1], vt)
@@ -325,7 +343,7 @@ class Lookahead:
         s_cut = cut if at_start else length - cut
         lo, hi = (0.0, s_cut) if at_start else (s_cut, length)
         cap = max(min(sp.v_max, vlim, self._lowest_curvature_velocity(sp, lo, hi)), V_FLOOR)
-        a, b = sp.split(s_cut, sp.limit_at(s_cut, self.machine.motion))
+        a, b = sp.split(s_cut, sp.limit_at(s_cut, self.budget))
         if at_start:
             a = Span(a.pieces, cap, min(a.end_limit, cap), a.rapid, a.line)
         else:
@@ -342,7 +360,7 @@ class Lookahead:
         """
         cap = min(short.v_max, nxt.v_max, short.end_limit)
         keep = max(short.length, CAP_PERIODS * self.period * cap)
-        parts = short.merged_near(nxt, math.inf, keep, self.machine.motion)
+        parts = short.merged_near(nxt, math.inf, keep, self.budget)
         self.splits += len(parts) - 1
         return parts
 
@@ -350,7 +368,7 @@ class Lookahead:
         """Lowest curvature-limited velocity (mm/s) on [lo, hi] mm of a span, sampled every 1/16 mm."""
         n = max(2, int(math.ceil((hi - lo) * 16.0)) + 1)
         with np.errstate(divide="ignore", invalid="ignore"):
-            vc = curvature_velocity(span.curvature(np.linspace(lo, hi, n)), self.machine.motion)
+            vc = span.velocity_limit(np.linspace(lo, hi, n), self.budget)
         return float(np.min(vc))
 
     @staticmethod

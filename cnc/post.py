@@ -29,7 +29,7 @@ from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode import Diagnostics, iter_items, read_lines
 from cnc.interpolate import CHUNK_ROWS, Interpolator
-from cnc import lookahead_process
+from cnc import audit, lookahead_process
 from cnc.lookahead import Lookahead
 from cnc.report import Report, StreamStats, build
 from cnc.setpoints import SetpointChunk, SetpointHeader
@@ -274,7 +274,8 @@ def fewer_collections():
 def run_stream(pipe: Pipeline, sinks: list) -> tuple[StreamStats, float]:
     """Drive the pipeline into ``sinks`` (objects with ``append(chunk)``); returns stats and wall time."""
     t0 = time.perf_counter()
-    stats = StreamStats(pipe.machine.motion.period_s, len(pipe.machine.axes.names))
+    m = pipe.machine
+    stats = StreamStats(m.motion.period_s, len(m.axes.names), audit.axis_limits(m), audit.path_limits(m))
     with fewer_collections():
         for chunk in pipe.chunks():
             stats.update(chunk)
@@ -288,7 +289,8 @@ def _report(pipe: Pipeline, stats: StreamStats, elapsed: float) -> Report:
     return build(program=pipe.file, method=pipe.method, machine=pipe.machine, stats=stats,
                  span_s_end=np.asarray(ip.span_s_end), span_length=np.asarray(ip.span_length),
                  holds=pipe.holds, max_chord_error=ip.max_chord_error_mm, elapsed=elapsed,
-                 warnings=pipe.warnings, repairs=pipe.lookahead.repairs)
+                 warnings=pipe.warnings, repairs=pipe.lookahead.repairs,
+                 contour_deviation=ip.contour_deviation_mm, contour_tolerance=ip.contour_tolerance_mm)
 
 
 def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, machine: Machine,
@@ -327,7 +329,8 @@ def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, mach
         npz.close(tmp / "setpoints.npz", {
             "axes": np.array(machine.axes.names, dtype=str),
             "span_end": np.asarray(ip.span_end, dtype=np.int64),
-            "span_length": np.asarray(ip.span_length, dtype=np.float64)})
+            "span_length": np.asarray(ip.span_length, dtype=np.float64),
+            **audit.npz_extra(machine, ip.contour_deviation_mm, ip.contour_tolerance_mm)})
         report.write(tmp / "report.json")
     report.outdir, report.files = outdir, files
     return report

@@ -22,6 +22,7 @@ from typing import Any
 
 import numpy as np
 
+from cnc.audit import AuditResult, LimitAudit
 from cnc.setpoints import SetpointChunk
 
 #: Keys of report.json and their units (README).
@@ -46,7 +47,12 @@ KEYS = {
     "axis_max_jerk_mm_s3": "mm/s^3 per axis, from position",
     "max_chord_error_mm": "mm, max distance of the path at mid arc length from the chord between setpoints",
     "limits": "limits used (mm/s, mm/s^2, mm/s^3, mm)",
-    "limits_held": "true if the tangential figures are within the limits (relative 1e-9 + fd_noise)",
+    "limits_held": "true if the path and every axis limit hold at every period and the contour deviation is "
+                   "within its tolerance (cnc.audit: relative 1e-9 + the differences' float round-off)",
+    "axis_periods_over": "per axis: periods over its velocity, acceleration, jerk limit",
+    "path_periods_over": "periods over the path feed, tangential acceleration, jerk limit",
+    "worst_limit_ratio": "largest figure / limit over the axes and the path",
+    "contour_deviation_mm": "mm, largest distance of a setpoint from the programmed path",
     "fd_noise": "float64 round-off bound of the finite differences of s (mm/s, mm/s^2, mm/s^3)",
     "final_position_mm": "mm per axis",
     "final_counts": "counts per axis",
@@ -58,58 +64,49 @@ KEYS = {
 }
 
 
-def _absmax(x: np.ndarray, axis: int | None = None) -> np.ndarray:
-    """max |x| (along ``axis``) as max(max x, -min x): the same value, no |x| temporary."""
-    return np.maximum(x.max(axis=axis), -x.min(axis=axis))
-
-
 class StreamStats:
-    """Running maxima of finite-difference feedrate, acceleration and jerk (tangential and per axis).
+    """Running figures of the setpoint stream: the audit's finite differences (``cnc.audit.LimitAudit``:
+    tangential from s, per axis from ``position``, with the rest state before the first and after the last
+    row) and the last row. ``axis_limits`` (3, A) and ``path_limits`` (3,) default to no limit."""
 
-    The last three rows of each chunk are kept (``tail_s``, and ``tail_p`` with one row per axis) so the
-    differences run across chunk boundaries. Positions are differenced axis by axis on a transposed
-    (axes, rows) copy: contiguous rows, the same values. A maximum of ``x / Ts`` is taken as
-    max(x) / Ts (division by Ts > 0 is monotone, so it is the same float)."""
-
-    def __init__(self, period: float, n_axes: int) -> None:
+    def __init__(self, period: float, n_axes: int, axis_limits: np.ndarray | None = None,
+                 path_limits: np.ndarray | None = None) -> None:
         self.period = period
-        self.tail_s = np.empty(0)
-        self.tail_p = np.empty((n_axes, 0))
-        self.v_max = 0.0
-        self.v_min = 0.0
-        self.a_max = 0.0
-        self.j_max = 0.0
-        self.axis_v = np.zeros(n_axes)
-        self.axis_a = np.zeros(n_axes)
-        self.axis_j = np.zeros(n_axes)
-        self.rows = 0
+        self.audit = LimitAudit(period, np.full((3, n_axes), np.inf) if axis_limits is None else axis_limits,
+                                np.full(3, np.inf) if path_limits is None else path_limits)
         self.last_s = 0.0
         self.last_position = None
         self.last_counts = None
 
     def update(self, chunk: SetpointChunk) -> None:
-        ts = self.period
-        s = np.concatenate([self.tail_s, chunk.s])
-        p = np.concatenate([self.tail_p, chunk.position.T], axis=1)
-        if s.size >= 2:
-            v = np.diff(s) / ts
-            self.v_max = max(self.v_max, float(v.max()))
-            self.v_min = min(self.v_min, float(v.min()))
-            pv = np.diff(p, axis=1) / ts
-            self.axis_v = np.maximum(self.axis_v, _absmax(pv, 1))
-            if v.size >= 2:
-                a = np.diff(v) / ts
-                pa = np.diff(pv, axis=1) / ts
-                self.a_max = max(self.a_max, float(_absmax(a)))
-                self.axis_a = np.maximum(self.axis_a, _absmax(pa, 1))
-                if a.size >= 2:
-                    self.j_max = max(self.j_max, float(_absmax(np.diff(a))) / ts)
-                    self.axis_j = np.maximum(self.axis_j, _absmax(np.diff(pa, axis=1), 1) / ts)
-        self.tail_s, self.tail_p = s[-3:].copy(), p[:, -3:].copy()
-        self.rows += len(chunk)
+        self.audit.update(chunk.s, chunk.position)
         self.last_s = float(chunk.s[-1])
         self.last_position = chunk.position[-1].copy()
         self.last_counts = chunk.counts[-1].copy()
+
+    def result(self, axes: tuple[str, ...], contour_deviation_mm: float = 0.0,
+               contour_tolerance_mm: float = float("inf")) -> AuditResult:
+        return self.audit.result(axes, contour_deviation_mm, contour_tolerance_mm)
+
+    @property
+    def rows(self) -> int:
+        return self.audit.rows
+
+    def _fig(self, q: int, axis: bool):
+        self.audit.finish()
+        return self.audit.axis_max[q].copy() if axis else float(self.audit.path_max[q])
+
+    v_max = property(lambda self: self._fig(0, False), doc="max path feedrate, mm/s")
+    a_max = property(lambda self: self._fig(1, False), doc="max |path acceleration|, mm/s^2")
+    j_max = property(lambda self: self._fig(2, False), doc="max |path jerk|, mm/s^3")
+    axis_v = property(lambda self: self._fig(0, True), doc="(A,) max |axis velocity|, mm/s")
+    axis_a = property(lambda self: self._fig(1, True), doc="(A,) max |axis acceleration|, mm/s^2")
+    axis_j = property(lambda self: self._fig(2, True), doc="(A,) max |axis jerk|, mm/s^3")
+
+    @property
+    def v_min(self) -> float:
+        self.audit.finish()
+        return float(self.audit.path_min_v)
 
 
 @dataclass
@@ -141,6 +138,12 @@ class Report:
             f"max feedrate   {d['max_feedrate_mm_s']:.3f} mm/s      (limit {lim['max_feed_mm_s']:g})",
             f"max accel.     {d['max_acceleration_mm_s2']:.3f} mm/s^2    (limit {lim['tangential_acceleration_mm_s2']:g})",
             f"max jerk       {d['max_jerk_mm_s3']:.3f} mm/s^3   (limit {lim['tangential_jerk_mm_s3']:g})",
+            f"axis maxima    v {fmt(d['axis_max_velocity_mm_s'].values())} mm/s",
+            f"               a {fmt(d['axis_max_acceleration_mm_s2'].values())} mm/s^2",
+            f"               j {fmt(d['axis_max_jerk_mm_s3'].values())} mm/s^3",
+            f"worst ratio    {d['worst_limit_ratio']:.4f} of a limit "
+            f"({sum(sum(x.values()) for x in d['axis_periods_over'].values())} axis periods over)",
+            f"contour dev.   {d['contour_deviation_mm'] * 1e3:.4f} um",
             f"limits held    {'yes' if d['limits_held'] else 'NO'}",
             f"chord error    {d['max_chord_error_mm'] * 1e3:.4f} um   (tolerance {lim['chord_tolerance_mm'] * 1e3:g})",
             f"final position {fmt(d['final_position_mm'])} mm",
@@ -173,7 +176,8 @@ def rounding_error(span_s_end: np.ndarray, span_length: np.ndarray, s_final: flo
 
 def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end: np.ndarray,
           span_length: np.ndarray, holds: int, max_chord_error: float, elapsed: float,
-          warnings: list[str], repairs: int) -> Report:
+          warnings: list[str], repairs: int, contour_deviation: float = 0.0,
+          contour_tolerance: float = float("inf")) -> Report:
     """Assemble report.json's figures (see ``KEYS``)."""
     m, axes = machine.motion, machine.axes
     periods = stats.rows - 1
@@ -184,12 +188,11 @@ def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end:
               "normal_acceleration_mm_s2": m.normal_acceleration_mm_s2,
               "normal_jerk_mm_s3": m.normal_jerk_mm_s3, "chord_tolerance_mm": m.chord_tolerance_mm,
               "arc_length_tolerance_mm": m.arc_length_tolerance_mm}
-    vmax = max(m.max_feed_mm_s, m.rapid_feed_mm_s)
     noise = fd_noise(stats.last_s, m.period_s)
-    tol = 1.0 + 1e-9
-    held = (stats.v_max <= vmax * tol + noise[0] and stats.v_min >= -noise[0]
-            and stats.a_max <= m.tangential_acceleration_mm_s2 * tol + noise[1]
-            and stats.j_max <= m.tangential_jerk_mm_s3 * tol + noise[2])
+    audit = stats.result(tuple(axes.names), contour_deviation, contour_tolerance)
+    held = audit.held
+    limits["axes"] = {a: {"velocity_mm_s": v, "acceleration_mm_s2": acc, "jerk_mm_s3": j}
+                      for a, v, acc, j in zip(axes.names, *audit.axis_limits.tolist())}
     data = {
         "program": program, "method": method, "period_s": m.period_s, "axes": list(axes.names),
         "counts_per_mm": list(axes.counts_per_mm), "periods": int(periods), "cycle_time_s": cycle,
@@ -200,6 +203,11 @@ def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end:
         "axis_max_velocity_mm_s": dict(zip(axes.names, stats.axis_v.tolist())),
         "axis_max_acceleration_mm_s2": dict(zip(axes.names, stats.axis_a.tolist())),
         "axis_max_jerk_mm_s3": dict(zip(axes.names, stats.axis_j.tolist())),
+        "axis_periods_over": {a: dict(zip(("velocity", "acceleration", "jerk"), map(int, col)))
+                              for a, col in zip(axes.names, audit.axis_over.T)},
+        "path_periods_over": dict(zip(("velocity", "acceleration", "jerk"), map(int, audit.path_over))),
+        "worst_limit_ratio": audit.worst_ratio,
+        "contour_deviation_mm": float(contour_deviation),
         "max_chord_error_mm": float(max_chord_error), "limits": limits, "limits_held": bool(held),
         "fd_noise": {"feedrate_mm_s": noise[0], "acceleration_mm_s2": noise[1], "jerk_mm_s3": noise[2]},
         "final_position_mm": stats.last_position.tolist(), "final_counts": stats.last_counts.tolist(),

@@ -35,6 +35,7 @@ from cnc.report import StreamStats
 from cnc.setpoints import SetpointChunk
 from cnc.spans import MAX_PIECES, Span, iter_spans, junction_velocity
 from cnc.spans.cut import _junction, _line_junction, _line_junctions
+from cnc.spans.limits import TURN_MERGE
 
 M = Machine()
 MO = M.motion
@@ -70,7 +71,7 @@ def random_items(seed: int, n: int = 700) -> list:
             feed = rng.choice([20.0, 50.0, 50.0 * (1 + 1e-13), 100.0, 250.0])
         if rng.random() < 0.03:
             blend = g61 if blend is g64 else g64
-        turn = rng.choice([0.0, 0.0, 1e-4, 5e-3, 0.01, 0.3, 2.0])
+        turn = rng.choice([0.0, 0.0, 0.0, 0.0, 1e-12, 1e-4, 5e-3, 0.3, 2.0])
         direction = direction + turn * np.array([rng.gauss(0, 1), rng.gauss(0, 1), rng.gauss(0, 0.2)])
         direction /= np.linalg.norm(direction)
         step = rng.choice([0.0, 1e-10, 0.2, 0.2, 1.0, 3.0])
@@ -129,8 +130,9 @@ def unit(g) -> np.ndarray:
 
 @pytest.mark.parametrize("seed", [4, 5])
 def test_cut_line_spans_follow_the_junction_model(seed):
-    """Independent check: between two line spans the break limit is min(feeds, A_n Ts / |t2 - t1|) (0 after
-    G61); inside a span every junction is tangent (v |t2 - t1| <= A_n Ts, same feed and rapid flag)."""
+    """Independent check: between two line spans the break limit is min(feeds) where the lines are tangent
+    (|t2 - t1| <= TURN_MERGE), else 0 (a corner; and after G61); inside a span every junction is tangent
+    (the same feed and rapid flag)."""
     items = [x for x in random_items(seed) if not isinstance(x, (Arc, Dwell, Stop))]
     vmax = MO.max_feed_mm_s
     raw = list(spans_mod._cut(iter(items), M, spans_mod.FeedClamp(M, None)))   # before short spans merge
@@ -142,7 +144,7 @@ def test_cut_line_spans_follow_the_junction_model(seed):
             assert not a.blend.exact_stop and a.rapid == b.rapid
             va, vb = min(a.feed, vmax), min(b.feed, vmax)
             assert va == pytest.approx(vb, rel=1e-12)
-            assert min(va, vb) * np.linalg.norm(unit(b) - unit(a)) <= AN_TS * (1 + 1e-12)
+            assert np.linalg.norm(unit(b) - unit(a)) <= TURN_MERGE
     for s, nxt in zip(raw, raw[1:]):
         a, b = s.segments[-1], nxt.segments[0]
         va, vb = min(a.feed, vmax), min(b.feed, vmax)
@@ -150,7 +152,7 @@ def test_cut_line_spans_follow_the_junction_model(seed):
             assert s.end_limit == 0.0
             continue
         dv = np.linalg.norm(unit(b) - unit(a))
-        expect = min(va, vb, AN_TS / dv if dv > 0 else math.inf)
+        expect = min(va, vb) if dv <= TURN_MERGE else 0.0
         assert s.end_limit == pytest.approx(expect, rel=1e-12)
 
 
@@ -161,19 +163,20 @@ def test_line_junction_vectorized_equals_scalar_and_general():
     t /= np.linalg.norm(t, axis=1)[:, None]
     t[10:20] = t[10]                                        # parallel runs: no limit from the junction
     t[30] = -t[29]                                          # reversal
-    t[50:60] = t[50] + 1e-9 * rng.normal(size=(10, 3))      # nearly tangent
+    t[50:60] = t[50] + 1e-10 * rng.normal(size=(10, 3))     # nearly tangent
+    t[70:80] = t[70] + 1e-8 * rng.normal(size=(10, 3))      # corners of 1e-8
     feeds = rng.choice([10.0, 50.0, 50.0 * (1 + 1e-13), 100.0], n)
     rapid = rng.random(n) < 0.1
     exact = rng.random(n) < 0.05
-    brk, limit = _line_junctions(t, feeds, rapid, exact, AN_TS)
+    brk, limit = _line_junctions(t, feeds, rapid, exact)
     g61, g64 = Blend("G61"), Blend()
     for i in range(n - 1):
         a = Line([0, 0, 0], [1, 0, 0], feed=feeds[i], rapid=bool(rapid[i]), blend=g61 if exact[i] else g64)
         b = Line([1, 0, 0], [2, 0, 0], feed=feeds[i + 1], rapid=bool(rapid[i + 1]))
         t1, t2 = tuple(t[i].tolist()), tuple(t[i + 1].tolist())
-        scalar = _line_junction(t1, t2, a, float(feeds[i]), b, float(feeds[i + 1]), AN_TS)
-        general = _junction((np.array(t1), 0.0), (np.array(t2), 0.0), a, float(feeds[i]), b,
-                            float(feeds[i + 1]), MO)
+        scalar = _line_junction(t1, t2, a, float(feeds[i]), b, float(feeds[i + 1]))
+        general = _junction((np.array(t1), (0, 0, 0), math.inf), (np.array(t2), (0, 0, 0), math.inf), a,
+                            float(feeds[i]), b, float(feeds[i + 1]))
         assert (bool(brk[i]), float(limit[i])) == scalar == general
         if not exact[i]:
             assert float(limit[i]) == min(junction_velocity(t[i], t[i + 1], MO), feeds[i], feeds[i + 1])
@@ -315,7 +318,8 @@ def polyline_point(pts: np.ndarray, s: float) -> np.ndarray:
 
 
 def test_chord_error_of_a_line_only_program_is_the_polyline_deviation():
-    # a fine zigzag, turns of 0.23 deg (tangent junctions at 100 mm/s: one span), so chords cut its corners
+    # a fine zigzag, turns of 0.23 deg: every vertex is a corner (a stop), so a setpoint sits on each vertex
+    # and no chord cuts one: the polyline deviation of the chords is 0 up to rounding
     pts = np.array([[0.2 * i, 0.0004 * (i % 2), 0.0] for i in range(120)])
     lines = ["G21 G90 G1 F6000"] + [f"X{x:.4f} Y{y:.4f} Z{z:.4f}" for x, y, z in pts[1:]] + ["M2"]
     pipe = Pipeline(lines, M)
@@ -328,8 +332,10 @@ def test_chord_error_of_a_line_only_program_is_the_polyline_deviation():
         d = pos[k + 1] - pos[k]
         t = np.clip(np.dot(m - pos[k], d) / np.dot(d, d), 0, 1) if np.dot(d, d) > 0 else 0.0
         worst = max(worst, float(np.linalg.norm(m - pos[k] - t * d)))
-    assert worst > 1e-5 and len(pipe.interpolator.span_end) <= 3
+    assert worst < 1e-12 and len(pipe.interpolator.span_end) == 119
     assert pipe.interpolator.max_chord_error_mm == pytest.approx(worst, rel=1e-6, abs=1e-12)
+    row_of_vertex = np.searchsorted(s, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1)) - 1e-9)
+    assert np.abs(pos[row_of_vertex] - pts[1:]).max() < 1e-12
 
 
 def test_collector_threshold_restored_after_a_post_and_after_an_error():
@@ -405,14 +411,13 @@ def line_program(seed: int, n: int = 400) -> list[str]:
                 x += 0.2
                 out.append(f"G1 X{x:.4f} Y{y:.4f}")
         elif r < 0.16:
-            for _ in range(3):                             # short bent steps, merged into a neighbour's span
+            for _ in range(3):                             # short collinear steps: a short span of 3 lines
                 x += 0.01
-                y += rng.uniform(-0.01, 0.01)
                 out.append(f"G1 X{x:.4f} Y{y:.4f}")
         elif r < 0.17:
-            for j in range(80):                            # a gentle polyline curve: one span of many pieces
+            for j in range(80):                            # a collinear polyline: one span of many pieces
                 x += 0.1
-                y += 0.0004 * j
+                y += 0.1
                 out.append(f"G1 X{x:.4f} Y{y:.4f}")
         else:
             x += rng.uniform(0.05, 1.0)
@@ -444,7 +449,7 @@ def test_runs_of_line_spans_interpolate_as_span_by_span(seed, chunk):
     for name in ("span_end", "span_length", "span_s_end"):
         assert getattr(batched, name) == getattr(single, name), name
     assert np.array_equal(batched.position, single.position) and batched.k == single.k
-    assert batched.max_chord_error_mm == single.max_chord_error_mm > 0.0
+    assert batched.max_chord_error_mm == single.max_chord_error_mm
     spans = [it for it in planned if not isinstance(it, HoldItem) and batched._batchable(it)]
     several = [it for it in spans if len(it.span.segments) > 1 and not it.span.straight]
     assert len(spans) > (100 if chunk >= 1000 else 5) and len(several) >= (3 if chunk >= 1000 else 1)   # batched

@@ -163,7 +163,8 @@ def test_invariants_generated_programs(kinds, seed):
 
 
 def test_tangent_chain_and_feeds_positions_exact():
-    # a rounded rectangle: lines and quarter arcs, tangent everywhere: one span per feed
+    # a rounded rectangle: lines and quarter arcs, tangent everywhere, but the curvature jumps at every
+    # line/arc junction: each is a stop, so one span per segment
     r = 5.0
     segs = [TLine((0, 0, 0), (20, 0, 0), 50.0)]
     segs.append(TArc(segs[-1].p1, "G17", (20, r), math.pi / 2, 0.0, 50.0))
@@ -173,7 +174,7 @@ def test_tangent_chain_and_feeds_positions_exact():
     out = post_lines(program(segs))
     check_invariants(out, segs)
     check_limits(out)
-    assert len(out["span_end"]) == 2                           # one break: the feed change
+    assert len(out["span_end"]) == 5
 
 
 def test_dwell_holds_position_ceil_periods_and_stop_rests():

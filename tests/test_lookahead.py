@@ -10,7 +10,8 @@ import pytest
 from cnc.config import Machine
 from cnc.gcode import iter_items
 from cnc.lookahead import WINDOW_SPANS, Lookahead, Planned, stop_distance
-from cnc.spans import Hold, curvature_velocity, iter_spans
+from cnc.spans import Hold, iter_spans
+from cnc.spans.limits import Budget
 
 M = Machine()
 TS = M.motion.period_s
@@ -128,7 +129,7 @@ def test_in_span_curvature_limit_held_at_every_period_on_butterfly():
     for item in planned:
         if isinstance(item, Planned) and item.span.curved:
             s, v, _, _ = item.profile.sample()
-            vc = curvature_velocity(item.span.curvature(s), M.motion)
+            vc = item.span.velocity_limit(s, Budget.of(M))
             worst = max(worst, float(np.max(v / vc)))
     assert worst <= 1 + 1e-9
 
@@ -138,7 +139,8 @@ def test_paper_methods_run_through_same_pipeline():
     for method in ("he2023", "du2015", "naive"):
         planned = planned_of(lines, method=method)
         spans = [x for x in planned if isinstance(x, Planned)]
-        assert len(spans) == 27                   # the paper's 26 segments + the approach, no splits
+        cut = [x for x in iter_spans(iter_items(lines, M, file="<t>"), M) if not isinstance(x, Hold)]
+        assert len(spans) == len(cut)             # the spans as cut: no splits
         assert all(x.profile.method == method for x in spans)
 
 

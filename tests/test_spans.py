@@ -50,18 +50,31 @@ def test_critical_curvature_table1_is_0_1():
     assert curvature_velocity_at(0.1, Motion()) == pytest.approx(100.0, rel=1e-12)
 
 
-def test_junction_model_velocity_change_one_period_of_acceleration():
-    m = Motion()
+def test_junction_model_corner_is_a_stop_tangent_is_free():
+    # a velocity vector turning inside one period makes the axis jerk ~ v |t2 - t1| / Ts^2: unbounded
     t1, t2 = np.array([1.0, 0, 0]), np.array([0.0, 1, 0])
-    v = junction_velocity(t1, t2, m)
-    assert v == pytest.approx(m.normal_acceleration_mm_s2 * m.period_s / math.sqrt(2))
-    assert np.linalg.norm(v * t2 - v * t1) == pytest.approx(m.normal_acceleration_mm_s2 * m.period_s)
-    assert junction_velocity(t1, t1, m) == math.inf
+    assert junction_velocity(t1, t2) == 0.0
+    assert junction_velocity(t1, t1) == math.inf
+    tiny = np.array([1.0, 1e-8, 0]) / math.hypot(1.0, 1e-8)         # a 1e-8 rad kink: still a corner
+    assert junction_velocity(t1, tiny) == 0.0
+    noise = np.array([1.0, 1e-10, 0])                                # float noise of collinear moves
+    assert junction_velocity(t1, noise) == math.inf
 
 
 # -- break points ---------------------------------------------------------------------------------------
 
-def test_corner_breaks_with_junction_limit_and_tangent_arc_does_not():
+def circle_limit(radius: float) -> float:
+    """Independent: the largest v on a circle of ``radius`` (mm) under Table 1 with the budget split
+    (tangential 500 mm/s^2, 14985 mm/s^3 on curves; axes 1000, 29970 = 30000 (1 - 1e-3)): |a| and |j|
+    vectors of the circular motion within the axis limits, and the path limits of REFERENCE §2."""
+    from scipy.optimize import brentq
+    k = 1.0 / radius
+    acc = ((1000.0 ** 2 - 500.0 ** 2) / k ** 2) ** 0.25
+    jerk = brentq(lambda v: (14985 + k * k * v ** 3) ** 2 + (3 * k * v * 500) ** 2 - 29970.0 ** 2, 0, 1e3)
+    return min(acc, jerk, curvature_velocity_at(k, Motion()))
+
+
+def test_corners_and_curvature_jumps_are_stops():
     items = spans_of("""
         G1 X10 F6000
         G1 Y10
@@ -69,14 +82,21 @@ def test_corner_breaks_with_junction_limit_and_tangent_arc_does_not():
         G1 X-10
         M2""")
     spans = only_spans(items)
-    # line X, then line Y + tangent arc (Y direction at (10,10), centre (0,10)) ... arc ends heading -X,
-    # the last line continues -X: tangent again -> one span from the corner on
-    assert len(spans) == 2
-    assert spans[0].end_limit == pytest.approx(1000 * 1e-3 / math.sqrt(2))
-    assert spans[1].length == pytest.approx(10 + math.pi * 10 / 2 + 10)
-    # v_max of the chain: arc of radius 10 limits it below the feed 100 mm/s
-    assert spans[1].v_max == pytest.approx(curvature_velocity_at(0.1, Motion()))
+    # line X | corner | line Y | tangent, but the curvature jumps 0 -> 0.1 | arc | jumps back | line -X
+    assert len(spans) == 4 and [s.end_limit for s in spans] == [0.0, 0.0, 0.0, 0.0]
+    assert spans[2].length == pytest.approx(math.pi * 10 / 2)
+    # v_max of the arc of radius 10: its axis and path limits below the feed 100 mm/s
+    assert spans[2].v_max == pytest.approx(circle_limit(10.0), rel=1e-9)
     assert isinstance(items[-1], Hold) and items[-1].code == "M2"
+
+
+def test_arc_into_arc_of_the_same_circle_is_no_break():
+    spans = only_spans(spans_of("""
+        G0 X10 Y0
+        G3 X0 Y10 I-10 J0 F600
+        G3 X-10 Y0 I0 J-10
+        M2"""))
+    assert len(spans) == 2 and spans[1].length == pytest.approx(10 * math.pi) and len(spans[1].segments) == 2
 
 
 def test_g61_exact_stop_and_feed_change_and_rapid_change():
@@ -137,17 +157,17 @@ def test_zero_length_segments_dropped():
 
 
 def test_short_spans_merged_v_max_lowered_to_removed_junction_limit():
-    # a zigzag of 1 um steps at 30 degrees: each corner limits v to 1/(2 sin 15deg) = 1.93 mm/s, so a step
-    # would last 0.5 ms < MIN_SPAN_PERIODS periods
+    # collinear 1 um steps with feeds alternating 100 / 50 mm/s: each feed change limits v to 50 mm/s, so a
+    # step would last 0.02 ms < MIN_SPAN_PERIODS periods
     lines = ["G1 X0 Y0 F6000"]
     x = y = 0.0
     for i in range(200):
         x += 0.001 * math.cos(math.radians(15))
-        y += 0.001 * math.sin(math.radians(15)) * (1 if i % 2 == 0 else -1)
-        lines.append(f"G1 X{x:.9f} Y{y:.9f}")
+        y += 0.001 * math.sin(math.radians(15))
+        lines.append(f"G1 X{x:.9f} Y{y:.9f} F{6000 if i % 2 else 3000}")
     lines.append("M2")
     spans = only_spans(spans_of("\n".join(lines)))
-    vj = 1.0 / (2 * math.sin(math.radians(15)))
+    vj = 50.0
     total = sum(s.length for s in spans)
     assert total == pytest.approx(200 * 0.001, abs=200 * 2e-9)    # 9-decimal coordinates
     assert len(spans) < 100                                   # merged
@@ -161,13 +181,13 @@ def test_short_spans_merged_v_max_lowered_to_removed_junction_limit():
 
 
 def test_span_point_closed_form_over_line_arc_chain():
-    spans = only_spans(spans_of("""
+    segs = [x for x in iter_items("""
         G1 X10 Y10 F3000
         G1 X10 Y20
         G2 X20 Y30 I10 J0
         G1 X40 Y30
-        M2"""))
-    chain = spans[1]
+        M2""".strip().splitlines(), M, file="<test>") if hasattr(x, "length")][1:]
+    chain = Span([(g, 0.0, g.length) for g in segs], 50.0, 0.0, False, 2)
     s = np.linspace(0, chain.length, 1001)
     p = chain.point(s)
     expect = np.zeros_like(p)
@@ -199,24 +219,27 @@ def butterfly_program() -> list[str]:
     return out
 
 
-def test_butterfly_gives_26_spans_plus_approach():
+def test_butterfly_breaks_at_curvature_maxima_plus_approach():
     spans = only_spans(list(iter_spans(iter_items(butterfly_program(), M, file="butterfly"), M)))
-    assert len(spans) == 27
+    assert len(spans) >= 27          # 26 with the path limits alone; the axis limits add maxima
     approach, curve = spans[0], spans[1:]
     assert approach.rapid and approach.segments[0].kind == "line"
     assert all(g.kind == "nurbs" for s in curve for g in s.segments)
     assert sum(s.length for s in curve) == pytest.approx(382.860, abs=1e-3)     # REFERENCE §2
-    # break points sit at curvature maxima above K_cr = 0.1 /mm, with the curvature limit there
+    # break points sit at curvature maxima whose limit is below the feed: at most the path's curvature
+    # limit there (REFERENCE §2), and above the finite-difference jerk estimate of a stricter budget
     for s in curve[:-1]:
-        k = s.curvature(np.array([s.length]))[0]
-        assert k > 0.1
-        assert s.end_limit == pytest.approx(curvature_velocity_at(k, Motion()), rel=1e-9)
+        end = s.length
+        k = s.curvature(np.array([end - 0.01, end]))
+        nxt = curve[curve.index(s) + 1].curvature(np.array([0.01]))[0]
+        assert k[1] >= k[0] and k[1] >= nxt                       # a local maximum
+        assert 0 < s.end_limit <= curvature_velocity_at(k[1], Motion()) * (1 + 1e-12)
+        assert s.end_limit < 100.0
 
 
-def test_arc_end_tangents_and_curvatures_match_the_geometry():
-    # the look-ahead's closed-form arc ends (no arc-length inversion) agree with cnc.geometry.Arc
+def test_arc_frenet_derivatives_match_finite_differences_of_points():
+    # r', r'', r''' of cnc.geometry.Arc (closed form in theta) against differences of its points
     from cnc.geometry import Arc
-    from cnc.spans.cut import _arc_ends
     rng = np.random.default_rng(7)
     planes = {2: (0, 1), 1: (2, 0), 0: (1, 2)}
     for _ in range(60):
@@ -233,7 +256,12 @@ def test_arc_end_tangents_and_curvatures_match_the_geometry():
         end[iu], end[iv] = centre[iu] + r1 * math.cos(ang), centre[iv] + r1 * math.sin(ang)
         end[plane] += rng.choice([0.0, rng.uniform(-4, 4)])    # helix
         arc = Arc(start, end, centre, plane=plane, clockwise=bool(rng.integers(0, 2)), feed=10.0)
-        tan, k = _arc_ends(arc)
-        s = np.array([0.0, arc.length])
-        assert np.abs(tan - arc.tangent(s)).max() < 1e-9
-        assert np.abs(k - arc.curvature(s)).max() < 1e-9 * k.max()
+        s = np.array([0.3, 0.5 * arc.length, arc.length - 0.3])
+        h = 1e-3
+        p = [arc.point(s + i * h) for i in (-2, -1, 0, 1, 2)]
+        t, r2, r3 = arc.frenet(s)
+        assert np.abs(t - arc.tangent(s)).max() < 1e-12
+        assert np.abs(np.linalg.norm(r2, axis=1) - arc.curvature(s)).max() < 1e-9
+        assert np.abs(r2 - (p[3] - 2 * p[2] + p[1]) / h ** 2).max() < 1e-5
+        assert np.abs(r3 - (p[4] - 2 * p[3] + 2 * p[1] - p[0]) / (2 * h ** 3)).max() < 1e-3 * max(
+            1.0, np.abs(r3).max())

@@ -29,6 +29,7 @@ import numpy as np
 
 from cnc.geometry.arclength import ArcLengthTable, clip_lengths
 from cnc.geometry.base import Blend
+from cnc.geometry.frenet import from_parametric
 from cnc.geometry.line import as_point
 
 # plane = index of the normal axis -> in-plane axes (u, v) with u x v = +normal (right-handed)
@@ -201,6 +202,20 @@ class Arc:
         dr, dh = self._dr, self._dh
         cross2 = (2 * dr * dh) ** 2 + (r * dh) ** 2 + (2 * dr * dr + r * r) ** 2
         return np.sqrt(cross2) / (r * r + dr * dr + dh * dh) ** 1.5
+
+    def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r', r'', r''') (n, 3) at arc lengths ``s`` (cnc.geometry.frenet), from the derivatives in theta
+        P' = r' e_r + r e_t + h' e_n, P'' = 2 r' e_t - r e_r, P''' = -3 r' e_r - r e_t."""
+        _, r, e_r, e_t = self._frame(s)
+        r = r[:, None]
+        d1 = self._dr * e_r + r * e_t
+        d1[:, self.plane] += self._dh
+        return from_parametric(d1, 2.0 * self._dr * e_t - r * e_r, -3.0 * self._dr * e_r - r * e_t)
+
+    @property
+    def circular(self) -> bool:
+        """Constant radius (circle or helix): r'' and r''' have constant lengths along the arc."""
+        return self._circular
 
     def curvature_maxima(self) -> np.ndarray:
         """Arcs have no interior curvature maxima (constant, or monotone on a spiral): empty array."""

@@ -127,6 +127,11 @@ class Line:
         """Curvature (n,) 1/mm: zero."""
         return np.zeros(clip_lengths(s, self._length).size)
 
+    def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r', r'', r''') (n, 3) at arc lengths ``s``: the unit direction, zeros (cnc.geometry.frenet)."""
+        n = np.atleast_1d(s).size
+        return self.tangent(np.zeros(n)), np.zeros((n, 3)), np.zeros((n, 3))
+
     def curvature_maxima(self) -> np.ndarray:
         """No interior curvature maxima on a line: empty array."""
         return np.empty(0)

@@ -20,6 +20,7 @@ import numpy as np
 
 from cnc.geometry.arclength import ArcLengthTable, clip_lengths
 from cnc.geometry.base import Blend
+from cnc.geometry.frenet import from_parametric
 
 _DS_MAX = 2.0               # mm, longest table interval
 _GRID_PER_SPAN = 64         # samples of d kappa / du per knot span when bracketing curvature maxima
@@ -182,6 +183,12 @@ class Nurbs:
     def curvature(self, s: np.ndarray | float) -> np.ndarray:
         """Curvature (n,) 1/mm at arc lengths ``s``."""
         return self.curvature_at(self.param(s))
+
+    def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r', r'', r''') (n, 3) at arc lengths ``s`` (cnc.geometry.frenet), from C', C'', C'''."""
+        _, d1, d2, d3 = self.derivatives(self.param(s), order=3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return from_parametric(d1, d2, d3)
 
     def curvature_maxima(self) -> np.ndarray:
         """Arc lengths (mm, increasing) of the interior local maxima of curvature.

@@ -12,12 +12,12 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
-from cnc.config import Machine, Motion
+from cnc.config import Machine
 from cnc.errors import InputError
-from cnc.geometry.arc import PLANE_AXES
 from cnc.geometry.base import Dwell, Stop
 from cnc.geometry.line import Line, line_arrays
-from cnc.spans.limits import critical_curvature, curvature_velocity, curvature_velocity_at, junction_velocity
+from cnc.geometry.frenet import frenet
+from cnc.spans.limits import TURN_MERGE, Budget, joint_is_tangent, velocity_limit
 from cnc.spans.span import CAP_PERIODS, MIN_SPAN_PERIODS, Hold, Span, _line_coords
 
 ZERO_LENGTH_MM = 1e-9        # segments shorter than this are dropped (no motion)
@@ -30,7 +30,7 @@ class FeedClamp:
     """Clamps feeds above the machine maximum and collects one warning per distinct clamped feed."""
 
     def __init__(self, machine: Machine, warnings: list[str] | None) -> None:
-        self.max = machine.motion.max_feed_mm_s
+        self.max = min(machine.motion.max_feed_mm_s, min(machine.axes.max_velocity_mm_s))
         self.warnings = warnings
         self.seen: dict[tuple[float, bool], list[int]] = {}     # (feed, rapid) -> [first line, count]
 
@@ -55,25 +55,30 @@ class FeedClamp:
         self.seen.clear()
 
 
-def _pieces(seg, feed: float, ends_k: np.ndarray, motion: Motion) -> tuple[list[tuple[float, float, float]], float]:
-    """(s0, s1, end_limit) pieces of one segment and its v_max (mm/s); NURBS break at maxima > K_cr.
+ARC_SAMPLES = 17             # points of a spiral's velocity limit (its v_max; the look-ahead samples it too)
 
-    ``ends_k``: curvature at the segment's start and end (1/mm); an arc's curvature is constant or
-    monotone (spiral), so its larger end value bounds it."""
+
+def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, float]], float]:
+    """(s0, s1, end_limit) pieces of one segment and its v_max (mm/s); NURBS break at curvature maxima
+    whose curvature- and axis-limited velocity is below the feed.
+
+    A circle or helix has the same limit everywhere (``velocity_limit`` with the vector-length bounds); a
+    spiral takes the lowest of ARC_SAMPLES points (the look-ahead checks every period of it)."""
     length = seg.length
     kind = getattr(seg, "kind", "line")
     if kind == "arc":
-        return [(0.0, length, math.inf)], min(feed, curvature_velocity_at(float(ends_k[0]), motion),
-                                              curvature_velocity_at(float(ends_k[1]), motion))
+        circ = seg.circular
+        s = np.zeros(1) if circ else np.linspace(0.0, length, ARC_SAMPLES)
+        return [(0.0, length, math.inf)], min(feed, float(velocity_limit(*frenet(seg, s), budget, not circ).min()))
     if kind != "nurbs":
         return [(0.0, length, math.inf)], feed
-    kcr = critical_curvature(feed, motion)
     m = np.asarray(seg.curvature_maxima(), dtype=np.float64)
     m = m[(m > ZERO_LENGTH_MM) & (m < length - ZERO_LENGTH_MM)]
     if m.size:
-        k = seg.curvature(m)
-        keep = k > kcr
-        m, lim = m[keep], curvature_velocity(k[keep], motion)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            lim = velocity_limit(*frenet(seg, m), budget)
+        keep = lim < feed
+        m, lim = m[keep], lim[keep]
     else:
         lim = np.empty(0)
     edges = np.concatenate([[0.0], m, [length]])
@@ -81,52 +86,30 @@ def _pieces(seg, feed: float, ends_k: np.ndarray, motion: Motion) -> tuple[list[
     return [(float(a), float(b), float(v)) for a, b, v in zip(edges[:-1], edges[1:], limits)], feed
 
 
-def _ends(seg) -> tuple[np.ndarray, np.ndarray]:
-    """(unit tangents (2, 3), curvatures (2,)) at the start and end of a segment; nan at singular ends."""
-    if getattr(seg, "kind", "") == "arc":
-        return _arc_ends(seg)
+def _ends(seg, budget: Budget) -> tuple[tuple, tuple]:
+    """((unit tangent, curvature vector kappa N, velocity limit mm/s) at the start, the same at the end) of
+    a segment (``velocity_limit``); nan and a limit of 0 at a singular end."""
     s = np.array([0.0, seg.length])
     with np.errstate(invalid="ignore", divide="ignore"):
-        return seg.tangent(s), seg.curvature(s)
+        t, r2, r3 = frenet(seg, s)
+        v = velocity_limit(t, r2, r3, budget)
+    return (t[0], r2[0], float(v[0])), (t[1], r2[1], float(v[1]))
 
 
-def _arc_ends(arc) -> tuple[np.ndarray, np.ndarray]:
-    """Closed-form end tangents and curvatures of an Arc (circle, helix, spiral) from its documented
-    parametrization P(theta) = c + r(theta) e_r(phi) + h(theta) e_n, phi = phi0 + sign theta, at theta = 0
-    and theta = sweep, so no arc-length inversion is needed (cnc.geometry.arc; checked in the tests)."""
-    iu, iv = PLANE_AXES[arc.plane]
-    n = arc.plane
-    sign = -1.0 if arc.clockwise else 1.0
-    c, p0 = arc.center, arc.start
-    dr = (arc.radius_end - arc.radius) / arc.sweep
-    dh = (arc.end[n] - arc.start[n]) / arc.sweep
-    phi0 = math.atan2(p0[iv] - c[iv], p0[iu] - c[iu])
-    tangents, ks = np.zeros((2, 3)), np.zeros(2)
-    for i, (phi, r) in enumerate(((phi0, arc.radius), (phi0 + sign * arc.sweep, arc.radius_end))):
-        cos, sin = math.cos(phi), math.sin(phi)
-        d = np.zeros(3)
-        d[iu] = dr * cos - r * sign * sin            # r' e_r + r e_t + h' e_n
-        d[iv] = dr * sin + r * sign * cos
-        d[n] = dh
-        tangents[i] = d / math.sqrt(float(d @ d))
-        cross2 = (2 * dr * dh) ** 2 + (r * dh) ** 2 + (2 * dr * dr + r * r) ** 2
-        ks[i] = math.sqrt(cross2) / (r * r + dr * dr + dh * dh) ** 1.5
-    return tangents, ks
+_LINE_END = ((0.0, 0.0, 0.0), math.inf)      # a line's curvature vector and velocity limit at either end
 
 
-def _junction(a_end: tuple, b_start: tuple, a, va: float, b, vb: float, motion: Motion) -> tuple[bool, float]:
+def _junction(a_end: tuple, b_start: tuple, a, va: float, b, vb: float) -> tuple[bool, float]:
     """(is_break, limit mm/s) at the junction of segment a (end) and segment b (start).
 
-    ``a_end``/``b_start``: (unit tangent, curvature) there."""
-    if a.blend.exact_stop:
+    ``a_end``/``b_start``: (unit tangent, curvature vector, velocity limit) there (``_ends``). A junction that
+    is not curvature-continuous (``joint_is_tangent``) or under G61 is a stop (limit 0)."""
+    if a.blend.exact_stop or not joint_is_tangent(a_end[0], b_start[0], a_end[1], b_start[1]):
         return True, 0.0
-    vj = junction_velocity(a_end[0], b_start[0], motion)
-    kv = min(curvature_velocity_at(float(a_end[1]), motion), curvature_velocity_at(float(b_start[1]), motion))
-    limit = min(vj, va, vb, kv)
+    kv = min(a_end[2], b_start[2])
+    limit = min(va, vb, kv)
     same = bool(a.rapid) == bool(b.rapid) and abs(va - vb) <= 1e-12 * max(va, vb)
-    if same and vj >= min(va, vb) and kv >= min(va, vb):
-        return False, limit
-    return True, limit
+    return not (same and kv >= min(va, vb)), limit
 
 
 def _line_tangent(seg, length: float) -> tuple[float, float, float]:
@@ -135,26 +118,23 @@ def _line_tangent(seg, length: float) -> tuple[float, float, float]:
     return ((x1 - x0) / length, (y1 - y0) / length, (z1 - z0) / length)
 
 
-def _line_junction(t1: tuple, t2: tuple, a, va: float, b, vb: float, an_ts: float) -> tuple[bool, float]:
+def _line_junction(t1: tuple, t2: tuple, a, va: float, b, vb: float) -> tuple[bool, float]:
     """``_junction`` of two lines (curvature 0, unit tangents t1, t2 as 3-tuples): the same result, scalar.
 
-    ``an_ts``: A_n * Ts (mm/s); the junction model gives v <= A_n Ts / |t2 - t1| (``junction_velocity``)."""
+    A turn above TURN_MERGE (or an undefined tangent) is a corner: a stop (limit 0)."""
     if a.blend.exact_stop:
         return True, 0.0
     dx, dy, dz = t2[0] - t1[0], t2[1] - t1[1], t2[2] - t1[2]
     dv = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if 0.0 < dv < math.inf:
-        vj = an_ts / dv
-    else:
-        vj = math.inf if dv <= 0.0 else 0.0          # parallel; undefined tangent: stop there
+    if not dv <= TURN_MERGE:
+        return True, 0.0
     lower = va if va <= vb else vb                  # min(va, vb); feeds are > 0, never nan
-    limit = vj if vj < lower else lower              # min(vj, va, vb)
     same = bool(a.rapid) == bool(b.rapid) and (va == vb or abs(va - vb) <= 1e-12 * max(va, vb))
-    return not (same and vj >= lower), limit
+    return not same, lower
 
 
-def _line_junctions(tan: np.ndarray, feeds: np.ndarray, rapid: np.ndarray, exact: np.ndarray,
-                    an_ts: float) -> tuple[np.ndarray, np.ndarray]:
+def _line_junctions(tan: np.ndarray, feeds: np.ndarray, rapid: np.ndarray,
+                    exact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``_line_junction`` at the n - 1 junctions of n consecutive lines, vectorized: (is_break, limit mm/s).
 
     ``tan`` (n, 3) unit tangents, ``feeds`` (n,) clamped feeds mm/s, ``rapid`` and ``exact`` (G61) (n,)
@@ -162,13 +142,11 @@ def _line_junctions(tan: np.ndarray, feeds: np.ndarray, rapid: np.ndarray, exact
     scalar function, so the same results."""
     d = tan[1:] - tan[:-1]
     dv = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
-    with np.errstate(divide="ignore", invalid="ignore"):
-        vj = np.where((dv > 0.0) & (dv < np.inf), an_ts / dv, np.where(dv <= 0.0, np.inf, 0.0))
     va, vb = feeds[:-1], feeds[1:]
     lower = np.minimum(va, vb)
     same = (rapid[:-1] == rapid[1:]) & ((va == vb) | (np.abs(va - vb) <= 1e-12 * np.maximum(va, vb)))
-    stop = exact[:-1]
-    return stop | ~(same & (vj >= lower)), np.where(stop, 0.0, np.minimum(vj, lower))
+    stop = exact[:-1] | ~(dv <= TURN_MERGE)
+    return stop | ~same, np.where(stop, 0.0, lower)
 
 
 class _Cutter:
@@ -182,10 +160,9 @@ class _Cutter:
     Every ``add_*`` returns the spans it closed, in order.
     """
 
-    def __init__(self, motion: Motion, clamp: FeedClamp) -> None:
-        self.motion, self.clamp = motion, clamp
-        self.an_ts = motion.normal_acceleration_mm_s2 * motion.period_s
-        self.last, self.last_v, self.last_end, self.last_line = None, math.inf, ((), 0.0), False
+    def __init__(self, budget: Budget, clamp: FeedClamp) -> None:
+        self.budget, self.clamp = budget, clamp
+        self.last, self.last_v, self.last_end, self.last_line = None, math.inf, ((),) + _LINE_END, False
         self._open()
 
     def _open(self) -> None:
@@ -236,9 +213,9 @@ class _Cutter:
         out = []
         if self.segs:
             if self.last_line:
-                brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, feed, self.an_ts)
+                brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, feed)
             else:
-                brk, limit = _junction(self.last_end, (tan, 0.0), self.last, self.last_v, seg, feed, self.motion)
+                brk, limit = _junction(self.last_end, (tan,) + _LINE_END, self.last, self.last_v, seg, feed)
             if brk or len(self.segs) >= MAX_PIECES:
                 out = self.close(limit)
         if not self.segs:
@@ -251,7 +228,7 @@ class _Cutter:
         units.extend(tan)
         if feed < self.v_max:
             self.v_max = feed
-        self.last, self.last_v, self.last_end, self.last_line = seg, feed, (tan, 0.0), True
+        self.last, self.last_v, self.last_end, self.last_line = seg, feed, (tan,) + _LINE_END, True
         return out
 
     def add_lines(self, run: list[Line]) -> list[Span]:
@@ -275,16 +252,13 @@ class _Cutter:
             exact = np.full(n, blends[0].exact_stop)
         else:
             exact = np.array([b.exact_stop for b in blends], dtype=bool)
-        brk, limit = _line_junctions(tan, f, np.fromiter((g.rapid for g in run), dtype=bool, count=n), exact,
-                                     self.an_ts)
+        brk, limit = _line_junctions(tan, f, np.fromiter((g.rapid for g in run), dtype=bool, count=n), exact)
         first = tuple(tan[0].tolist())
         if self.segs:                                # junction 0: with the open span's last segment
             if self.last_line:
-                b0, l0 = _line_junction(self.last_end[0], first, self.last, self.last_v, run[0], feeds[0],
-                                        self.an_ts)
+                b0, l0 = _line_junction(self.last_end[0], first, self.last, self.last_v, run[0], feeds[0])
             else:
-                b0, l0 = _junction(self.last_end, (first, 0.0), self.last, self.last_v, run[0], feeds[0],
-                                   self.motion)
+                b0, l0 = _junction(self.last_end, (first,) + _LINE_END, self.last, self.last_v, run[0], feeds[0])
         else:
             b0, l0 = False, 0.0
         breaks = ([0] if b0 else []) + (np.flatnonzero(brk) + 1).tolist() + [n]
@@ -304,7 +278,7 @@ class _Cutter:
                 self._extend(run, i, k, lengths, ends, tan, f)
             i = k
         self.last, self.last_v, self.last_line = run[-1], feeds[-1], True
-        self.last_end = (tuple(tan[-1].tolist()), 0.0)
+        self.last_end = (tuple(tan[-1].tolist()),) + _LINE_END
         return out
 
     @staticmethod
@@ -337,18 +311,17 @@ class _Cutter:
         is_line = getattr(seg, "kind", "line") == "line"
         if is_line:
             tan = _line_tangent(seg, length)
-            start_end = end_end = (tan, 0.0)
+            start_end = end_end = (tan,) + _LINE_END
             pieces, vseg = [(0.0, length, math.inf)], feed
         else:
-            tangents, ks = _ends(seg)
-            start_end, end_end = (tangents[0], ks[0]), (tangents[1], ks[1])
-            pieces, vseg = _pieces(seg, feed, ks, self.motion)
+            start_end, end_end = _ends(seg, self.budget)
+            pieces, vseg = _pieces(seg, feed, self.budget)
         out = []
         if self.segs:
             if is_line and self.last_line:
-                brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, vseg, self.an_ts)
+                brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, vseg)
             else:
-                brk, limit = _junction(self.last_end, start_end, self.last, self.last_v, seg, vseg, self.motion)
+                brk, limit = _junction(self.last_end, start_end, self.last, self.last_v, seg, vseg)
             if brk or len(self.segs) >= MAX_PIECES:
                 out = self.close(limit)
         for a, b, end_limit in pieces:
@@ -376,7 +349,7 @@ def _cut(items: Iterable, machine: Machine, clamp: FeedClamp) -> Iterator[Span |
     Runs of consecutive ``Line`` s are buffered (up to LINE_RUN) and cut together by ``add_lines``; runs
     shorter than LINE_RUN_MIN take the scalar ``add_line``. Both give the spans the item-by-item rules give."""
     ts = machine.motion.period_s
-    cut = _Cutter(machine.motion, clamp)
+    cut = _Cutter(Budget.of(machine), clamp)
     run: list = []
 
     def flush() -> list[Span]:
@@ -415,13 +388,13 @@ def _short(span: Span, start_limit: float, ts: float) -> bool:
     return span.length < MIN_SPAN_PERIODS * ts * min(span.v_max, max(start_limit, span.end_limit))
 
 
-def _merge_short(stream: Iterable[Span | Hold], motion: Motion) -> Iterator[Span | Hold]:
+def _merge_short(stream: Iterable[Span | Hold], budget: Budget) -> Iterator[Span | Hold]:
     """Merge spans too short for the motion into a neighbour (never across a limit-0 break).
 
     The removed break point's limit caps the merged span, so it is safe everywhere; of a long neighbour
     only the CAP_PERIODS periods (at the cap) next to the removed break go into it (``Span.merged_near``).
     """
-    ts = motion.period_s
+    ts = budget.motion.period_s
     prev: Span | None = None
     prev_start = 0.0                 # limit at prev's start break point
     known = None                     # _short(prev, prev_start), when the last step computed it
@@ -442,7 +415,7 @@ def _merge_short(stream: Iterable[Span | Hold], motion: Motion) -> Iterator[Span
                 and len(prev.segments) + len(x.segments) <= MAX_PIECES:
             cap = min(prev.v_max, x.v_max, prev.end_limit)
             parts = prev.merged_near(x, math.inf if short_prev else _keep(x, cap, ts),
-                                     math.inf if short_x else _keep(prev, cap, ts), motion)
+                                     math.inf if short_x else _keep(prev, cap, ts), budget)
             for done in parts[:-1]:
                 yield done
                 prev_start = done.end_limit
@@ -468,6 +441,6 @@ def iter_spans(items: Iterable, machine: Machine, warnings: list[str] | None = N
     """
     clamp = FeedClamp(machine, warnings)
     try:
-        yield from _merge_short(_cut(items, machine, clamp), machine.motion)
+        yield from _merge_short(_cut(items, machine, clamp), Budget.of(machine))
     finally:
         clamp.flush()

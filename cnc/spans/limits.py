@@ -1,11 +1,12 @@
-"""Velocity limits at break points: curvature (chord error, normal acceleration and jerk) and junctions.
-
-REFERENCE §2 formulas and the junction model (see ``cnc.spans``). Units: mm, s, mm/s, 1/mm.
+"""Velocity limits: curvature (chord error, normal acceleration and jerk, REFERENCE §2), every axis's
+velocity, acceleration and jerk (``Budget``: how they are shared along a curved path, REFERENCE §7) and
+junctions (a corner is a stop). Units: mm, s, mm/s, 1/mm.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -49,12 +50,140 @@ def critical_curvature(v: float, motion: Motion) -> float:
                math.sqrt(motion.normal_jerk_mm_s3 / v ** 3))
 
 
-def junction_velocity(t1: np.ndarray, t2: np.ndarray, motion: Motion) -> float:
-    """Junction model: largest v (mm/s) with |v t2 - v t1| <= A_n Ts (t1, t2 unit tangents)."""
+def junction_velocity(t1: np.ndarray, t2: np.ndarray, motion: Motion | None = None) -> float:
+    """Velocity limit (mm/s) at a junction of unit tangents t1 -> t2: inf where the path is tangent
+    (|t2 - t1| <= TURN_MERGE), else 0: a corner is a stop (the velocity vector cannot turn within a period
+    without an unbounded axis jerk; see ``Budget``). ``motion`` is unused (kept for callers)."""
     dx, dy, dz = t2[0] - t1[0], t2[1] - t1[1], t2[2] - t1[2]
     dv = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if not math.isfinite(dv):
-        return 0.0                                   # undefined tangent (singular point): stop there
-    if dv <= 0.0:
-        return math.inf
-    return motion.normal_acceleration_mm_s2 * motion.period_s / dv
+    return math.inf if dv <= TURN_MERGE else 0.0
+
+
+# -- per-axis limits --------------------------------------------------------------------------------------
+
+JOINT_SHARE = 1e-3      # share of every axis jerk limit kept for the joints merged inside a span (below)
+CURVE_SHARE_A = 0.5     # share of the axis acceleration limit for s'' on spans with curved pieces
+CURVE_SHARE_J = 0.5     # share of the axis jerk limit for s''' on spans with curved pieces
+TURN_MERGE = 1e-9       # |t2 - t1| at most this: a joint of two pieces is tangent (merged into one span) ...
+KAPPA_MERGE = 1e-9      # ... if their curvature vectors kappa N also differ by at most this (1/mm)
+BISECT_STEPS = 60       # bisection steps of ``axis_velocity`` (2^-60 of the bracket: float resolution)
+
+
+@dataclass(frozen=True)
+class Budget:
+    """How the axis limits are shared between the path's tangential motion and its curvature.
+
+    Along a path the axes see (cnc.geometry.frenet) velocity v r', acceleration a r' + v^2 r'' and jerk
+    j r' + 3 v a r'' + v^3 r''' (v, a, j: the path's ds/dt, d2s/dt2, d3s/dt3; r' = T, r'' = kappa N,
+    r''' = -kappa^2 T + kappa' N + kappa tau B). An axis component of a vector is at most its length, so
+    axis i holds its limits V_i, A_i, J_i when, with |a| <= a_t and |j| <= j_t (the scheduler's bounds):
+
+        v |T_i| <= V_i
+        a_t |T_i| + v^2 |r''_i| <= A_i           or   sqrt(a_t^2 + kappa^2 v^4) <= A_i
+        j_t |T_i| + 3 v a_t |r''_i| + v^3 |r'''_i| <= J_i
+                                                 or   sqrt((j_t + kappa^2 v^3)^2 + (3 kappa v a_t + |kappa'| v^3)^2
+                                                           + (kappa tau v^3)^2) <= J_i
+
+    (left: the triangle inequality per component; right: the length of the vector, T, N, B orthonormal).
+    Each side rises with v, so the largest admissible v is found by bisection (``axis_velocity``).
+
+    - Spans of lines only: r'' = r''' = 0, so a_t = min(A_t, A), j_t = min(J_t, J (1 - JOINT_SHARE)) and
+      v <= min V (A, J, V: the smallest axis limits; A_t, J_t: the path's tangential limits).
+    - Spans with curved pieces: a_t = min(A_t, CURVE_SHARE_A A), j_t = min(J_t, CURVE_SHARE_J J); the rest
+      of each axis budget is the curvature's, through the bounds above with J_i (1 - JOINT_SHARE).
+    - Joints: a corner (|t2 - t1| > TURN_MERGE) or a jump of the curvature vector (> KAPPA_MERGE) is a stop:
+      at v = 0 (and a = 0, every profile ends at rest acceleration) nothing jumps. A merged joint changes the
+      velocity by v |t2 - t1| and the acceleration by a |t2 - t1| + v^2 |delta kappa N| within a period: the
+      third difference of the positions grows by at most v |dt| / Ts^2 + 0.75 (a |dt| + v^2 |dk|) / Ts
+      (the derivative of the quadratic B-spline kernel is at most 1 / Ts^2, the kernel 0.75 / Ts), below
+      0.12 mm/s^3 a joint at Table 1: JOINT_SHARE (30 mm/s^3) holds for up to 250 merged joints within
+      three periods of travel.
+
+    Units: mm/s, mm/s^2, mm/s^3."""
+
+    motion: Motion
+    v_axis: np.ndarray           # (A,) V_i
+    a_axis: np.ndarray           # (A,) A_i
+    j_axis: np.ndarray           # (A,) J_i (1 - JOINT_SHARE)
+    a_line: float
+    j_line: float
+    a_curve: float
+    j_curve: float
+    v_cap: float                 # min V_i and the machine's max feed: no path velocity above it
+
+    @classmethod
+    def of(cls, machine) -> "Budget":
+        """The budget of a ``cnc.config.Machine``."""
+        m, ax = machine.motion, machine.axes
+        v = np.asarray(ax.max_velocity_mm_s, dtype=np.float64)
+        a = np.asarray(ax.max_acceleration_mm_s2, dtype=np.float64)
+        j = np.asarray(ax.max_jerk_mm_s3, dtype=np.float64) * (1.0 - JOINT_SHARE)
+        at, jt = m.tangential_acceleration_mm_s2, m.tangential_jerk_mm_s3
+        return cls(m, v, a, j, min(at, float(a.min())), min(jt, float(j.min())),
+                   min(at, CURVE_SHARE_A * float(a.min())), min(jt, CURVE_SHARE_J * float(j.min())),
+                   min(float(v.min()), max(m.max_feed_mm_s, m.rapid_feed_mm_s)))
+
+    def tangential(self, curved: bool) -> tuple[float, float]:
+        """(a_t, j_t): the scheduler's acceleration and jerk bounds on a span with / without curved pieces."""
+        return (self.a_curve, self.j_curve) if curved else (self.a_line, self.j_line)
+
+
+def axis_velocity(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget,
+                  per_axis: bool = True) -> np.ndarray:
+    """Largest path velocity (n,) mm/s at which every axis holds its limits (``Budget``'s bounds with the
+    curved-span tangential bounds), at points with r' = t, r'' = r2, r''' = r3 (each (n, 3));
+    inf where no velocity up to twice ``v_cap`` breaks a bound, 0 at a singular point (nan).
+    ``per_axis=False``: the vector-length bounds only (the same at every point of a circle or helix)."""
+    at, jt = budget.a_curve, budget.j_curve
+    V, A, J = budget.v_axis, budget.a_axis, budget.j_axis
+    ta, a2, a3 = np.abs(t), np.abs(r2), np.abs(r3)
+    k2 = np.einsum("ij,ij->i", r2, r2)
+    k = np.sqrt(k2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dk = np.where(k > 0, np.einsum("ij,ij->i", r3, r2) / k, 0.0)                 # kappa' = r'''.N
+        r3t = np.einsum("ij,ij->i", r3, t)
+        kt = np.sqrt(np.maximum(np.einsum("ij,ij->i", r3, r3) - r3t * r3t - dk * dk, 0.0))   # kappa tau
+    adk = np.abs(dk)[:, None]
+    k, k2, kt = k[:, None], k2[:, None], kt[:, None]
+
+    def ok(v: np.ndarray) -> np.ndarray:
+        v = v[:, None]
+        v2, v3 = v * v, v * v * v
+        vel = v * (ta if per_axis else 1.0) <= V
+        acc = at * at + k2 * v2 * v2 <= A * A
+        jer = (jt + k2 * v3) ** 2 + (3.0 * k * v * at + adk * v3) ** 2 + (kt * v3) ** 2 <= J * J
+        if per_axis:
+            acc |= at * ta + v2 * a2 <= A
+            jer |= jt * ta + 3.0 * v * at * a2 + v3 * a3 <= J
+        return np.all(vel & acc & jer, axis=1)
+
+    hi = np.full(t.shape[0], 2.0 * budget.v_cap)
+    top = ok(hi)
+    lo = np.zeros(t.shape[0])
+    if not top.all():
+        for _ in range(BISECT_STEPS):
+            mid = 0.5 * (lo + hi)
+            good = ok(mid)
+            lo = np.where(good, mid, lo)
+            hi = np.where(good, hi, mid)
+    return np.where(top, np.inf, lo)
+
+
+def velocity_limit(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget,
+                   per_axis: bool = True) -> np.ndarray:
+    """Largest path velocity (n,) mm/s at points (r', r'', r''') = (t, r2, r3): the path's curvature limits
+    (``curvature_velocity``: chord error, normal acceleration and jerk) and every axis's (``axis_velocity``)."""
+    with np.errstate(invalid="ignore"):
+        k = np.sqrt(np.einsum("ij,ij->i", r2, r2))
+    bad = ~np.isfinite(k) | ~np.isfinite(r3).all(axis=1) | ~np.isfinite(t).all(axis=1)
+    out = np.minimum(curvature_velocity(np.where(bad, np.nan, k), budget.motion), axis_velocity(
+        np.where(bad[:, None], 0.0, t), np.where(bad[:, None], 0.0, r2), np.where(bad[:, None], 0.0, r3), budget, per_axis))
+    return np.where(bad, 0.0, out)
+
+
+def joint_is_tangent(t1, t2, k1, k2) -> bool:
+    """True where two pieces join curvature-continuously: unit tangents t1, t2 within TURN_MERGE and
+    curvature vectors k1 = kappa N, k2 within KAPPA_MERGE (else the joint is a stop, see ``Budget``)."""
+    dt = math.sqrt(sum((b - a) ** 2 for a, b in zip(t1, t2)))
+    dk = math.sqrt(sum((b - a) ** 2 for a, b in zip(k1, k2)))
+    return dt <= TURN_MERGE and dk <= KAPPA_MERGE

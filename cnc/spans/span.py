@@ -10,9 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc.config import Motion
 from cnc.geometry.line import Line
-from cnc.spans.limits import curvature_velocity
+from cnc.geometry.frenet import frenet
+from cnc.spans.limits import Budget, velocity_limit
 
 MIN_SPAN_PERIODS = 4         # a span shorter than this many periods at its v_max is merged with a neighbour
 # A merge caps only CAP_PERIODS periods (at the cap) of a long neighbour: a capped piece must absorb up to one
@@ -90,7 +90,10 @@ class Span:
             self.lines_only = True         # every piece is a line: ``point`` is elementwise, in closed form
             return
         kinds = [getattr(g, "kind", "line") for g in segments]
-        self.curved = "nurbs" in kinds
+        # sampled along the span by the look-ahead: NURBS, spirals and any other curve (not a line or a
+        # circle / helix, whose limits are constant: in v_max)
+        self.curved = any(k == "nurbs" or (k == "arc" and not g.circular) or k not in ("line", "arc")
+                          for k, g in zip(kinds, segments))
         self._line_mask = np.fromiter((k == "line" for k in kinds), dtype=bool, count=len(kinds))
         self._p0 = self._dir = None
         self.lines_only = bool(self._line_mask.all())
@@ -194,6 +197,22 @@ class Span:
         """Curvature (n,), 1/mm, at span arc lengths ``s`` (mm)."""
         return self._evaluate(s, "curvature")
 
+    def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r', r'', r''') (n, 3) at span arc lengths ``s`` (mm): cnc.geometry.frenet of each piece."""
+        s = np.atleast_1d(np.asarray(s, dtype=np.float64))
+        idx, local = self._locate(s)
+        out = tuple(np.empty((s.size, 3)) for _ in range(3))
+        for i in np.unique(idx).tolist():
+            rows = idx == i
+            for o, x in zip(out, frenet(self.segments[i], local[rows])):
+                o[rows] = x
+        return out
+
+    def velocity_limit(self, s: np.ndarray | float, budget: Budget) -> np.ndarray:
+        """Curvature- and axis-limited velocity (n,) mm/s at span arc lengths ``s`` (cnc.spans.limits)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return velocity_limit(*self.frenet(s), budget)
+
     def split(self, s: float, limit: float) -> tuple["Span", "Span"]:
         """Two spans meeting at span arc length ``s`` (mm) with break-point limit ``limit`` (mm/s)."""
         idx, local = self._locate(np.array([s]))
@@ -210,7 +229,7 @@ class Span:
         v = min(self.v_max, other.v_max, self.end_limit)
         return Span(self.pieces + other.pieces, v, other.end_limit, self.rapid and other.rapid, self.line)
 
-    def merged_near(self, other: "Span", keep_self: float, keep_other: float, motion: Motion) -> list["Span"]:
+    def merged_near(self, other: "Span", keep_self: float, keep_other: float, budget: Budget) -> list["Span"]:
         """This span followed by ``other``, the break between them removed, its limit capping only near it.
 
         The merged span (``merged``: v_max lowered to the removed break's limit) holds the last
@@ -221,28 +240,27 @@ class Span:
         """
         head, tail = [], []
         a, b = self, other
-        if self._cuttable(keep_self, motion):
+        if self._cuttable(keep_self, budget):
             cut = self.length - keep_self
-            first, a = self.split(cut, self.limit_at(cut, motion))
+            first, a = self.split(cut, self.limit_at(cut, budget))
             head = [first]
-        if other._cuttable(keep_other, motion):
-            b, last = other.split(keep_other, other.limit_at(keep_other, motion))
+        if other._cuttable(keep_other, budget):
+            b, last = other.split(keep_other, other.limit_at(keep_other, budget))
             tail = [last]
         return head + [a.merged(b)] + tail
 
-    def _cuttable(self, keep: float, motion: Motion) -> bool:
+    def _cuttable(self, keep: float, budget: Budget) -> bool:
         """A piece of ``keep`` mm can be cut off, leaving a remainder that is no short span."""
         rest = self.length - keep
-        return math.isfinite(keep) and rest >= max(keep, MIN_SPAN_PERIODS * motion.period_s * self.v_max)
+        return math.isfinite(keep) and rest >= max(keep, MIN_SPAN_PERIODS * budget.motion.period_s * self.v_max)
 
-    def limit_at(self, s: float, motion: Motion) -> float:
-        """Limit (mm/s) of a break point cut at span arc length s (mm): v_max, on a NURBS piece lowered to
-        the curvature-limited velocity there (v_max holds at every other interior point: junctions inside a
-        span are tangent, arcs and merged junctions are in v_max)."""
+    def limit_at(self, s: float, budget: Budget) -> float:
+        """Limit (mm/s) of a break point cut at span arc length s (mm): v_max, on a sampled (``curved``)
+        piece lowered to the curvature- and axis-limited velocity there (v_max holds at every other interior
+        point: joints inside a span are curvature-continuous, circles and merged junctions are in v_max)."""
         if not self.curved:
             return self.v_max
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return min(self.v_max, float(curvature_velocity(self.curvature(np.array([s])), motion)[0]))
+        return min(self.v_max, float(self.velocity_limit(np.array([s]), budget)[0]))
 
     def __repr__(self) -> str:
         return (f"Span({len(self.segments)} pieces, length={self.length:.6g} mm, v_max={self.v_max:.6g}, "

@@ -1,0 +1,136 @@
+"""Per-axis limits at every period (cnc.audit, cnc.spans.limits.Budget): random programs of lines, arcs,
+helices and NURBS posted and audited from their setpoints; the audit's differences against a direct
+computation; the budget's bounds against the exact axis derivatives of a curve."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from cnc.audit import audit_arrays, audit_npz, axis_limits, path_limits
+from cnc.cli import main
+from cnc.config import Machine
+from cnc.post import Pipeline
+from cnc.spans.limits import Budget, velocity_limit
+
+M = Machine()
+TS = M.motion.period_s
+
+
+def setpoints(lines: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    chunks = list(Pipeline(lines, M, jobs=1).chunks())
+    return np.concatenate([c.s for c in chunks]), np.concatenate([c.position for c in chunks])
+
+
+def padded_differences(p: np.ndarray) -> list[np.ndarray]:
+    """Independent: backward differences of the rows with 3 rest rows before and after."""
+    q = np.concatenate([np.repeat(p[:1], 3, axis=0), p, np.repeat(p[-1:], 3, axis=0)])
+    v = np.diff(q, axis=0) / TS
+    a = np.diff(v, axis=0) / TS
+    return [v, a, np.diff(a, axis=0) / TS]
+
+
+def move(kind: int, x: float, y: float, z: float, u: float, w: float, f: int) -> tuple[str, tuple]:
+    """One block from (x, y, z): 0 line, 1 arc, 2 helix, 3 NURBS (degree 3, 4 control points)."""
+    if kind == 0:
+        p = (x + u, y + w, z + 0.3 * w)
+        return f"G1 X{p[0]:.4f} Y{p[1]:.4f} Z{p[2]:.4f} F{f}", p
+    if kind in (1, 2):
+        r = 1.0 + abs(u)
+        cx, cy = x + r, y
+        ang = math.pi * (0.3 + 0.5 * abs(w) / 3)
+        p = (cx - r * math.cos(ang), cy + r * math.sin(ang), z + (0.5 * w if kind == 2 else 0.0))
+        return f"G2 X{p[0]:.4f} Y{p[1]:.4f} Z{p[2]:.4f} I{r:.4f} J0 F{f}", p
+    pts = [(x + 2 * i + u * (i == 1), y + w * (i % 2), z) for i in range(4)]
+    text = [f"G5.2 X{pts[1][0]:.4f} Y{pts[1][1]:.4f} P1 L4 F{f}"] + \
+           [f"X{a:.4f} Y{b:.4f} P1" for a, b, _ in pts[2:]] + ["G5.3"]
+    return "\n".join(text), pts[-1]
+
+
+moves = st.lists(st.tuples(st.integers(0, 3), st.floats(-3, 3), st.floats(-3, 3),
+                           st.sampled_from([600, 3000, 6000])), min_size=1, max_size=5)
+
+
+@settings(max_examples=24, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(moves, st.sampled_from(["G64", "G61", "G64 P0.01"]))
+def test_random_programs_hold_every_axis_limit_at_every_period(blocks, mode):
+    lines, p = ["G21 G90 G17 " + mode, "G0 X0 Y0 Z0"], (0.0, 0.0, 0.0)
+    length = 0.0
+    for kind, u, w, f in blocks:
+        if abs(u) < 0.05 and abs(w) < 0.05:
+            u = 0.5
+        text, q = move(kind, *p, u, w, f)
+        lines.extend(text.split("\n"))
+        p = tuple(float(f"{c:.4f}") for c in q)          # the point as written
+    lines.append("M2")
+    try:
+        s, pos = setpoints(lines)
+    except Exception as exc:                        # a NURBS the parser refuses is no case of this test
+        if "NURBS" in str(exc) or "G5.2" in str(exc):
+            return
+        raise
+    a = audit_arrays(s, pos, TS, axis_limits(M), path_limits(M))
+    assert a.axes_held and a.path_held, a.lines()
+    # the audit's maxima are the differences' maxima
+    for q, d in enumerate(padded_differences(pos)):
+        assert np.array_equal(a.axis_max[q], np.abs(d).max(axis=0))
+    # increments sum to the final position, which is the program's last point
+    assert np.allclose(pos[0] + np.diff(pos, axis=0).sum(axis=0), pos[-1], atol=1e-9)
+    assert np.allclose(pos[-1], p, atol=1e-9)
+
+
+def test_audit_counts_periods_over_and_the_rest_state():
+    # a step of 1 um in one period from rest: v = 1 mm/s, a = 1000 mm/s^2, j = 1e6 mm/s^3 at the start
+    pos = np.zeros((5, 3))
+    pos[1:, 0] = 0.001
+    s = pos[:, 0].copy()
+    a = audit_arrays(s, pos, TS, axis_limits(M), path_limits(M))
+    assert a.axis_max[0, 0] == pytest.approx(1.0) and a.axis_max[2, 0] == pytest.approx(2e6)
+    # over jerk: windows with the step in the third difference: + 1e6, - 2e6, + 1e6 (jerk of a step)
+    assert a.axis_over[2, 0] == 3 and a.axis_over[1, 0] == 0 and not a.held
+    assert a.axis_over[:, 1:].sum() == 0 and a.path_over[2] == 3
+
+
+def test_budget_bounds_hold_on_a_circle_against_exact_axis_derivatives():
+    # uniform motion on a circle at the budget's velocity: axis a and j of r(t) = R (cos wt, sin wt)
+    b = Budget.of(M)
+    R = 2.0
+    th = np.linspace(0, 2 * math.pi, 721)
+    t = np.column_stack([-np.sin(th), np.cos(th), 0 * th])
+    r2 = -np.column_stack([np.cos(th), np.sin(th), 0 * th]) / R
+    r3 = -t / R ** 2
+    v = float(velocity_limit(t, r2, r3, b).min())
+    w = v / R
+    acc = R * w * w                         # |a| per axis at most R w^2 (a pure rotation, s'' = 0)
+    jerk = R * w ** 3
+    assert acc <= 1000 * (1 + 1e-12) and jerk <= 30000 * (1 + 1e-12)
+    # with the worst tangential share the vector lengths still fit: sqrt(a_t^2 + (v^2/R)^2) <= A
+    assert math.hypot(b.a_curve, v * v / R) <= 1000 * (1 + 1e-9)
+
+
+def test_cnc_audit_command_on_a_post(tmp_path, capsys):
+    prog = tmp_path / "sq.ngc"
+    prog.write_text("G21 G90 G1 X10 F3000\nY10\nX0\nY0\nM2\n")
+    out = tmp_path / "sq.post"
+    assert main(["post", str(prog), "-o", str(out), "--jobs", "1"]) == 0
+    rep = json.loads((out / "report.json").read_text())
+    assert rep["limits_held"] and rep["contour_deviation_mm"] == 0.0
+    assert main(["audit", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "limits held    yes" in text
+    res = audit_npz(out)
+    assert res.held and res.axis_max[2].max() <= 30000 * (1 + 1e-9)
+    assert res.axis_max.tolist() == [list(rep[k].values()) for k in
+                                     ("axis_max_velocity_mm_s", "axis_max_acceleration_mm_s2", "axis_max_jerk_mm_s3")]
+    # a tampered npz: a 1 um jump in the positions breaks the jerk limit, the audit says so (exit 3)
+    with np.load(out / "setpoints.npz") as z:
+        arrays = {k: z[k] for k in z.files}
+    arrays["position"][len(arrays["position"]) // 2:, 1] += 0.001
+    np.savez(out / "setpoints.npz", **arrays)
+    assert main(["audit", str(out)]) == 3
+    assert main(["audit", str(tmp_path / "missing")]) == 1
