@@ -127,6 +127,8 @@ class Lookahead:
         self._reach_memo: dict[tuple[Span, float, float], float] = {}
         self._back: dict[tuple[Span, float, float], Profile] = {}    # the scan's decelerations (see _reach)
         self._sched_memo: dict[tuple[Span, float, float], Profile | None] = {}
+        # in-span check results by (span, id(profile)): a window planned again checks only new profiles
+        self._checked: dict[tuple[Span, int], tuple[Profile, tuple[float, float] | None]] = {}
         self._raw_memo: dict[tuple[float, float, float, float], Profile | tuple] = {}
         self._limits: dict[tuple[float, bool], Limits] = {}      # Limits by span v_max, curved (immutable, shared)
         # scheduler results computed elsewhere (``learn``), moved into _raw_memo on first use
@@ -263,7 +265,7 @@ class Lookahead:
         motion = self.machine.motion
         s, v, _, _ = p.sample()
         with np.errstate(divide="ignore", invalid="ignore"):
-            vc = span.velocity_limit(s, self.budget)
+            vc = span.velocity_limit(s, self.budget, at=v * (1.0 + REL))
             tan = span.tangent(s)
             turn = np.linalg.norm(np.diff(tan, axis=0), axis=1)
             vt = np.where(turn > 0, TURN_SLACK * motion.normal_acceleration_mm_s2 * motion.period_s / turn,
@@ -273,7 +275,7 @@ class Lookahead:
             # v |dt| / Ts^2, so v <= KINK_SHARE J Ts^2 / |dt|
             k = span.curvature(s)
             bound = 2.0 * np.maximum(k[:-1], k[1:]) * np.diff(s) + 1e-9
-            kink = ~(turn <= bound)
+            kink = turn > bound                        # (an undefined tangent: the curvature check)
             if kink.any():
                 vk = KINK_SHARE * float(self.budget.j_axis.min()) * motion.period_s ** 2 / turn
                 vt = np.where(kink, np.minimum(vt, vk * TURN_SLACK), vt)
@@ -426,7 +428,10 @@ class Lookahead:
                         and min(span.v_max, spans[i + 1].v_max, span.end_limit) >= vs:
                     return out, ("merge", i, None)
                 return out, ("lower", i, vs)
-            bad = self._curvature_violation(span, p)
+            hit = self._checked.get((span, id(p)))
+            if hit is None or hit[0] is not p:
+                hit = self._checked[(span, id(p))] = (p, self._curvature_violation(span, p))
+            bad = hit[1]
             if bad is not None:
                 return out, ("split", i, bad)
             out.append(p)
@@ -448,6 +453,7 @@ class Lookahead:
         self._reach_memo = {k: v for k, v in self._reach_memo.items() if id(k[0]) in live}
         self._sched_memo = {k: v for k, v in self._sched_memo.items() if id(k[0]) in live}
         self._back = {k: v for k, v in self._back.items() if id(k[0]) in live}
+        self._checked = {k: v for k, v in self._checked.items() if id(k[0]) in live}
 
     def _full(self, spans: list[Span], length: float) -> bool:
         return len(spans) >= WINDOW_SPANS or (len(spans) >= MIN_WINDOW_SPANS

@@ -17,7 +17,9 @@ from cnc.post import iter_setpoints, post_program
 
 ROOT = Path(__file__).resolve().parents[1]
 ARRAYS = {"t": np.float64, "s": np.float64, "position": np.float64, "counts": np.int64,
-          "axes": np.str_, "span_end": np.int64, "span_length": np.float64}
+          "axes": np.str_, "span_end": np.int64, "span_length": np.float64, "period_s": np.float64,
+          "axis_limits": np.float64, "path_limits": np.float64, "contour_deviation_mm": np.float64,
+          "contour_tolerance_mm": np.float64}
 PROGRAM = """G21 G90 G17
 G0 X5 Y0
 G1 X25 Y0 F3000

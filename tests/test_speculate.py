@@ -86,9 +86,10 @@ def test_every_learned_result_is_the_schedulers_own():
     items = cut(contour(1200), m)
     sent, _ = speculate_all(items, m)
     la = Lookahead(m)                                   # for the planning limits (a_max, j_max with margins)
-    for (length, vs, ve, v_max), hit in sent[:: max(1, len(sent) // 300)]:
+    jerk_of = dict(la.tangential.values())              # a_max -> j_max: lines only, with curved pieces
+    for (length, vs, ve, v_max, a_max), hit in sent[:: max(1, len(sent) // 300)]:
         try:
-            p = schedule(length, vs, ve, Limits(v_max=v_max, a_max=la.a_max, j_max=la.j_max), la.period)
+            p = schedule(length, vs, ve, Limits(v_max=v_max, a_max=a_max, j_max=jerk_of[a_max]), la.period)
             assert type(hit) is not tuple and (p.counts, p.phase_jerks, p.v_end) == \
                 (hit.counts, hit.phase_jerks, hit.v_end)
         except ValueError as e:
@@ -110,7 +111,9 @@ def test_stretches_start_at_the_lowest_limit_and_at_rest_after_a_hold():
     hold = next(i for i in range(len(items) - 1, 0, -1) if isinstance(items[i - 1], Hold)
                 and not isinstance(items[i], Hold))
     spec.end = hold + STRETCH + 3                       # a Hold within the search: a stretch from rest
-    assert spec._start(frontier=0) == (hold, 0.0)
+    k, v0 = spec._start(frontier=0)                     # (there, or at a corner after it: a stop too)
+    assert v0 == 0.0 and hold <= k <= spec.end - STRETCH
+    assert isinstance(items[k - 1], Hold) or min(items[k - 1].end_limit, items[k].v_max) == 0.0
 
 
 def test_no_stretch_the_real_look_ahead_would_reach_first():

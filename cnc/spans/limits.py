@@ -66,7 +66,7 @@ CURVE_SHARE_A = 0.5     # share of the axis acceleration limit for s'' on spans 
 CURVE_SHARE_J = 0.5     # share of the axis jerk limit for s''' on spans with curved pieces
 TURN_MERGE = 1e-9       # |t2 - t1| at most this: a joint of two pieces is tangent (merged into one span) ...
 KAPPA_MERGE = 1e-9      # ... if their curvature vectors kappa N also differ by at most this (1/mm)
-BISECT_STEPS = 60       # bisection steps of ``axis_velocity`` (2^-60 of the bracket: float resolution)
+BISECT_STEPS = 48       # bisection steps of ``axis_velocity`` (2^-48 of the bracket: 1e-12 mm/s at 200)
 
 
 @dataclass(frozen=True)
@@ -128,12 +128,8 @@ class Budget:
         return (self.a_curve, self.j_curve) if curved else (self.a_line, self.j_line)
 
 
-def axis_velocity(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget,
-                  per_axis: bool = True) -> np.ndarray:
-    """Largest path velocity (n,) mm/s at which every axis holds its limits (``Budget``'s bounds with the
-    curved-span tangential bounds), at points with r' = t, r'' = r2, r''' = r3 (each (n, 3));
-    inf where no velocity up to twice ``v_cap`` breaks a bound, 0 at a singular point (nan).
-    ``per_axis=False``: the vector-length bounds only (the same at every point of a circle or helix)."""
+def _admissible(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, per_axis: bool):
+    """The predicate ok(v) -> (n,) bool of ``Budget``'s axis bounds at points (r', r'', r''') = (t, r2, r3)."""
     at, jt = budget.a_curve, budget.j_curve
     V, A, J = budget.v_axis, budget.a_axis, budget.j_axis
     ta, a2, a3 = np.abs(t), np.abs(r2), np.abs(r3)
@@ -157,6 +153,16 @@ def axis_velocity(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget,
             jer |= jt * ta + 3.0 * v * at * a2 + v3 * a3 <= J
         return np.all(vel & acc & jer, axis=1)
 
+    return ok
+
+
+def axis_velocity(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget,
+                  per_axis: bool = True) -> np.ndarray:
+    """Largest path velocity (n,) mm/s at which every axis holds its limits (``Budget``'s bounds with the
+    curved-span tangential bounds), at points with r' = t, r'' = r2, r''' = r3 (each (n, 3));
+    inf where no velocity up to twice ``v_cap`` breaks a bound, 0 at a singular point (nan).
+    ``per_axis=False``: the vector-length bounds only (the same at every point of a circle or helix)."""
+    ok = _admissible(t, r2, r3, budget, per_axis)
     hi = np.full(t.shape[0], 2.0 * budget.v_cap)
     top = ok(hi)
     lo = np.zeros(t.shape[0])
@@ -170,14 +176,23 @@ def axis_velocity(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget,
 
 
 def velocity_limit(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget,
-                   per_axis: bool = True) -> np.ndarray:
+                   per_axis: bool = True, at: np.ndarray | None = None) -> np.ndarray:
     """Largest path velocity (n,) mm/s at points (r', r'', r''') = (t, r2, r3): the path's curvature limits
-    (``curvature_velocity``: chord error, normal acceleration and jerk) and every axis's (``axis_velocity``)."""
+    (``curvature_velocity``: chord error, normal acceleration and jerk) and every axis's (``axis_velocity``).
+
+    ``at`` (n,) mm/s: only the points where this velocity breaks a limit get their limit computed; the
+    others get inf (a check of a profile against the limits needs no more, at a fraction of the cost)."""
     with np.errstate(invalid="ignore"):
         k = np.sqrt(np.einsum("ij,ij->i", r2, r2))
     bad = ~np.isfinite(k) | ~np.isfinite(r3).all(axis=1) | ~np.isfinite(t).all(axis=1)
-    out = np.minimum(curvature_velocity(np.where(bad, np.nan, k), budget.motion), axis_velocity(
-        np.where(bad[:, None], 0.0, t), np.where(bad[:, None], 0.0, r2), np.where(bad[:, None], 0.0, r3), budget, per_axis))
+    t, r2, r3 = (np.where(bad[:, None], 0.0, x) for x in (t, r2, r3))
+    path = curvature_velocity(np.where(bad, np.nan, k), budget.motion)
+    out = np.full(k.shape, np.inf)
+    rows = np.arange(k.size)
+    if at is not None:
+        rows = np.flatnonzero(bad | (at > path) | ~_admissible(t, r2, r3, budget, per_axis)(at))
+    if rows.size:
+        out[rows] = np.minimum(path[rows], axis_velocity(t[rows], r2[rows], r3[rows], budget, per_axis))
     return np.where(bad, 0.0, out)
 
 

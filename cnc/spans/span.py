@@ -208,10 +208,11 @@ class Span:
                 o[rows] = x
         return out
 
-    def velocity_limit(self, s: np.ndarray | float, budget: Budget) -> np.ndarray:
-        """Curvature- and axis-limited velocity (n,) mm/s at span arc lengths ``s`` (cnc.spans.limits)."""
+    def velocity_limit(self, s: np.ndarray | float, budget: Budget, at: np.ndarray | None = None) -> np.ndarray:
+        """Curvature- and axis-limited velocity (n,) mm/s at span arc lengths ``s`` (cnc.spans.limits; with
+        ``at``, only where the velocities ``at`` break it, inf elsewhere)."""
         with np.errstate(divide="ignore", invalid="ignore"):
-            return velocity_limit(*self.frenet(s), budget)
+            return velocity_limit(*self.frenet(s), budget, at=at)
 
     def split(self, s: float, limit: float) -> tuple["Span", "Span"]:
         """Two spans meeting at span arc length ``s`` (mm) with break-point limit ``limit`` (mm/s)."""
