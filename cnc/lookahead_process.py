@@ -29,6 +29,7 @@ import warnings
 from collections import deque
 from typing import Iterable, Iterator
 
+from cnc.blend import blend_segments, default_tolerance
 from cnc.config import Machine
 from cnc.gcode import Diagnostics, iter_items, read_lines
 from cnc.lookahead import Lookahead, PlanError, Planned
@@ -199,7 +200,7 @@ def plan_in_child(path: str, machine: Machine, method: str, lenient: bool, looka
     if cut is None:
         def source() -> Iterator[Span | Hold]:
             items = iter_items(read_lines(path), machine, file=path, lenient=lenient, diagnostics=Diagnostics())
-            return iter_spans(items, machine, [])
+            return iter_spans(blend_segments(items, default_tolerance(machine)), machine, [])
     else:
         source = cut.replay
     speculate = cut is not None and cut.failure is None

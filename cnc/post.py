@@ -33,6 +33,7 @@ from cnc import lookahead_process
 from cnc.lookahead import Lookahead
 from cnc.report import Report, StreamStats, build
 from cnc.setpoints import SetpointChunk, SetpointHeader
+from cnc.blend import blend_segments, default_tolerance
 from cnc.spans import Hold, iter_spans
 
 
@@ -128,6 +129,7 @@ class Pipeline:
                                                     self.lookahead)
         items = iter_items(self._source_lines(), self.machine, file=self.file, lenient=self.lenient,
                            diagnostics=self.diagnostics)
+        items = blend_segments(items, default_tolerance(self.machine), warnings=self.warnings)
         spans = iter_spans(items, self.machine, self.warnings)
         if whole:                                # cut whole first (the bar has closed with it), then forked
             cut = lookahead_process.Cut(spans)

@@ -24,6 +24,7 @@ import numpy as np
 import pytest
 
 import cnc.spans.cut as spans_mod
+from cnc.blend import blend_segments, default_tolerance
 from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode import iter_items, read_lines
@@ -306,29 +307,31 @@ def test_stream_stats_equal_whole_array_differences_exactly():
     assert st.rows == n and np.array_equal(st.last_position, pos[-1])
 
 
-def polyline_point(pts: np.ndarray, s: float) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1))
-    u = min(max(s - cum[i], 0.0), seg[i]) / seg[i]
-    return pts[i] + u * (pts[i + 1] - pts[i])
+def chain_point(items: list, s: float) -> np.ndarray:
+    """The point at arc length s (mm) of a chain of moving segments."""
+    lengths = np.array([g.length for g in items])
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+    i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(items) - 1))
+    return items[i].point(min(max(s - cum[i], 0.0), lengths[i]))[0]
 
 
-def test_chord_error_of_a_line_only_program_is_the_polyline_deviation():
-    # a fine zigzag, turns of 0.23 deg (tangent junctions at 100 mm/s: one span), so chords cut its corners
+def test_chord_error_of_a_line_program_is_the_deviation_from_its_path():
+    # a fine zigzag, turns of 0.23 deg (blended: one span at 100 mm/s), so chords cut its curves; the path
+    # followed is the blended chain of lines and clothoids
     pts = np.array([[0.2 * i, 0.0004 * (i % 2), 0.0] for i in range(120)])
     lines = ["G21 G90 G1 F6000"] + [f"X{x:.4f} Y{y:.4f} Z{z:.4f}" for x, y, z in pts[1:]] + ["M2"]
+    path = [g for g in blend_segments(iter_items(lines, M), default_tolerance(M)) if hasattr(g, "length")]
     pipe = Pipeline(lines, M)
     chunks = list(pipe.chunks())
     s = np.concatenate([c.s for c in chunks])
     pos = np.concatenate([c.position for c in chunks])
     worst = 0.0
     for k in range(len(s) - 1):
-        m = polyline_point(pts, 0.5 * (s[k] + s[k + 1]))
+        m = chain_point(path, 0.5 * (s[k] + s[k + 1]))
         d = pos[k + 1] - pos[k]
         t = np.clip(np.dot(m - pos[k], d) / np.dot(d, d), 0, 1) if np.dot(d, d) > 0 else 0.0
         worst = max(worst, float(np.linalg.norm(m - pos[k] - t * d)))
-    assert worst > 1e-5 and len(pipe.interpolator.span_end) <= 3
+    assert worst > 1e-6 and len(pipe.interpolator.span_end) <= 3
     assert pipe.interpolator.max_chord_error_mm == pytest.approx(worst, rel=1e-6, abs=1e-12)
 
 

@@ -85,8 +85,8 @@ def post_lines(lines, machine=M, method="exact"):
     return out
 
 
-def program(segs, rapid_first=False, extra=None):
-    lines = ["G21 G90 G94"]
+def program(segs, rapid_first=False, extra=None, mode=""):
+    lines = ["G21 G90 G94" + (" " + mode if mode else "")]
     for i, g in enumerate(segs):
         lines.append(g.gcode(rapid=True) if (rapid_first and i == 0) else g.gcode())
         if extra and i in extra:
@@ -155,9 +155,10 @@ def check_limits(out, machine=M):
 @pytest.mark.parametrize("kinds,seed", [(("line",), 1), (("arc",), 2), (("helix",), 3),
                                         (("line", "arc", "helix"), 4), (("line", "arc", "helix"), 5)])
 def test_invariants_generated_programs(kinds, seed):
+    # G61.1 (exact path): the closed forms of the programmed segments are the path followed
     rng = np.random.default_rng(seed)
     segs = random_path(rng, 12, kinds)
-    out = post_lines(program(segs))
+    out = post_lines(program(segs, mode="G61.1"))
     check_invariants(out, segs)
     check_limits(out)
 

@@ -18,7 +18,7 @@ from cnc.geometry.arc import PLANE_AXES
 from cnc.geometry.base import Dwell, Stop
 from cnc.geometry.line import Line, line_arrays
 from cnc.spans.limits import critical_curvature, curvature_velocity, curvature_velocity_at, junction_velocity
-from cnc.spans.span import CAP_PERIODS, MIN_SPAN_PERIODS, Hold, Span, _line_coords
+from cnc.spans.span import CAP_PERIODS, CURVED, MIN_SPAN_PERIODS, Hold, Span, _line_coords
 
 ZERO_LENGTH_MM = 1e-9        # segments shorter than this are dropped (no motion)
 MAX_PIECES = 2048            # pieces per span (memory bound for endless tangent chains); more -> a break
@@ -56,7 +56,8 @@ class FeedClamp:
 
 
 def _pieces(seg, feed: float, ends_k: np.ndarray, motion: Motion) -> tuple[list[tuple[float, float, float]], float]:
-    """(s0, s1, end_limit) pieces of one segment and its v_max (mm/s); NURBS break at maxima > K_cr.
+    """(s0, s1, end_limit) pieces of one segment and its v_max (mm/s); NURBS break at maxima > K_cr; a
+    corner transition (clothoid pair) is capped at the velocity of its peak curvature.
 
     ``ends_k``: curvature at the segment's start and end (1/mm); an arc's curvature is constant or
     monotone (spiral), so its larger end value bounds it."""
@@ -65,7 +66,9 @@ def _pieces(seg, feed: float, ends_k: np.ndarray, motion: Motion) -> tuple[list[
     if kind == "arc":
         return [(0.0, length, math.inf)], min(feed, curvature_velocity_at(float(ends_k[0]), motion),
                                               curvature_velocity_at(float(ends_k[1]), motion))
-    if kind != "nurbs":
+    if kind == "clothoid":          # a corner transition: capped at its peak curvature, like an arc
+        return [(0.0, length, math.inf)], min(feed, curvature_velocity_at(seg.peak_curvature, motion))
+    if kind not in CURVED:
         return [(0.0, length, math.inf)], feed
     kcr = critical_curvature(feed, motion)
     m = np.asarray(seg.curvature_maxima(), dtype=np.float64)

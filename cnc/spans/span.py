@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cnc.config import Motion
+from cnc.blend.clothoid import ClothoidTable
 from cnc.geometry.line import Line
 from cnc.spans.limits import curvature_velocity
 
@@ -19,6 +20,7 @@ MIN_SPAN_PERIODS = 4         # a span shorter than this many periods at its v_ma
 # period of distance by a dip below its cap, and a dip of depth dv over T covers ~J T^3 / 16, so one period at
 # 100 mm/s takes T = (16 v Ts / J)^(1/3) = 38 periods (Table 1).
 CAP_PERIODS = 48
+CURVED = ("nurbs",)     # piece kinds of varying curvature checked along the span (cnc.lookahead)
 
 
 def _line_coords(seg) -> tuple:
@@ -53,7 +55,7 @@ class Span:
     """
 
     __slots__ = ("segments", "s0", "lens", "cum", "_length", "v_max", "end_limit", "rapid", "line", "curved",
-                 "lines_only", "_line_mask", "_p0", "_dir")
+                 "lines_only", "_line_mask", "_p0", "_dir", "_clothoids")
 
     def __init__(self, pieces: list[tuple[object, float, float]], v_max: float, end_limit: float,
                  rapid: bool, line: int) -> None:
@@ -75,6 +77,7 @@ class Span:
     def _setup(self, segments: list, s0: np.ndarray, lens: np.ndarray, v_max: float, end_limit: float,
                rapid: bool, line: int, lines: tuple[np.ndarray, np.ndarray] | None) -> None:
         self.segments, self.s0, self.lens = segments, s0, lens
+        self._clothoids = None
         if len(segments) == 1:                 # most spans of CAM output: the same values, fewer numpy calls
             self._length = float(lens[0])
             self.cum = np.array((0.0, self._length))
@@ -90,7 +93,7 @@ class Span:
             self.lines_only = True         # every piece is a line: ``point`` is elementwise, in closed form
             return
         kinds = [getattr(g, "kind", "line") for g in segments]
-        self.curved = "nurbs" in kinds
+        self.curved = any(k in CURVED for k in kinds)
         self._line_mask = np.fromiter((k == "line" for k in kinds), dtype=bool, count=len(kinds))
         self._p0 = self._dir = None
         self.lines_only = bool(self._line_mask.all())
@@ -163,13 +166,24 @@ class Span:
         shape = (s.size, 3) if what != "curvature" else (s.size,)
         out = np.empty(shape)
         is_line = self._line_mask[idx]
-        if what == "point" and is_line.any():
+        if is_line.any():               # lines: p0 + d u, tangent d (zeros on a zero-length line), curvature 0
             p0, d = self._lines()
             li = idx[is_line]
-            out[is_line] = p0[li] + d[li] * local[is_line][:, None]
+            if what == "point":
+                out[is_line] = p0[li] + d[li] * local[is_line][:, None]
+            elif what == "tangent":
+                out[is_line] = d[li]
+            else:
+                out[is_line] = 0.0
             rest = ~is_line
         else:
             rest = np.ones(s.size, dtype=bool)
+        if rest.any():
+            rows, table = self._clothoid_table()
+            on = rest & (rows[idx] >= 0)
+            if on.any():
+                out[on] = getattr(table, what)(rows[idx[on]], local[on])
+                rest = rest & ~on
         if rest.any():
             ridx = idx[rest]
             where = np.flatnonzero(rest)
@@ -181,6 +195,17 @@ class Span:
                 rows = where[grp]
                 out[rows] = getattr(g, what)(local[rows])
         return out
+
+    def _clothoid_table(self):
+        """(row of each piece in the table, -1 if no clothoid; the ``ClothoidTable`` of the clothoid pieces),
+        cached: the clothoid pieces are evaluated together."""
+        if self._clothoids is None:
+            kinds = [getattr(g, "kind", "line") for g in self.segments]
+            rows = np.cumsum([k == "clothoid" for k in kinds]) - 1
+            rows = np.where(np.array([k == "clothoid" for k in kinds], dtype=bool), rows, -1)
+            pieces = [g for g, k in zip(self.segments, kinds) if k == "clothoid"]
+            self._clothoids = (rows, ClothoidTable(pieces) if pieces else None)
+        return self._clothoids
 
     def point(self, s: np.ndarray | float) -> np.ndarray:
         """Positions (n, 3), mm, at span arc lengths ``s`` (mm)."""

@@ -1,0 +1,186 @@
+"""Symmetric clothoid pair: the curvature-continuous transition that replaces a corner between two lines (mm).
+
+A corner at vertex V turns the direction u1 of the incoming line into u2 by the deflection angle
+D = acos(u1 . u2) (0 < D < pi). The pair consists of two clothoids of length L each, mirror images about
+the corner's bisector. On the first one (0 <= s <= L, s the arc length from its start P0 = V - d u1)
+
+    kappa(s) = D s / L^2,   theta(s) = D s^2 / (2 L^2)   (tangent angle from u1, towards n),
+    P(s) = P0 + a (C(t) u1 + S(t) n),   t = (s / L) sqrt(D / pi),   a = L sqrt(pi / D),
+
+with the Fresnel integrals C(t) = int_0^t cos(pi x^2 / 2) dx, S(t) = int_0^t sin(pi x^2 / 2) dx
+(``scipy.special.fresnel``) and n the unit normal of u1 in the corner's plane, towards u2. The second clothoid
+is the first one seen backwards from the end P3 = V + d u2 (direction -u2, normal m towards -u1). So the
+curvature rises linearly from 0 to D / L at the middle and falls back to 0: kappa' = +-D / L^2 is constant,
+tangent and curvature match both lines (kappa = 0) exactly, and s is the exact arc length.
+
+With t1 = sqrt(D / pi) (the middle), the trim distance from V along each line and the deviation from the
+programmed corner are, in closed form,
+
+    d = a (C(t1) + S(t1) tan(D / 2)),    deviation = a S(t1).
+
+The deviation is the largest distance of the pair from the two programmed lines: a point of the first half
+is at distance y(s) = a S(t) <= a S(t1) from the incoming line (y grows with s), the second half likewise from
+the outgoing one, and the middle point is at a S(t1) from both (symmetry).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+
+import numpy as np
+
+from cnc.geometry.arclength import clip_lengths
+from cnc.geometry.base import Blend
+
+
+@functools.cache
+def _fresnel():
+    """scipy.special.fresnel, imported on the first corner (it returns (S, C))."""
+    from scipy.special import fresnel
+    return fresnel
+
+
+def fresnel_sc(t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """(S(t), C(t)): the Fresnel integrals of ``t`` (scipy's convention, argument pi x^2 / 2)."""
+    return _fresnel()(t)
+
+
+def shape_ratios(deflection: float) -> tuple[float, float]:
+    """(d / L, deviation / L) of a symmetric pair of deflection angle ``deflection`` (rad, 0 < D < pi)."""
+    t1 = math.sqrt(deflection / math.pi)
+    s1, c1 = (float(x) for x in fresnel_sc(t1))
+    a = math.sqrt(math.pi / deflection)
+    return a * (c1 + s1 * math.tan(0.5 * deflection)), a * s1
+
+
+class Clothoid:
+    """The symmetric clothoid pair of half length ``half`` (mm) in the corner at ``vertex`` (mm) turning the
+    unit direction ``u1`` into ``u2``; it starts at vertex - d u1 and ends at vertex + d u2 (see the module).
+
+    Offers the Segment contract (``cnc.geometry.base``) plus ``curvature_derivative`` (1/mm^2) and
+    ``deviation`` (mm, its largest distance from the programmed corner).
+    """
+
+    kind = "clothoid"
+
+    def __init__(self, vertex, u1, u2, half: float, *, feed: float, rapid: bool = False,
+                 blend: Blend = Blend(), line: int = 0) -> None:
+        v = np.asarray(vertex, dtype=np.float64)
+        u1, u2 = np.asarray(u1, dtype=np.float64), np.asarray(u2, dtype=np.float64)
+        c = float(np.clip(u1 @ u2, -1.0, 1.0))
+        n, m = u2 - c * u1, -u1 + c * u2
+        self.deflection = math.atan2(float(np.linalg.norm(n)), c)
+        if not (0.0 < self.deflection < math.pi) or not half > 0:
+            raise ValueError(f"clothoid corner needs 0 < deflection < pi and half length > 0, "
+                             f"got {self.deflection!r} rad and {half!r} mm")
+        self.half = float(half)
+        self.u1, self.u2 = u1, u2
+        self.n, self.m = n / np.linalg.norm(n), m / np.linalg.norm(m)
+        d_ratio, dev_ratio = shape_ratios(self.deflection)
+        self.trim = d_ratio * self.half                 # d, mm
+        self.deviation = dev_ratio * self.half          # mm
+        self.vertex = v
+        self.start, self.end = v - self.trim * u1, v + self.trim * u2
+        self._a = self.half * math.sqrt(math.pi / self.deflection)
+        self._scale = math.sqrt(self.deflection / math.pi) / self.half      # t per mm of s
+        self.feed, self.rapid, self.blend, self.line = float(feed), bool(rapid), blend, int(line)
+
+    @property
+    def length(self) -> float:
+        """Arc length 2 L, mm (exact: s is the curve's own parameter)."""
+        return 2.0 * self.half
+
+    @property
+    def peak_curvature(self) -> float:
+        """Curvature at the middle, D / L (1/mm): the largest on the pair."""
+        return self.deflection / self.half
+
+    def _halves(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(arc lengths clipped, first-half mask, distance from the nearer end) for ``s`` mm."""
+        s = clip_lengths(s, self.length)
+        first = s <= self.half
+        return s, first, np.where(first, s, self.length - s)
+
+    def point(self, s: np.ndarray | float) -> np.ndarray:
+        """Positions (n, 3) mm at arc lengths ``s``; point(0) is start and point(length) is end exactly."""
+        s, first, sigma = self._halves(s)
+        fs, fc = fresnel_sc(sigma * self._scale)
+        fc, fs = (self._a * fc)[:, None], (self._a * fs)[:, None]
+        p1 = self.start + (fc * self.u1 + fs * self.n)
+        p2 = self.end + (fc * -self.u2 + fs * self.m)
+        return np.where(first[:, None], p1, p2)
+
+    def tangent(self, s: np.ndarray | float) -> np.ndarray:
+        """Unit tangents (n, 3): cos(theta) u1 + sin(theta) n on the first half, cos(theta) u2 - sin(theta) m
+        on the second (theta measured from the nearer end)."""
+        s, first, sigma = self._halves(s)
+        theta = 0.5 * self.deflection * (sigma / self.half) ** 2
+        c, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]
+        return np.where(first[:, None], c * self.u1 + sn * self.n, c * self.u2 - sn * self.m)
+
+    def curvature(self, s: np.ndarray | float) -> np.ndarray:
+        """Curvature (n,) 1/mm: D sigma / L^2, sigma the distance (mm) from the nearer end."""
+        _, _, sigma = self._halves(s)
+        return self.deflection * sigma / (self.half * self.half)
+
+    def curvature_derivative(self, s: np.ndarray | float) -> np.ndarray:
+        """d kappa / ds (n,) 1/mm^2: +D / L^2 on the first half, -D / L^2 on the second (0 at the middle)."""
+        s, first, _ = self._halves(s)
+        k1 = self.deflection / (self.half * self.half)
+        return np.where(s == self.half, 0.0, np.where(first, k1, -k1))
+
+    def curvature_maxima(self) -> np.ndarray:
+        """The one interior curvature maximum: the middle, s = L (mm)."""
+        return np.array([self.half])
+
+    def __repr__(self) -> str:
+        return (f"Clothoid(corner {self.vertex.tolist()}, deflection={math.degrees(self.deflection):.6g} deg, "
+                f"length={self.length:.6g} mm, deviation={self.deviation:.3g} mm, line={self.line})")
+
+
+class ClothoidTable:
+    """The clothoid pieces of a span as arrays, evaluated together (one Fresnel call for all of them).
+
+    Row i holds segment i's start, end, u1, n, u2, m (each (k, 3)), a, t-per-mm scale, half length and
+    deflection (k,); ``point``, ``tangent`` and ``curvature`` take row indices and arc lengths (mm) along the
+    rows' segments and compute what each ``Clothoid`` method computes, elementwise.
+    """
+
+    __slots__ = ("start", "end", "u1", "n", "u2", "m", "a", "scale", "half", "deflection")
+
+    def __init__(self, pieces: list[Clothoid]) -> None:
+        for name in ("start", "end", "u1", "n", "u2", "m"):
+            setattr(self, name, np.array([getattr(c, name) for c in pieces], dtype=np.float64).reshape(-1, 3))
+        self.a = np.array([c._a for c in pieces], dtype=np.float64)
+        self.scale = np.array([c._scale for c in pieces], dtype=np.float64)
+        self.half = np.array([c.half for c in pieces], dtype=np.float64)
+        self.deflection = np.array([c.deflection for c in pieces], dtype=np.float64)
+
+    def _halves(self, row: np.ndarray, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        half = self.half[row]
+        s = np.minimum(np.maximum(s, 0.0), 2.0 * half)
+        first = s <= half
+        return first, np.where(first, s, 2.0 * half - s), half
+
+    def point(self, row: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Positions (n, 3) mm of rows ``row`` at their arc lengths ``s`` (mm)."""
+        first, sigma, _ = self._halves(row, s)
+        fs, fc = fresnel_sc(sigma * self.scale[row])
+        a = self.a[row]
+        fc, fs = (a * fc)[:, None], (a * fs)[:, None]
+        p1 = self.start[row] + (fc * self.u1[row] + fs * self.n[row])
+        p2 = self.end[row] + (fc * -self.u2[row] + fs * self.m[row])
+        return np.where(first[:, None], p1, p2)
+
+    def tangent(self, row: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Unit tangents (n, 3) of rows ``row`` at arc lengths ``s`` (mm)."""
+        first, sigma, half = self._halves(row, s)
+        theta = 0.5 * self.deflection[row] * (sigma / half) ** 2
+        c, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]
+        return np.where(first[:, None], c * self.u1[row] + sn * self.n[row], c * self.u2[row] - sn * self.m[row])
+
+    def curvature(self, row: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """Curvature (n,) 1/mm of rows ``row`` at arc lengths ``s`` (mm)."""
+        _, sigma, half = self._halves(row, s)
+        return self.deflection[row] * sigma / (half * half)

@@ -1,0 +1,234 @@
+"""The blending stage: corners of the parser's item stream replaced by curvature-continuous transitions.
+
+``blend_segments`` reads the parser's items (``Line``, ``Arc``, ``Nurbs``, ``Dwell``, ``Stop``) and yields the
+same path with every corner between two lines under G64 replaced by a symmetric clothoid pair
+(``cnc.blend.clothoid``) whose deviation from the corner is at most the active tolerance: G64 P<tol> (mm), or
+the machine default for G64 without P. The two lines are trimmed to meet it; each end of a line gives at most
+half of the line (``MAX_TRIM``), so no line is consumed and the next corner has its own share. A run of
+short, nearly collinear lines (CAM polylines) thus becomes the chain of clothoids through its small corners:
+its curvature is that of the curve it approximates (about turn angle / segment length), not zero.
+
+A corner is left as it is (and counted in ``BlendStats.kept``) under G61 / G61.1, G64 P0, or when the pair would
+be shorter than ``MIN_HALF_MM``; junctions with arcs and NURBS that are not curvature-continuous are left as
+they are and counted too. The motion must stop at those (the cutter's business).
+
+Units: mm, rad.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from cnc.blend.clothoid import Clothoid, shape_ratios
+from cnc.geometry.base import Blend, Dwell, Stop
+from cnc.geometry.line import Line
+
+DEFAULT_TOLERANCE_MM = 0.01  # G64 without P when the machine config names none
+MAX_TRIM = 0.5               # fraction of a line that one of its corners may take
+MIN_HALF_MM = 1e-6           # shortest clothoid half (mm): below it the corner is kept (and stopped at)
+COLLINEAR_RAD = 1e-9         # deflections below this are no corner (the direction change moves nothing)
+TOLERANCE_MARGIN = 1.0 - 1e-9    # the pair is sized to this fraction of the tolerance (rounding headroom)
+PROGRAM_END = ("M2", "M30")
+_ZERO_LENGTH_MM = 1e-9       # lines shorter than this carry no direction (the cutter drops them)
+_G2_TANGENT = 1e-9           # unit tangents closer than this are the same direction
+_G2_CURVATURE = 1e-9         # curvature vectors closer than this (1/mm, relative to max(1, |k|)) are equal
+
+
+@dataclass
+class BlendStats:
+    """Counts of one stream: corners blended, corners kept (not curvature-continuous: the motion stops)."""
+
+    blended: int = 0
+    kept: int = 0
+    max_deviation_mm: float = 0.0
+
+
+def default_tolerance(machine) -> float:
+    """The machine's G64 tolerance without P (mm): ``[motion] blend_tolerance_mm``, else 0.01 mm."""
+    return float(getattr(machine.motion, "blend_tolerance_mm", DEFAULT_TOLERANCE_MM))
+
+
+def corner_tolerance(a: Blend, b: Blend, default: float) -> float:
+    """The tolerance (mm) of the corner between a segment under ``a`` and one under ``b``: 0 (no blending)
+    unless both are G64; a G64 without P has ``default``; the smaller of the two."""
+    if a.mode != "G64" or b.mode != "G64":
+        return 0.0
+    pa = default if a.p is None else a.p
+    pb = default if b.p is None else b.p
+    return min(pa, pb)
+
+
+def corner_half(deflection: float, tolerance: float, max_trim: float) -> float:
+    """Half length L (mm) of the symmetric pair of a corner of ``deflection`` (rad) whose deviation is at most
+    ``tolerance`` (mm) and whose trim d from the vertex is at most ``max_trim`` (mm); 0 when none fits."""
+    if not (tolerance > 0 and max_trim > 0 and COLLINEAR_RAD < deflection < math.pi):
+        return 0.0
+    d_ratio, dev_ratio = shape_ratios(deflection)
+    half = min(TOLERANCE_MARGIN * tolerance / dev_ratio, max_trim / d_ratio)
+    if not half >= MIN_HALF_MM:
+        return 0.0
+    while d_ratio * half > max_trim:          # rounding of the product: never trim past the limit
+        half = math.nextafter(half, 0.0)
+    return half
+
+
+def _direction(seg: Line) -> tuple[float, float, float]:
+    (x0, y0, z0), (x1, y1, z1) = seg.coords
+    n = seg.length
+    return ((x1 - x0) / n, (y1 - y0) / n, (z1 - z0) / n)
+
+
+def _deflection(u1: tuple, u2: tuple) -> float:
+    """Angle (rad) between two unit vectors, accurate for small angles (atan2 of |u1 x u2| and u1 . u2)."""
+    cx = u1[1] * u2[2] - u1[2] * u2[1]
+    cy = u1[2] * u2[0] - u1[0] * u2[2]
+    cz = u1[0] * u2[1] - u1[1] * u2[0]
+    return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), u1[0] * u2[0] + u1[1] * u2[1] + u1[2] * u2[2])
+
+
+def _ends(seg) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
+    """((tangent, curvature vector) at the start, the same at the end) of a moving segment; the curvature
+    vector (1/mm) is kappa times the principal normal, from the turn of the tangent over a short distance."""
+    n = seg.length
+    h = min(1e-4, 0.25 * n)
+    s = np.array([0.0, h, n - h, n])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = seg.tangent(s)
+        k = seg.curvature(s)
+    out = []
+    for i, j in ((0, 1), (3, 2)):
+        turn = t[j] - t[i] if i == 0 else t[i] - t[j]
+        norm = float(np.linalg.norm(turn))
+        normal = turn / norm if norm > 0 else np.zeros(3)
+        out.append((t[i], k[i] * normal if np.isfinite(k[i]) else np.full(3, np.nan)))
+    return out[0], out[1]
+
+
+def _curvature_continuous(a_end: tuple, b_start: tuple) -> bool:
+    """Same unit tangent and the same curvature vector at a junction (to rounding)."""
+    (ta, ka), (tb, kb) = a_end, b_start
+    if not (np.all(np.isfinite(ta)) and np.all(np.isfinite(tb)) and np.all(np.isfinite(ka))
+            and np.all(np.isfinite(kb))):
+        return False
+    scale = max(1.0, float(np.linalg.norm(ka)), float(np.linalg.norm(kb)))
+    return float(np.linalg.norm(ta - tb)) <= _G2_TANGENT and \
+        float(np.linalg.norm(ka - kb)) <= _G2_CURVATURE * scale
+
+
+class _Blender:
+    """The stream's state: the last line (``pending``), not yet emitted, with the trim already taken at its
+    start (its start point ``head``), and the end state of the last other segment (for counting)."""
+
+    def __init__(self, tolerance: float, stats: BlendStats) -> None:
+        self.tolerance, self.stats = tolerance, stats
+        self.pending: Line | None = None
+        self.head: tuple[float, float, float] | None = None
+        self.share = 0.0                     # what the pending line's next corner may trim (mm)
+        self.last_end = None                 # (tangent, curvature vector) at the end of the last non-line
+
+    def _emit_pending(self, end: tuple[float, float, float] | None) -> Iterator[Line]:
+        """The pending line from ``head`` to ``end`` (its own end point if None)."""
+        g = self.pending
+        p0 = self.head
+        p1 = g.coords[1] if end is None else end
+        if p0 == g.coords[0] and end is None:
+            yield g
+        elif math.dist(p0, p1) > _ZERO_LENGTH_MM:      # what both corners left of it (none: they meet)
+            yield Line.of_floats(p0, p1, g.feed, g.rapid, g.blend, g.line)
+        self.pending = None
+
+    def line(self, seg: Line) -> Iterator:
+        if not seg.length > _ZERO_LENGTH_MM:
+            return
+        if self.pending is None:
+            if self.last_end is not None and not _curvature_continuous(self.last_end, _line_state(seg)):
+                self.stats.kept += 1
+            self.last_end = None
+            self._take(seg, seg.coords[0])
+            return
+        a = self.pending
+        u1, u2 = _direction(a), _direction(seg)
+        deflection = _deflection(u1, u2)
+        if deflection <= COLLINEAR_RAD:
+            yield from self._emit_pending(None)
+            self._take(seg, seg.coords[0])
+            return
+        tol = corner_tolerance(a.blend, seg.blend, self.tolerance)
+        half = corner_half(deflection, tol, min(self.share, MAX_TRIM * seg.length))
+        if half <= 0.0:
+            self.stats.kept += 1
+            yield from self._emit_pending(None)
+            self._take(seg, seg.coords[0])
+            return
+        c = Clothoid(a.coords[1], u1, u2, half, feed=min(a.feed, seg.feed), rapid=a.rapid and seg.rapid,
+                     blend=seg.blend, line=seg.line)
+        self.stats.blended += 1
+        self.stats.max_deviation_mm = max(self.stats.max_deviation_mm, c.deviation)
+        start, end = tuple(c.start.tolist()), tuple(c.end.tolist())
+        yield from self._emit_pending(start)
+        yield c
+        self._take(seg, end, c.trim)
+
+    def _take(self, seg: Line, head: tuple, trimmed: float = 0.0) -> None:
+        """``seg`` becomes the pending line, starting at ``head`` (``trimmed`` mm after its start); its next
+        corner may take MAX_TRIM of it, as this one did at most."""
+        self.pending, self.head = seg, head
+        self.share = MAX_TRIM * seg.length
+
+    def other(self, seg) -> Iterator:
+        """An arc or NURBS (or any segment that is no ``Line``): passed on, its junctions counted."""
+        if not seg.length > _ZERO_LENGTH_MM:
+            yield seg
+            return
+        start, end = _ends(seg)
+        before = _line_state(self.pending) if self.pending is not None else self.last_end
+        if self.pending is not None:
+            yield from self._emit_pending(None)
+        if before is not None and not _curvature_continuous(before, start):
+            self.stats.kept += 1
+        self.last_end = end
+        yield seg
+
+    def flush(self) -> Iterator:
+        if self.pending is not None:
+            yield from self._emit_pending(None)
+        self.last_end = None
+
+
+def _line_state(seg: Line) -> tuple[np.ndarray, np.ndarray]:
+    return np.array(_direction(seg)), np.zeros(3)
+
+
+def blend_segments(items: Iterable, tolerance_default: float = DEFAULT_TOLERANCE_MM,
+                   stats: BlendStats | None = None, warnings: list[str] | None = None) -> Iterator:
+    """The item stream with its line corners blended (see the module docstring); streaming, one item late.
+
+    ``tolerance_default``: the G64 tolerance without P (mm). ``stats`` (if given) receives the counts; when
+    the stream ends, a warning goes to ``warnings`` if corners were kept (the motion stops at each).
+    """
+    stats = BlendStats() if stats is None else stats
+    b = _Blender(float(tolerance_default), stats)
+    for item in items:
+        if type(item) is Line:
+            yield from b.line(item)
+        elif isinstance(item, (Dwell, Stop)):
+            yield from b.flush()
+            if isinstance(item, Stop) and item.code in PROGRAM_END:
+                _warn(stats, warnings)               # the cutter reads nothing after the program's end
+                warnings = None
+            yield item
+        else:
+            yield from b.other(item)
+    yield from b.flush()
+    _warn(stats, warnings)
+
+
+def _warn(stats: BlendStats, warnings: list[str] | None) -> None:
+    if warnings is not None and stats.kept:
+        warnings.append(f"{stats.kept} corner{'s' if stats.kept != 1 else ''} not blended "
+                        f"(G61/G61.1, G64 P0, too short, or at an arc or NURBS): the motion stops there; "
+                        f"{stats.blended} blended")

@@ -1,0 +1,233 @@
+"""Corner blending (cnc.blend): the clothoid pair against independent truths, and the stream transform.
+
+Truths: numerical integration of the tangent angle (the clothoid's definition), chord sums (arc length),
+finite differences of the points (tangent, curvature, curvature derivative), dense sampling of the distance
+to the programmed polyline (deviation), and the setpoints of a post (positions within the tolerance).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import solve_ivp
+
+from cnc.blend import BlendStats, Clothoid, blend_segments, corner_half, shape_ratios
+from cnc.config import Machine
+from cnc.gcode import iter_items
+from cnc.geometry import Arc, Blend, Dwell, Line, Stop
+from cnc.post import Pipeline
+
+M = Machine()
+SHARED = Path(__file__).resolve().parent.parent / ".." / "shared"
+
+
+def unit(v) -> np.ndarray:
+    v = np.asarray(v, dtype=np.float64)
+    return v / np.linalg.norm(v)
+
+
+def corner_dirs(angle_deg: float, tilt: float = 0.0, spin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Unit directions u1, u2 (deflection ``angle_deg``) in a plane turned by ``tilt`` and ``spin`` rad."""
+    a = math.radians(angle_deg)
+    u1, u2 = np.array([1.0, 0.0, 0.0]), np.array([math.cos(a), math.sin(a), 0.0])
+    rx = np.array([[1, 0, 0], [0, math.cos(tilt), -math.sin(tilt)], [0, math.sin(tilt), math.cos(tilt)]])
+    rz = np.array([[math.cos(spin), -math.sin(spin), 0], [math.sin(spin), math.cos(spin), 0], [0, 0, 1]])
+    r = rz @ rx
+    return r @ u1, r @ u2
+
+
+def distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Distance (n,) of points p (n, 3) to the polyline through pts (m, 3)."""
+    best = np.full(len(p), np.inf)
+    for a, b in zip(pts[:-1], pts[1:]):
+        d = b - a
+        t = np.clip((p - a) @ d / (d @ d), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(p - (a + t[:, None] * d), axis=1))
+    return best
+
+
+def test_points_are_the_integral_of_the_tangent_angle():
+    u1, u2 = corner_dirs(70.0, 0.4, 1.1)
+    v = np.array([1.0, 2.0, 3.0])
+    c = Clothoid(v, u1, u2, 0.7, feed=10.0)
+    n = c.n
+    # the definition: theta(s) = D s^2 / (2 L^2) on the first half, mirrored on the second
+    def rhs(s, y):
+        sig = s if s <= c.half else 2 * c.half - s
+        th = 0.5 * c.deflection * (sig / c.half) ** 2
+        if s > c.half:
+            th = c.deflection - th
+        return [math.cos(th), math.sin(th)]
+    s_eval = np.linspace(0.0, c.length, 41)
+    sol = solve_ivp(rhs, (0.0, c.length), [0.0, 0.0], t_eval=s_eval, rtol=1e-12, atol=1e-14, max_step=0.01)
+    expect = c.start + sol.y[0][:, None] * u1 + sol.y[1][:, None] * n
+    assert np.abs(c.point(s_eval) - expect).max() <= 1e-10
+    assert np.array_equal(c.point(0.0)[0], c.start) and np.array_equal(c.point(c.length)[0], c.end)
+    # start and end lie on the two lines, d from the vertex
+    assert np.allclose(c.start, v - c.trim * u1, atol=1e-15) and np.allclose(c.end, v + c.trim * u2, atol=1e-15)
+
+
+@pytest.mark.parametrize("angle", [0.5, 4.0, 45.0, 90.0, 135.0, 179.0])
+def test_arc_length_tangent_curvature_against_the_points(angle):
+    u1, u2 = corner_dirs(angle, 0.3, -0.8)
+    c = Clothoid(np.zeros(3), u1, u2, 0.05, feed=10.0)
+    s = np.linspace(0.0, c.length, 200001)
+    p = c.point(s)
+    chords = np.linalg.norm(np.diff(p, axis=0), axis=1).sum()
+    assert chords == pytest.approx(c.length, rel=1e-9)
+    s = np.linspace(0.0, c.length, 1001)          # finite differences: h = 1e-4 mm (rounding ~1e-8)
+    p = c.point(s)
+    h = s[1] - s[0]
+    t_fd = (p[2:] - p[:-2]) / (2 * h)
+    third = c.peak_curvature ** 2 + c.deflection / c.half ** 2       # |P'''| <= kappa^2 + |kappa'|
+    assert np.abs(t_fd - c.tangent(s[1:-1])).max() <= h * h * third / 6 + 1e-9
+    k_fd = np.linalg.norm((p[2:] - 2 * p[1:-1] + p[:-2]) / h ** 2, axis=1)
+    k = c.curvature(s[1:-1])
+    inner = np.abs(s[1:-1] - c.half) > 1.5 * h      # the curvature has its corner (kappa' jumps) at the middle
+    assert np.abs(k_fd - k)[inner].max() <= 1e-5 * c.peak_curvature
+    dk = np.gradient(k, h)
+    assert np.abs(dk[inner] - c.curvature_derivative(s[1:-1])[inner]).max() <= 1e-6 * c.deflection / c.half ** 2
+    assert c.curvature(c.half)[0] == pytest.approx(c.peak_curvature) and c.curvature_maxima()[0] == c.half
+
+
+@settings(max_examples=60, deadline=None)
+@given(angle=st.floats(0.5, 179.0), la=st.floats(0.01, 50.0), lb=st.floats(0.01, 50.0),
+       tol=st.floats(1e-4, 0.5), tilt=st.floats(-3.0, 3.0), spin=st.floats(-3.0, 3.0))
+def test_random_corner_within_tolerance_and_curvature_continuous(angle, la, lb, tol, tilt, spin):
+    u1, u2 = corner_dirs(angle, tilt, spin)
+    v = np.array([3.0, -2.0, 1.0])
+    a, b = v - la * u1, v + lb * u2
+    items = [Line(a, v, feed=50.0, blend=Blend("G64", tol)), Line(v, b, feed=50.0, blend=Blend("G64", tol))]
+    stats = BlendStats()
+    out = list(blend_segments(items, 0.01, stats))
+    assert stats.blended == 1 and stats.kept == 0 and [g.kind for g in out] == ["line", "clothoid", "line"]
+    first, c, last = out
+    # the chain is continuous and the lines are trimmed by at most half each
+    assert np.array_equal(first.end, c.start) and np.array_equal(c.end, last.start)
+    assert np.array_equal(first.start, a) and np.array_equal(last.end, b)
+    assert c.trim <= 0.5 * min(la, lb) * (1 + 1e-12)
+    # G2 at both ends: tangents and curvature (0 on a line) match the neighbours
+    assert np.abs(c.tangent(0.0)[0] - u1).max() <= 1e-12 and np.abs(c.tangent(c.length)[0] - u2).max() <= 1e-12
+    assert abs(c.curvature(0.0)[0]) <= 1e-9 and abs(c.curvature(c.length)[0]) <= 1e-9
+    # deviation: dense sampling against the programmed polyline, within the tolerance and the closed form
+    p = c.point(np.linspace(0.0, c.length, 4001))
+    dev = distance_to_polyline(p, np.array([a, v, b])).max()
+    assert dev <= tol and dev == pytest.approx(c.deviation, rel=1e-6, abs=1e-13)
+
+
+def test_the_tolerance_binds_when_the_lines_are_long():
+    u1, u2 = corner_dirs(90.0)
+    half = corner_half(math.pi / 2, 0.01, 10.0)
+    c = Clothoid(np.zeros(3), u1, u2, half, feed=1.0)
+    assert c.deviation == pytest.approx(0.01, rel=1e-8) and c.deviation <= 0.01
+    d_ratio, dev_ratio = shape_ratios(math.pi / 2)
+    # symmetric pair: the middle point is on the bisector, at the deviation from both lines
+    mid = c.point(c.half)[0]
+    assert mid == pytest.approx([-c.deviation, c.deviation, 0.0], abs=1e-15)
+    assert c.trim == pytest.approx(half * d_ratio)
+
+
+def test_polyline_gets_its_real_curvature():
+    # a circle of radius 5 approximated by 0.05 mm chords: each small corner is blended, and the peak
+    # curvature is of the order of the circle's (turn / segment length), not zero
+    r, n = 5.0, 200
+    ang = np.linspace(0.0, 2 * math.pi * n * 0.05 / (2 * math.pi * r), n + 1)
+    pts = np.column_stack([r * np.cos(ang), r * np.sin(ang), np.zeros(n + 1)])
+    items = [Line(p, q, feed=50.0) for p, q in zip(pts[:-1], pts[1:])]
+    stats = BlendStats()
+    out = list(blend_segments(items, 0.01, stats))
+    assert stats.blended == n - 1 and stats.kept == 0
+    peaks = [g.peak_curvature for g in out if g.kind == "clothoid"]
+    assert min(peaks) > 1.0 / r and max(peaks) < 4.0 / r
+    s = np.concatenate([g.point(np.linspace(0, g.length, 20)) for g in out])
+    assert distance_to_polyline(s, pts).max() <= 0.01
+
+
+@pytest.mark.parametrize("mode,p", [("G61", None), ("G61.1", None), ("G64", 0.0)])
+def test_exact_modes_and_p0_keep_the_corner(mode, p):
+    bl = Blend(mode, p)
+    items = [Line([0, 0, 0], [1, 0, 0], feed=5.0, blend=bl), Line([1, 0, 0], [1, 1, 0], feed=5.0, blend=bl)]
+    stats = BlendStats()
+    out = list(blend_segments(items, 0.01, stats))
+    assert out == items and (stats.blended, stats.kept) == (0, 1)
+
+
+def test_markers_and_arcs_pass_and_their_junctions_are_counted():
+    arc = Arc([2, 0, 0], [3, 1, 0], [2, 1, 0], plane=2, clockwise=False, feed=5.0)   # tangent to +X at start
+    items = [Line([0, 0, 0], [2, 0, 0], feed=5.0), arc, Dwell(0.1), Line([3, 1, 0], [3, 2, 0], feed=5.0),
+             Stop("M2")]
+    stats = BlendStats()
+    warnings: list[str] = []
+    out = list(blend_segments(items, 0.01, stats, warnings))
+    assert out == items
+    # line -> arc is tangent but the curvature jumps from 0 to 1: kept (the motion must stop there)
+    assert (stats.blended, stats.kept) == (0, 1) and "1 corner not blended" in warnings[0]
+
+
+def test_collinear_and_zero_length_lines():
+    items = [Line([0, 0, 0], [1, 0, 0], feed=5.0), Line([1, 0, 0], [1, 0, 0], feed=5.0),
+             Line([1, 0, 0], [2, 0, 0], feed=5.0)]
+    stats = BlendStats()
+    out = list(blend_segments(items, 0.01, stats))
+    assert out == [items[0], items[2]] and (stats.blended, stats.kept) == (0, 0)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.lists(st.tuples(st.floats(-10, 10), st.floats(-10, 10), st.floats(-3, 3)), min_size=3, max_size=12),
+       st.floats(1e-3, 0.2))
+def test_random_chain_stays_within_tolerance(points, tol):
+    pts = np.array(points)
+    keep = np.concatenate([[True], np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-3])
+    pts = pts[keep]
+    if len(pts) < 3:
+        return
+    items = [Line(p, q, feed=20.0, blend=Blend("G64", tol)) for p, q in zip(pts[:-1], pts[1:])]
+    out = list(blend_segments(items, 0.01))
+    for g, h in zip(out[:-1], out[1:]):
+        # two corners that took all of a line meet where it was (to rounding; the cutter's zero length)
+        assert np.array_equal(g.end, h.start) or np.abs(g.end - h.start).max() <= 1e-9
+        assert np.abs(g.tangent(g.length)[0] - h.tangent(0.0)[0]).max() <= 1e-9 or \
+            {g.kind, h.kind} == {"line"}            # line -> line: a corner kept (never here) or collinear
+        assert abs(g.curvature(g.length)[0] - h.curvature(0.0)[0]) <= 1e-9
+    assert np.array_equal(out[0].start, pts[0]) and np.array_equal(out[-1].end, pts[-1])
+    s = np.concatenate([g.point(np.linspace(0, g.length, 200)) for g in out])
+    assert distance_to_polyline(s, pts).max() <= tol
+
+
+def setpoints(lines: list[str]) -> np.ndarray:
+    pipe = Pipeline(lines, M, jobs=1)
+    return np.concatenate([c.position for c in pipe.chunks()]), pipe
+
+
+@pytest.mark.parametrize("tol", [0.01, 0.1])
+def test_post_of_a_square_follows_the_corner_within_tolerance(tol):
+    sq = np.array([[0, 0, 0], [20, 0, 0], [20, 20, 0], [0, 20, 0], [0, 0, 0]], dtype=float)
+    lines = ["G21 G90 G64 P%g G1 F3000" % tol] + [f"X{x:g} Y{y:g}" for x, y, _ in sq[1:]] + ["M2"]
+    pos, pipe = setpoints(lines)
+    dev = distance_to_polyline(pos, sq)
+    assert dev.max() <= tol * (1 + 1e-9) and dev.max() > 0.5 * tol
+    assert not any("not blended" in w for w in pipe.warnings)
+    # the corners are crossed faster than a stop: the axis velocity never returns to 0 mid-program
+    v = np.linalg.norm(np.diff(pos, axis=0), axis=1) / M.motion.period_s
+    moving = v[np.argmax(v > 1.0):len(v) - np.argmax(v[::-1] > 1.0)]
+    assert moving.min() > 0.5
+
+
+def test_post_under_g61_counts_the_corners_it_cannot_blend():
+    lines = ["G21 G90 G61 G1 F3000", "X10", "Y10", "G64 P0", "X0", "M2"]
+    _, pipe = setpoints(lines)
+    assert any(w.startswith("2 corners not blended") for w in pipe.warnings)
+
+
+@pytest.mark.skipif(not (SHARED / "lcnc_tp" / "quick-tests-square.ngc").is_file(), reason="../shared absent")
+def test_lcnc_square_stays_within_the_default_tolerance():
+    path = SHARED / "lcnc_tp" / "quick-tests-square.ngc"
+    items = [g for g in iter_items(path.read_text().splitlines(), M) if hasattr(g, "length")]
+    programmed = np.concatenate([items[0].start[None, :]] + [g.end[None, :] for g in items])
+    pos, _ = setpoints(path.read_text().splitlines())
+    assert distance_to_polyline(pos, programmed).max() <= 0.01 * (1 + 1e-9)
