@@ -231,3 +231,20 @@ def test_lcnc_square_stays_within_the_default_tolerance():
     programmed = np.concatenate([items[0].start[None, :]] + [g.end[None, :] for g in items])
     pos, _ = setpoints(path.read_text().splitlines())
     assert distance_to_polyline(pos, programmed).max() <= 0.01 * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("angle", [3.0, 90.0, 160.0])
+def test_frenet_derivatives_are_those_of_the_points(angle):
+    u1, u2 = corner_dirs(angle, 0.7, 0.2)
+    c = Clothoid(np.array([1.0, 1.0, 1.0]), u1, u2, 0.2, feed=1.0)
+    s = np.linspace(0.0, c.length, 4001)
+    h = s[1] - s[0]
+    t, r2, r3 = c.frenet(s)
+    p = c.point(s)
+    inner = slice(2, -2)
+    assert np.abs(np.gradient(p, h, axis=0) - t)[inner].max() <= 1e-6
+    away = np.abs(s - c.half) > 3 * h              # r'' has a corner and r''' a jump at the middle
+    scale = c.peak_curvature
+    assert np.abs(np.gradient(t, h, axis=0) - r2)[away][2:-2].max() <= 1e-5 * scale
+    assert np.abs(np.gradient(r2, h, axis=0) - r3)[away][2:-2].max() <= 1e-5 * (scale / c.half + scale ** 2)
+    assert np.allclose(np.linalg.norm(r2, axis=1), c.curvature(s), rtol=0, atol=1e-12)

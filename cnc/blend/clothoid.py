@@ -125,10 +125,25 @@ class Clothoid:
         return self.deflection * sigma / (self.half * self.half)
 
     def curvature_derivative(self, s: np.ndarray | float) -> np.ndarray:
-        """d kappa / ds (n,) 1/mm^2: +D / L^2 on the first half, -D / L^2 on the second (0 at the middle)."""
+        """d kappa / ds (n,) 1/mm^2: +D / L^2 on the first half (the middle included: its left limit, so its
+        magnitude there is the sup), -D / L^2 on the second."""
         s, first, _ = self._halves(s)
         k1 = self.deflection / (self.half * self.half)
-        return np.where(s == self.half, 0.0, np.where(first, k1, -k1))
+        return np.where(first, k1, -k1)
+
+    def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r1, r2, r3) (n, 3): the arc-length derivatives T, kappa N and kappa' N - kappa^2 T at ``s`` (a plane
+        curve, no torsion); N is the unit normal towards the inside of the corner (the tangent turned by
+        +90 degrees in the plane of u1, n)."""
+        s, first, sigma = self._halves(s)
+        theta = (0.5 * self.deflection * (sigma / self.half) ** 2)[:, None]
+        c, sn = np.cos(theta), np.sin(theta)
+        f = first[:, None]
+        t = np.where(f, c * self.u1 + sn * self.n, c * self.u2 - sn * self.m)
+        normal = np.where(f, -sn * self.u1 + c * self.n, sn * self.u2 + c * self.m)
+        k = self.curvature(s)[:, None]
+        dk = self.curvature_derivative(s)[:, None]
+        return t, k * normal, dk * normal - k * k * t
 
     def curvature_maxima(self) -> np.ndarray:
         """The one interior curvature maximum: the middle, s = L (mm)."""

@@ -30,6 +30,8 @@ from cnc.geometry.line import Line
 DEFAULT_TOLERANCE_MM = 0.01  # G64 without P when the machine config names none
 MAX_TRIM = 0.5               # fraction of a line that one of its corners may take
 MIN_HALF_MM = 1e-6           # shortest clothoid half (mm): below it the corner is kept (and stopped at)
+MIN_REMAINDER_MM = 1e-4     # a line left shorter than this by its corners (but not empty) is trimmed less:
+                            # its direction, from its end points, would carry their rounding / its length
 COLLINEAR_RAD = 1e-9         # deflections below this are no corner (the direction change moves nothing)
 TOLERANCE_MARGIN = 1.0 - 1e-9    # the pair is sized to this fraction of the tolerance (rounding headroom)
 PROGRAM_END = ("M2", "M30")
@@ -127,6 +129,7 @@ class _Blender:
         self.tolerance, self.stats = tolerance, stats
         self.pending: Line | None = None
         self.head: tuple[float, float, float] | None = None
+        self.head_trim = 0.0                 # mm of the pending line before ``head``
         self.share = 0.0                     # what the pending line's next corner may trim (mm)
         self.last_end = None                 # (tangent, curvature vector) at the end of the last non-line
 
@@ -158,7 +161,11 @@ class _Blender:
             self._take(seg, seg.coords[0])
             return
         tol = corner_tolerance(a.blend, seg.blend, self.tolerance)
-        half = corner_half(deflection, tol, min(self.share, MAX_TRIM * seg.length))
+        limit = min(self.share, MAX_TRIM * seg.length)
+        half = corner_half(deflection, tol, limit)
+        rem = a.length - self.head_trim - shape_ratios(deflection)[0] * half if half > 0 else 0.0
+        if _ZERO_LENGTH_MM < rem < MIN_REMAINDER_MM and limit - (MIN_REMAINDER_MM - rem) > 0.5 * limit:
+            half = corner_half(deflection, tol, limit - (MIN_REMAINDER_MM - rem))    # no sliver of a line
         if half <= 0.0:
             self.stats.kept += 1
             yield from self._emit_pending(None)
@@ -176,7 +183,7 @@ class _Blender:
     def _take(self, seg: Line, head: tuple, trimmed: float = 0.0) -> None:
         """``seg`` becomes the pending line, starting at ``head`` (``trimmed`` mm after its start); its next
         corner may take MAX_TRIM of it, as this one did at most."""
-        self.pending, self.head = seg, head
+        self.pending, self.head, self.head_trim = seg, head, trimmed
         self.share = MAX_TRIM * seg.length
 
     def other(self, seg) -> Iterator:
