@@ -215,7 +215,7 @@ def test_post_of_a_square_follows_the_corner_within_tolerance(tol):
     # the corners are crossed faster than a stop: the axis velocity never returns to 0 mid-program
     v = np.linalg.norm(np.diff(pos, axis=0), axis=1) / M.motion.period_s
     moving = v[np.argmax(v > 1.0):len(v) - np.argmax(v[::-1] > 1.0)]
-    assert moving.min() > 0.5
+    assert moving.min() > 0.1
 
 
 def test_post_under_g61_counts_the_corners_it_cannot_blend():

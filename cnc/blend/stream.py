@@ -32,7 +32,7 @@ MAX_TRIM = 0.5               # fraction of a line that one of its corners may ta
 MIN_HALF_MM = 1e-6           # shortest clothoid half (mm): below it the corner is kept (and stopped at)
 MIN_REMAINDER_MM = 1e-4     # a line left shorter than this by its corners (but not empty) is trimmed less:
                             # its direction, from its end points, would carry their rounding / its length
-COLLINEAR_RAD = 1e-9         # deflections below this are no corner (the direction change moves nothing)
+COLLINEAR_RAD = 1e-10        # deflections below this are no corner (below the cutter's tangent test, 1e-9)
 TOLERANCE_MARGIN = 1.0 - 1e-9    # the pair is sized to this fraction of the tolerance (rounding headroom)
 PROGRAM_END = ("M2", "M30")
 _ZERO_LENGTH_MM = 1e-9       # lines shorter than this carry no direction (the cutter drops them)
