@@ -19,6 +19,7 @@ from scipy.integrate import solve_ivp
 from cnc.blend import BlendStats, Clothoid, blend_segments, corner_half, shape_ratios
 from cnc.config import Machine
 from cnc.gcode import iter_items
+from cnc.geometry.frenet import frenet
 from cnc.geometry import Arc, Blend, Dwell, Line, Stop
 from cnc.post import Pipeline
 
@@ -46,8 +47,33 @@ def distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
     best = np.full(len(p), np.inf)
     for a, b in zip(pts[:-1], pts[1:]):
         d = b - a
+        if not d @ d > 0:
+            continue
         t = np.clip((p - a) @ d / (d @ d), 0.0, 1.0)
         best = np.minimum(best, np.linalg.norm(p - (a + t[:, None] * d), axis=1))
+    return best
+
+
+def distance_to_items(p: np.ndarray, items: list) -> np.ndarray:
+    """Exact distance (n,) of points p (n, 3) from a chain of Lines and circular XY arcs (closed forms: the
+    segment's foot point; the circle where the point's angle lies within the sweep, else the nearer end)."""
+    best = np.full(len(p), np.inf)
+    for g in items:
+        if g.kind == "line":
+            d = g.end - g.start
+            t = np.clip((p - g.start) @ d / (d @ d), 0.0, 1.0)
+            dist = np.linalg.norm(p - (g.start + t[:, None] * d), axis=1)
+        else:
+            c, r = g.center, g.radius
+            rel = p - c
+            sign = -1.0 if g.clockwise else 1.0
+            phi0 = math.atan2(g.start[1] - c[1], g.start[0] - c[0])
+            delta = (sign * (np.arctan2(rel[:, 1], rel[:, 0]) - phi0)) % (2 * math.pi)
+            on = delta <= g.sweep
+            radial = np.hypot(np.hypot(rel[:, 0], rel[:, 1]) - r, rel[:, 2])
+            ends = np.minimum(np.linalg.norm(p - g.start, axis=1), np.linalg.norm(p - g.end, axis=1))
+            dist = np.where(on, radial, ends)
+        best = np.minimum(best, dist)
     return best
 
 
@@ -157,16 +183,62 @@ def test_exact_modes_and_p0_keep_the_corner(mode, p):
     assert out == items and (stats.blended, stats.kept) == (0, 1)
 
 
-def test_markers_and_arcs_pass_and_their_junctions_are_counted():
+def g2_joints(segs: list, tol_kappa: float = 1e-9) -> None:
+    """Every joint of a chain: the same point, unit tangent and curvature vector kappa N on both sides."""
+    for g, h in zip(segs[:-1], segs[1:]):
+        (ta, ka, _), (tb, kb, _) = (x[-1] for x in frenet(g, np.array([g.length]))), \
+            (x[0] for x in frenet(h, np.array([0.0])))
+        assert np.abs(g.end - h.start).max() <= 1e-9
+        assert np.abs(ta - tb).max() <= 1e-9 and np.abs(ka - kb).max() <= tol_kappa
+
+
+def dense(segs: list, n: int = 400) -> np.ndarray:
+    return np.concatenate([g.point(np.linspace(0.0, g.length, n)) for g in segs])
+
+
+def test_line_into_a_tangent_arc_gets_a_g2_quintic_within_tolerance():
     arc = Arc([2, 0, 0], [3, 1, 0], [2, 1, 0], plane=2, clockwise=False, feed=5.0)   # tangent to +X at start
     items = [Line([0, 0, 0], [2, 0, 0], feed=5.0), arc, Dwell(0.1), Line([3, 1, 0], [3, 2, 0], feed=5.0),
              Stop("M2")]
     stats = BlendStats()
     warnings: list[str] = []
     out = list(blend_segments(items, 0.01, stats, warnings))
-    assert out == items
-    # line -> arc is tangent but the curvature jumps from 0 to 1: kept (the motion must stop there)
-    assert (stats.blended, stats.kept) == (0, 1) and "1 corner not blended" in warnings[0]
+    # line -> arc is tangent but the curvature jumps from 0 to 1: a quintic; the dwell ends the chain
+    assert [getattr(g, "kind", type(g).__name__) for g in out] == ["line", "nurbs", "arc", "Dwell", "line", "Stop"]
+    assert (stats.blended, stats.kept) == (1, 0) and not warnings
+    chain = out[:3]
+    g2_joints(chain)
+    assert np.array_equal(chain[0].start, items[0].start) and np.array_equal(chain[-1].end, arc.end)
+    assert distance_to_items(dense(chain, 1000), [items[0], arc]).max() <= 0.01
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.lists(st.tuples(st.sampled_from(["line", "arc", "cw"]), st.floats(0.5, 5.0), st.floats(-2.5, 2.5)),
+                min_size=2, max_size=6), st.floats(1e-3, 0.1))
+def test_random_line_arc_chains_are_g2_and_within_tolerance(moves, tol):
+    # a chain of lines and arcs turning by random angles at each joint (corners and tangent joints)
+    p, heading, items = np.zeros(3), 0.0, []
+    for kind, size, turn in moves:
+        heading += turn if items else 0.0
+        u = np.array([math.cos(heading), math.sin(heading), 0.0])
+        if kind == "line":
+            q = p + size * u
+            items.append(Line(p, q, feed=20.0, blend=Blend("G64", tol)))
+        else:
+            left = np.array([-u[1], u[0], 0.0]) * (1 if kind == "arc" else -1)
+            c = p + size * left
+            sweep = 1.2
+            ang0 = math.atan2(p[1] - c[1], p[0] - c[0]) + (sweep if kind == "arc" else -sweep)
+            q = c + size * np.array([math.cos(ang0), math.sin(ang0), 0.0])
+            items.append(Arc(p, q, c, plane=2, clockwise=kind == "cw", feed=20.0, blend=Blend("G64", tol)))
+            heading += sweep if kind == "arc" else -sweep
+        p = items[-1].end
+    stats = BlendStats()
+    out = list(blend_segments(items, 0.01, stats))
+    assert np.array_equal(out[0].start, items[0].start) and np.array_equal(out[-1].end, items[-1].end)
+    if stats.kept == 0:
+        g2_joints(out, 1e-7)
+    assert distance_to_items(dense(out, 200), items).max() <= tol * (1 + 1e-9)
 
 
 def test_collinear_and_zero_length_lines():

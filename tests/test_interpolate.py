@@ -165,14 +165,15 @@ def test_invariants_generated_programs(kinds, seed):
 
 def test_tangent_chain_and_feeds_positions_exact():
     # a rounded rectangle: lines and quarter arcs, tangent everywhere, but the curvature jumps at every
-    # line/arc junction: each is a stop, so one span per segment
+    # line/arc junction: under G61.1 (exact path, the closed forms are the path) each is a stop, so one span
+    # per segment
     r = 5.0
     segs = [TLine((0, 0, 0), (20, 0, 0), 50.0)]
     segs.append(TArc(segs[-1].p1, "G17", (20, r), math.pi / 2, 0.0, 50.0))
     segs.append(TLine(segs[-1].p1, (25, 15, 0), 50.0))
     segs.append(TArc(segs[-1].p1, "G17", (20, 15), math.pi / 2, 0.0, 50.0))
     segs.append(TLine(segs[-1].p1, (0, 20, 0), 20.0))
-    out = post_lines(program(segs))
+    out = post_lines(program(segs, mode="G61.1"))
     check_invariants(out, segs)
     check_limits(out)
     assert len(out["span_end"]) == 5
@@ -199,7 +200,7 @@ def test_dwell_holds_position_ceil_periods_and_stop_rests():
 
 def test_quarter_circle_nurbs_on_circle_at_arc_length():
     # REFERENCE §4: an exact quarter circle of radius 10 as a rational G06.2 NURBS, closed form here
-    lines = ["G21 G90", "G0 X10 Y0", "G06.2 P3 K0. X10. Y0. R1. F600.", "K0. X10. Y10. R0.70710678118654757",
+    lines = ["G21 G90 G61.1", "G0 X10 Y0", "G06.2 P3 K0. X10. Y0. R1. F600.", "K0. X10. Y10. R0.70710678118654757",
              "K0. X0. Y10. R1.", "K1.", "K1.", "K1.", "M2"]
     out = post_lines(lines)
     s, pos = out["s"], out["position"]

@@ -24,6 +24,8 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from cnc.blend.clothoid import Clothoid, shape_ratios
+from cnc.blend.quintic import fit, part, transition
+from cnc.geometry.frenet import frenet
 from cnc.geometry.base import Blend, Dwell, Stop
 from cnc.geometry.line import Line
 
@@ -92,24 +94,6 @@ def _deflection(u1: tuple, u2: tuple) -> float:
     return math.atan2(math.sqrt(cx * cx + cy * cy + cz * cz), u1[0] * u2[0] + u1[1] * u2[1] + u1[2] * u2[2])
 
 
-def _ends(seg) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
-    """((tangent, curvature vector) at the start, the same at the end) of a moving segment; the curvature
-    vector (1/mm) is kappa times the principal normal, from the turn of the tangent over a short distance."""
-    n = seg.length
-    h = min(1e-4, 0.25 * n)
-    s = np.array([0.0, h, n - h, n])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = seg.tangent(s)
-        k = seg.curvature(s)
-    out = []
-    for i, j in ((0, 1), (3, 2)):
-        turn = t[j] - t[i] if i == 0 else t[i] - t[j]
-        norm = float(np.linalg.norm(turn))
-        normal = turn / norm if norm > 0 else np.zeros(3)
-        out.append((t[i], k[i] * normal if np.isfinite(k[i]) else np.full(3, np.nan)))
-    return out[0], out[1]
-
-
 def _curvature_continuous(a_end: tuple, b_start: tuple) -> bool:
     """Same unit tangent and the same curvature vector at a junction (to rounding)."""
     (ta, ka), (tb, kb) = a_end, b_start
@@ -122,38 +106,41 @@ def _curvature_continuous(a_end: tuple, b_start: tuple) -> bool:
 
 
 class _Blender:
-    """The stream's state: the last line (``pending``), not yet emitted, with the trim already taken at its
-    start (its start point ``head``), and the end state of the last other segment (for counting)."""
+    """The stream's state: the last segment (``pending``), not yet emitted, with the part already taken at its
+    start by the junction before (``head_trim`` mm; ``head`` its new start point)."""
 
     def __init__(self, tolerance: float, stats: BlendStats) -> None:
         self.tolerance, self.stats = tolerance, stats
-        self.pending: Line | None = None
+        self.pending = None
         self.head: tuple[float, float, float] | None = None
-        self.head_trim = 0.0                 # mm of the pending line before ``head``
-        self.share = 0.0                     # what the pending line's next corner may trim (mm)
-        self.last_end = None                 # (tangent, curvature vector) at the end of the last non-line
+        self.head_trim = 0.0                 # mm of the pending segment before ``head``
+        self.share = 0.0                     # what the pending segment's next junction may trim (mm)
 
-    def _emit_pending(self, end: tuple[float, float, float] | None) -> Iterator[Line]:
-        """The pending line from ``head`` to ``end`` (its own end point if None)."""
+    def _emit_pending(self, end: tuple[float, float, float] | None, cut: float = 0.0) -> Iterator:
+        """The pending segment from ``head`` to ``end`` (``cut`` mm before its end; its own end if None)."""
         g = self.pending
+        self.pending = None
+        if type(g) is not Line:
+            if g.length - cut - self.head_trim > _ZERO_LENGTH_MM:
+                yield part(g, self.head_trim, g.length - cut, None if self.head_trim <= 0 else self.head, end)
+            return
         p0 = self.head
         p1 = g.coords[1] if end is None else end
         if p0 == g.coords[0] and end is None:
             yield g
         elif math.dist(p0, p1) > _ZERO_LENGTH_MM:      # what both corners left of it (none: they meet)
             yield Line.of_floats(p0, p1, g.feed, g.rapid, g.blend, g.line)
-        self.pending = None
 
     def line(self, seg: Line) -> Iterator:
         if not seg.length > _ZERO_LENGTH_MM:
             return
-        if self.pending is None:
-            if self.last_end is not None and not _curvature_continuous(self.last_end, _line_state(seg)):
-                self.stats.kept += 1
-            self.last_end = None
+        a = self.pending
+        if a is None:
             self._take(seg, seg.coords[0])
             return
-        a = self.pending
+        if type(a) is not Line:
+            yield from self._junction(seg)
+            return
         u1, u2 = _direction(a), _direction(seg)
         deflection = _deflection(u1, u2)
         if deflection <= COLLINEAR_RAD:
@@ -180,34 +167,53 @@ class _Blender:
         yield c
         self._take(seg, end, c.trim)
 
-    def _take(self, seg: Line, head: tuple, trimmed: float = 0.0) -> None:
-        """``seg`` becomes the pending line, starting at ``head`` (``trimmed`` mm after its start); its next
-        corner may take MAX_TRIM of it, as this one did at most."""
+    def _take(self, seg, head: tuple | None, trimmed: float = 0.0) -> None:
+        """``seg`` becomes the pending segment, starting at ``head`` (``trimmed`` mm after its start); its next
+        junction may take MAX_TRIM of it, as this one did at most."""
+        if head is None and type(seg) is Line:
+            head = seg.coords[0]
         self.pending, self.head, self.head_trim = seg, head, trimmed
         self.share = MAX_TRIM * seg.length
 
-    def other(self, seg) -> Iterator:
-        """An arc or NURBS (or any segment that is no ``Line``): passed on, its junctions counted."""
-        if not seg.length > _ZERO_LENGTH_MM:
-            yield seg
-            return
-        start, end = _ends(seg)
-        before = _line_state(self.pending) if self.pending is not None else self.last_end
-        if self.pending is not None:
+    def _junction(self, seg) -> Iterator:
+        """The junction of the pending segment and ``seg`` when one of them is no line: kept if already
+        curvature-continuous, else a G2 quintic within the tolerance (``cnc.blend.quintic``), else counted."""
+        a = self.pending
+        (ta, ka, _), (tb, kb, _) = (x[-1] for x in frenet(a, np.array([a.length]))), \
+            (x[0] for x in frenet(seg, np.array([0.0])))
+        if _curvature_continuous((ta, ka), (tb, kb)):
             yield from self._emit_pending(None)
-        if before is not None and not _curvature_continuous(before, start):
+            self._take(seg, None)
+            return
+        tol = corner_tolerance(a.blend, seg.blend, self.tolerance)
+        tangent = float(np.linalg.norm(ta - tb)) <= _G2_TANGENT
+        found = fit(a, self.head_trim, seg, tol, self.share, MAX_TRIM * seg.length, tangent) if tol > 0 else None
+        if found is None:
             self.stats.kept += 1
-        self.last_end = end
-        yield seg
+            yield from self._emit_pending(None)
+            self._take(seg, None)
+            return
+        d, ctrl, dev = found
+        q = transition(ctrl, feed=min(a.feed, seg.feed), rapid=a.rapid and seg.rapid, blend=seg.blend,
+                       line=seg.line, tolerance=1e-6)
+        self.stats.blended += 1
+        self.stats.max_deviation_mm = max(self.stats.max_deviation_mm, dev)
+        yield from self._emit_pending(tuple(q.start.tolist()), d)
+        yield q
+        self._take(seg, tuple(q.end.tolist()), d)
+
+    def other(self, seg) -> Iterator:
+        """An arc or NURBS (or any segment that is no ``Line``)."""
+        if not seg.length > _ZERO_LENGTH_MM:
+            return
+        if self.pending is None:
+            self._take(seg, None)
+            return
+        yield from self._junction(seg)
 
     def flush(self) -> Iterator:
         if self.pending is not None:
             yield from self._emit_pending(None)
-        self.last_end = None
-
-
-def _line_state(seg: Line) -> tuple[np.ndarray, np.ndarray]:
-    return np.array(_direction(seg)), np.zeros(3)
 
 
 def blend_segments(items: Iterable, tolerance_default: float = DEFAULT_TOLERANCE_MM,

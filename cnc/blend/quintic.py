@@ -1,0 +1,195 @@
+"""G2 quintic transitions for junctions with arcs and NURBS, and the trimmed parts of the segments they join.
+
+At a junction of segments a and b that is not curvature-continuous (a corner, or a tangent joint where the
+curvature vector jumps: a line into an arc), a is cut at arc length len_a - d and b at d (mm). Between the
+cut points P0 (on a) and P5 (on b), with unit tangents T0, T5 and curvature vectors K0 = kappa0 N0,
+K5 = kappa5 N5 there, the quintic Bezier curve with lambda = |P5 - P0| and
+
+    P1 = P0 + lambda/5 T0,   P2 = P0 + 2 lambda/5 T0 + lambda^2/20 K0,
+    P4 = P5 - lambda/5 T5,   P3 = P5 - 2 lambda/5 T5 + lambda^2/20 K5
+
+has r'(0) = lambda T0, r''(0) = lambda^2 K0 (and the same at the end), so its tangent and curvature vector
+equal the neighbours' at both ends: G2. It is built as the project's ``Nurbs`` (degree 5, clamped, unit
+weights), so its arc length, curvature and Frenet derivatives are those of every NURBS.
+
+Its deviation from the programmed path is the largest distance of DENSE samples of it from dense samples
+(a polyline) of the two removed parts, plus a bound for what the samples miss: half the largest gap between
+quintic samples (the distance is 1-Lipschitz) and the sag kappa h^2 / 8 of the programmed polyline. The cut
+d shrinks until that total is within the tolerance.
+
+Units: mm, 1/mm.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from cnc.geometry.arc import Arc
+from cnc.geometry.frenet import frenet
+from cnc.geometry.line import Line
+from cnc.geometry.nurbs import Nurbs
+
+SAMPLES = 384                # quintic samples for the deviation
+PATH_SAMPLES = 128           # samples of each removed programmed part
+MIN_CUT_MM = 1e-5            # shortest cut: below it the junction is kept
+ATTEMPTS = 24                # cuts tried per junction
+MIN_SPEED = 0.25             # the quintic's parametric speed must stay above this share of lambda (no cusp)
+_U = np.linspace(0.0, 1.0, SAMPLES)
+_BINOM = np.array([1.0, 5.0, 10.0, 10.0, 5.0, 1.0])
+
+
+def _bernstein(u: np.ndarray) -> np.ndarray:
+    """(n, 6) degree-5 Bernstein basis at ``u``."""
+    i = np.arange(6)
+    return _BINOM * u[:, None] ** i * (1.0 - u[:, None]) ** (5 - i)
+
+
+_B = _bernstein(_U)
+
+
+def control_points(p0, t0, k0, p5, t5, k5) -> np.ndarray:
+    """The (6, 3) control points of the G2 quintic from P0 (T0, K0) to P5 (T5, K5) (module docstring)."""
+    lam = float(np.linalg.norm(p5 - p0))
+    return np.array([p0, p0 + lam / 5 * t0, p0 + 2 * lam / 5 * t0 + lam * lam / 20 * k0,
+                     p5 - 2 * lam / 5 * t5 + lam * lam / 20 * k5, p5 - lam / 5 * t5, p5])
+
+
+def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Distance (n,) of points p (n, 3) from the polyline through pts (m, 3), vectorized over both."""
+    a, d = pts[:-1], np.diff(pts, axis=0)
+    dd = np.einsum("ij,ij->i", d, d)
+    rel = p[:, None, :] - a[None, :, :]
+    t = np.clip(np.einsum("nmj,mj->nm", rel, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    gap = rel - t[:, :, None] * d[None, :, :]
+    return np.sqrt(np.einsum("nmj,nmj->nm", gap, gap).min(axis=1))
+
+
+def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float]:
+    """Dense points of ``seg`` on [s0, s1] mm and the sag bound (mm) of that polyline."""
+    s = np.linspace(s0, s1, PATH_SAMPLES)
+    k = np.asarray(seg.curvature(s), dtype=np.float64)
+    h = (s1 - s0) / (PATH_SAMPLES - 1)
+    return seg.point(s), float(np.max(k, initial=0.0)) * h * h / 8.0
+
+
+def deviation(ctrl: np.ndarray, a, sa: float, b, sb: float) -> float:
+    """Bound (mm) on the largest distance of the quintic ``ctrl`` from the programmed a[sa:] and b[:sb]."""
+    q = _B @ ctrl
+    pa, sag_a = _removed(a, sa, a.length)
+    pb, sag_b = _removed(b, 0.0, sb)
+    path = np.concatenate([pa, pb])
+    gap = float(np.linalg.norm(np.diff(q, axis=0), axis=1).max())
+    return float(_distance_to_polyline(q, path).max()) + 0.5 * gap + max(sag_a, sag_b)
+
+
+def _speed_ok(ctrl: np.ndarray) -> bool:
+    """The quintic's parametric speed stays above MIN_SPEED lambda (no cusp or loop from a reversal)."""
+    d = 5.0 * np.diff(ctrl, axis=0)                     # hodograph control points (degree 4)
+    i = np.arange(5)
+    b4 = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) * _U[:, None] ** i * (1.0 - _U[:, None]) ** (4 - i)
+    speed = np.linalg.norm(b4 @ d, axis=1)
+    lam = float(np.linalg.norm(ctrl[-1] - ctrl[0]))
+    return lam > 0 and float(speed.min()) >= MIN_SPEED * lam
+
+
+def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, tangent: bool):
+    """(d, control points, deviation) of the G2 quintic replacing the junction of a (whose part before
+    ``a_from`` mm is already taken) and b, cutting d mm off each (d <= avail_a, avail_b), within
+    ``tolerance`` mm; None if no cut of at least MIN_CUT_MM fits. ``tangent``: the joint is tangent (only
+    the curvature jumps), so the deviation falls as d^2, else as d."""
+    d = min(avail_a, avail_b)
+    for _ in range(ATTEMPTS):
+        if not d >= MIN_CUT_MM:
+            return None
+        sa, sb = a.length - d, d
+        if sa < a_from:
+            d = 0.5 * d
+            continue
+        (t0, k0, _), (t5, k5, _) = (x[0] for x in frenet(a, np.array([sa]))), \
+            (x[0] for x in frenet(b, np.array([sb])))
+        p0, p5 = a.point(sa)[0], b.point(sb)[0]
+        ctrl = control_points(p0, t0, k0, p5, t5, k5)
+        if np.all(np.isfinite(ctrl)) and _speed_ok(ctrl):
+            dev = deviation(ctrl, a, sa, b, sb)
+            if dev <= tolerance:
+                return d, ctrl, dev
+            ratio = (tolerance / dev) ** (0.5 if tangent else 1.0)
+            d *= min(0.9, max(0.05, 0.9 * ratio))
+        else:
+            d *= 0.5
+    return None
+
+
+def transition(ctrl: np.ndarray, *, feed: float, rapid: bool, blend, line: int, tolerance: float) -> Nurbs:
+    """The quintic as a ``Nurbs`` (its arc-length accuracy ``tolerance`` mm); the G2 ends are its own."""
+    q = Nurbs(5, ctrl, np.ones(6), np.r_[np.zeros(6), np.ones(6)], feed=feed, blend=blend, line=line,
+              tolerance=tolerance)
+    q.rapid = bool(rapid)
+    return q
+
+
+class NurbsPart:
+    """The part s0 .. s1 (mm) of a NURBS, as a segment of its own (arc length from its start)."""
+
+    kind = "nurbs"
+
+    def __init__(self, base: Nurbs, s0: float, s1: float, start=None, end=None) -> None:
+        self.base, self.s0, self._length = base, float(s0), float(s1) - float(s0)
+        self.start = base.point(s0)[0] if start is None else np.asarray(start, dtype=np.float64)
+        self.end = base.point(s1)[0] if end is None else np.asarray(end, dtype=np.float64)
+        self.feed, self.rapid, self.blend, self.line = base.feed, base.rapid, base.blend, base.line
+
+    @property
+    def length(self) -> float:
+        return self._length
+
+    def _s(self, s) -> np.ndarray:
+        return np.minimum(np.maximum(np.asarray(s, dtype=np.float64).reshape(-1), 0.0), self._length) + self.s0
+
+    def point(self, s) -> np.ndarray:
+        """Positions (n, 3) mm; point(0) is start and point(length) is end exactly."""
+        local = np.asarray(s, dtype=np.float64).reshape(-1)
+        p = self.base.point(self._s(s))
+        p[local <= 0.0] = self.start
+        p[local >= self._length] = self.end
+        return p
+
+    def tangent(self, s) -> np.ndarray:
+        return self.base.tangent(self._s(s))
+
+    def curvature(self, s) -> np.ndarray:
+        return self.base.curvature(self._s(s))
+
+    def frenet(self, s):
+        return frenet(self.base, self._s(s))
+
+    def curvature_maxima(self) -> np.ndarray:
+        m = self.base.curvature_maxima() - self.s0
+        return m[(m > 0.0) & (m < self._length)]
+
+    def __repr__(self) -> str:
+        return f"NurbsPart({self.base!r}, {self.s0:.6g} .. {self.s0 + self._length:.6g} mm)"
+
+
+def part(seg, s0: float, s1: float, start: tuple | None, end: tuple | None):
+    """The part s0 .. s1 (mm) of a segment as a segment: ``seg`` itself if whole, a Line, a sub-Arc (same
+    centre, plane, direction; radius and height linear in the angle, so the same curve) or a ``NurbsPart``.
+    ``start`` / ``end``: the exact end points to use (the neighbouring transitions'), None: the segment's."""
+    if s0 <= 0.0 and s1 >= seg.length and start is None and end is None:
+        return seg
+    p0 = seg.start if s0 <= 0.0 and start is None else (np.asarray(start) if start is not None else seg.point(s0)[0])
+    p1 = seg.end if s1 >= seg.length and end is None else (np.asarray(end) if end is not None else seg.point(s1)[0])
+    kind = getattr(seg, "kind", "line")
+    if kind == "line":
+        return Line.of_floats(tuple(map(float, p0)), tuple(map(float, p1)), seg.feed, seg.rapid, seg.blend, seg.line)
+    if kind == "arc":
+        th0, th1 = (float(x) for x in seg.angle(np.array([s0, s1])))
+        sweep = th1 - th0
+        turns = 1 + max(0, math.floor(sweep / (2 * math.pi) - 1e-9))
+        return Arc(p0, p1, seg.center, plane=seg.plane, clockwise=seg.clockwise, turns=turns, feed=seg.feed,
+                   rapid=seg.rapid, blend=seg.blend, line=seg.line)
+    if isinstance(seg, NurbsPart):
+        return NurbsPart(seg.base, seg.s0 + s0, seg.s0 + s1, p0, p1)
+    return NurbsPart(seg, s0, s1, p0, p1)
