@@ -30,8 +30,10 @@ from cnc.geometry.base import Blend, Dwell, Stop
 from cnc.geometry.line import Line
 
 DEFAULT_TOLERANCE_MM = 0.01  # G64 without P when the machine config names none
-MAX_TRIM = 0.5               # fraction of a line that one of its corners may take
+MAX_TRIM = 0.5               # fraction of a line that the corner at its start may take (its end: the rest)
 MIN_HALF_MM = 1e-6           # shortest clothoid half (mm): below it the corner is kept (and stopped at)
+MEET_TRIM = 0.75            # ... when two corners meet (no line left between them), of the next line
+SLIVER = 0.25               # a line left shorter than this share of it between two corners is taken by them
 MIN_REMAINDER_MM = 1e-4     # a line left shorter than this by its corners (but not empty) is trimmed less:
                             # its direction, from its end points, would carry their rounding / its length
 COLLINEAR_RAD = 1e-10        # deflections below this are no corner (below the cutter's tangent test, 1e-9)
@@ -150,9 +152,17 @@ class _Blender:
         tol = corner_tolerance(a.blend, seg.blend, self.tolerance)
         limit = min(self.share, MAX_TRIM * seg.length)
         half = corner_half(deflection, tol, limit)
-        rem = a.length - self.head_trim - shape_ratios(deflection)[0] * half if half > 0 else 0.0
-        if _ZERO_LENGTH_MM < rem < MIN_REMAINDER_MM and limit - (MIN_REMAINDER_MM - rem) > 0.5 * limit:
-            half = corner_half(deflection, tol, limit - (MIN_REMAINDER_MM - rem))    # no sliver of a line
+        d_ratio = shape_ratios(deflection)[0]
+        rem = a.length - self.head_trim - d_ratio * half if half > 0 else 0.0
+        meet = half > 0 and self.head_trim > 0 and rem <= _ZERO_LENGTH_MM     # nothing left of the line
+        if _ZERO_LENGTH_MM < rem < SLIVER * a.length:     # a sliver of a line left: the corners meet instead
+            grown = corner_half(deflection, tol, a.length - self.head_trim)
+            meet = self.head_trim > 0 and d_ratio * grown >= (a.length - self.head_trim) * (1.0 - 1e-12) \
+                and d_ratio * grown <= MEET_TRIM * seg.length
+            if meet:
+                half = (a.length - self.head_trim) / d_ratio
+            elif rem < MIN_REMAINDER_MM and limit - (MIN_REMAINDER_MM - rem) > 0.5 * limit:
+                half = corner_half(deflection, tol, limit - (MIN_REMAINDER_MM - rem))    # a line, not a sliver
         if half <= 0.0:
             self.stats.kept += 1
             yield from self._emit_pending(None)
@@ -160,6 +170,8 @@ class _Blender:
             return
         c = Clothoid(a.coords[1], u1, u2, half, feed=min(a.feed, seg.feed), rapid=a.rapid and seg.rapid,
                      blend=seg.blend, line=seg.line)
+        if meet:
+            c.start = np.array(self.head)        # where the corner before ended (differs by rounding only)
         self.stats.blended += 1
         self.stats.max_deviation_mm = max(self.stats.max_deviation_mm, c.deviation)
         start, end = tuple(c.start.tolist()), tuple(c.end.tolist())
@@ -168,12 +180,12 @@ class _Blender:
         self._take(seg, end, c.trim)
 
     def _take(self, seg, head: tuple | None, trimmed: float = 0.0) -> None:
-        """``seg`` becomes the pending segment, starting at ``head`` (``trimmed`` mm after its start); its next
-        junction may take MAX_TRIM of it, as this one did at most."""
+        """``seg`` becomes the pending segment, starting at ``head`` (``trimmed`` mm after its start); the
+        junction at its end may take the rest of a line whose start was taken (else MAX_TRIM of it)."""
         if head is None and type(seg) is Line:
             head = seg.coords[0]
         self.pending, self.head, self.head_trim = seg, head, trimmed
-        self.share = MAX_TRIM * seg.length
+        self.share = seg.length - trimmed if type(seg) is Line and trimmed > 0 else MAX_TRIM * seg.length
 
     def _junction(self, seg) -> Iterator:
         """The junction of the pending segment and ``seg`` when one of them is no line: kept if already

@@ -326,6 +326,8 @@ class _Cutter:
                 brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, vseg)
             else:
                 brk, limit = _junction(self.last_end, start_end, self.last, self.last_v, seg, vseg)
+            if brk and limit > 0 and _chained(self.last, self.v_max, seg, vseg):
+                brk = False
             if brk or len(self.segs) >= MAX_PIECES:
                 out = self.close(limit)
         for a, b, end_limit in pieces:
@@ -341,6 +343,18 @@ class _Cutter:
                 out += self.close(min(end_limit, vseg))
         self.last, self.last_v, self.last_end, self.last_line = seg, vseg, end_end, is_line
         return out
+
+
+CHAIN_RATIO = 0.5     # consecutive corner transitions whose velocity caps are within this ratio share a span
+
+
+def _chained(a, va: float, b, vb: float) -> bool:
+    """A corner transition (clothoid) b of cap vb (mm/s) joining one (a) curvature-continuously, in an open
+    span of v_max va, both within CHAIN_RATIO: the corners of a CAM polyline, one span at the lower cap
+    (breaks between them would leave spans of a few periods, which the short-span merge caps at the
+    slowest of a whole chain)."""
+    return getattr(a, "kind", "") == "clothoid" == getattr(b, "kind", "") and bool(a.rapid) == bool(b.rapid) \
+        and min(va, vb) >= CHAIN_RATIO * max(va, vb)
 
 
 LINE_RUN = 1024        # consecutive Lines cut together (vectorized); shorter runs go line by line
