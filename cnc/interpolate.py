@@ -121,7 +121,7 @@ class Interpolator:
         self.span_length = array("d")         # mm
         self.span_s_end = array("d")          # s written at each span's end row, mm
         self.max_chord_error_mm = 0.0
-        # contour deviation: pieces that leave the programmed path (corner blends) carry ``deviation_mm``, the
+        # contour deviation: pieces that leave the programmed path (corner blends) carry ``deviation`` (mm), the
         # largest distance of their points from it, computed for the curve; the worst piece relative to its
         # tolerance (G64 P, else the machine's blend_tolerance_mm) is kept
         self.blend_tolerance = machine.motion.blend_tolerance_mm
@@ -162,7 +162,7 @@ class Interpolator:
     def _deviation(self, span: Span) -> None:
         """Raise the contour deviation to that of the span's pieces (0 for pieces of the programmed path)."""
         for g in span.segments:
-            dev = getattr(g, "deviation_mm", 0.0)
+            dev = getattr(g, "deviation", 0.0)
             if dev > 0.0:
                 p = getattr(getattr(g, "blend", None), "p", None)
                 tol = self.blend_tolerance if p is None else p

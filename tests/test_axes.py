@@ -119,7 +119,8 @@ def test_cnc_audit_command_on_a_post(tmp_path, capsys):
     out = tmp_path / "sq.post"
     assert main(["post", str(prog), "-o", str(out), "--jobs", "1"]) == 0
     rep = json.loads((out / "report.json").read_text())
-    assert rep["limits_held"] and rep["contour_deviation_mm"] == 0.0
+    # the corners are blended within the machine's G64 tolerance (0.01 mm): that is the contour deviation
+    assert rep["limits_held"] and 0.0 < rep["contour_deviation_mm"] <= 0.01 * (1 + 1e-9)
     assert main(["audit", str(out)]) == 0
     text = capsys.readouterr().out
     assert "limits held    yes" in text

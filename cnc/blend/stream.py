@@ -208,6 +208,7 @@ class _Blender:
         d, ctrl, dev = found
         q = transition(ctrl, feed=min(a.feed, seg.feed), rapid=a.rapid and seg.rapid, blend=seg.blend,
                        line=seg.line, tolerance=1e-6)
+        q.deviation = dev                    # mm, its distance from the programmed path (the contour report)
         self.stats.blended += 1
         self.stats.max_deviation_mm = max(self.stats.max_deviation_mm, dev)
         yield from self._emit_pending(tuple(q.start.tolist()), d)
