@@ -43,6 +43,7 @@ SMOKE = {   # benchmark -> small-size arguments (same code path, seconds instead
     "tools/bench_post.py": "--quick --repeat 1 --programs gcode_samples/helical_bore.nc",
     "tools/bench_stream.py": "--periods 2000 --repeats 1 --skip-realtime",
     "tools/bench_geometry.py": "--n 1000 --repeat 1",
+    "tools/bench_axes.py": "--ref . --only quick-tests-square.ngc",
 }
 
 

@@ -6,7 +6,9 @@ traverses with one S-curve profile. Spans end (break points) at:
 - program start and end, stops (M0/M1/M2/M30/M6) and dwells (G4): velocity 0, emitted as ``Hold``;
 - every junction under G61 exact stop: velocity 0;
 - feed changes and rapid/feed changes: velocity <= the lower of the two feeds;
-- non-tangent junctions (junction model below) and local NURBS curvature maxima above K_cr.
+- junctions that are not curvature-continuous (a corner, or a line into a tangent arc: the curvature
+  jumps): velocity 0, a stop (``cnc.spans.limits.Budget``; corner blending replaces them upstream);
+- local NURBS curvature maxima whose curvature- and axis-limited velocity is below the feed.
 
 Velocity limits at a break point of curvature k (radius rho = 1/k), in the paper's symbols:
 
@@ -15,15 +17,19 @@ Velocity limits at a break point of curvature k (radius rho = 1/k), in the paper
     normal jerk          v <= (J_n rho^2)^(1/3)
     K_cr(v) = min(8 delta / ((v Ts)^2 + 4 delta^2), A_n / v^2, sqrt(J_n / v^3))
 
-Junction model (non-tangent junction with unit tangents t1 -> t2): the velocity vector may change across
-the junction by at most A_n * Ts, the change one period at full normal acceleration allows:
-v |t2 - t1| <= A_n Ts, i.e. v <= A_n Ts / (2 sin(theta / 2)); 0 under G61. A junction whose bound is not
-below the feeds on both sides is tangent: it is no break point.
+and every axis's velocity, acceleration and jerk limit with the tangential share of ``Budget`` (the
+axes see v r', a r' + v^2 r'', j r' + 3 v a r'' + v^3 r''', cnc.geometry.frenet).
 
-A span's own ``v_max`` is its feed (clamped to the machine maximum), lowered to the curvature limit of its
-arcs (constant or monotone curvature) and, when short spans are merged, to the limits of the junctions
-merged inside it. NURBS pieces keep the feed: their interior curvature maxima lie below K_cr, and the
-look-ahead checks the profile against the curvature limit along the whole piece (cnc.lookahead).
+Junctions: a velocity vector that turns within one period, or an acceleration that jumps (the curvature
+vector kappa N changing at a tangent joint), makes some axis's jerk unbounded, so such a junction is a stop
+(v = 0). Only joints with unit tangents and curvature vectors equal to 1e-9 (collinear lines, an arc into
+an arc of the same circle) are no break point.
+
+A span's own ``v_max`` is its feed (clamped to the machine maximum and the smallest axis velocity limit),
+lowered to the curvature- and axis-limited velocity of its circles and helices (the same everywhere on them)
+and, when short spans are merged, to the limits of the junctions merged inside it. NURBS pieces, spirals and
+other curves keep the feed: the look-ahead checks the profile against their velocity limit at every period
+(cnc.lookahead).
 
 Units: mm, s, mm/s.
 
