@@ -63,11 +63,11 @@ def jog_program(jog_mm: float = 0.001, angle_deg: float = 30.0) -> list[str]:
 
 
 def test_short_jog_between_long_lines_costs_only_time_near_it():
-    # the jog is far shorter than 4 periods at its corners' junction limit (1.93 mm/s), so it is merged;
-    # closed form (rest-to-rest S-curve reaching v: T = S/v + v/A + A/J): each 50 mm half
+    # the jog is far shorter than 4 periods at any speed its corners allow; closed form (rest-to-rest S-curve reaching v: T = S/v + v/A + A/J): each 50 mm half
     # takes at most that from rest to rest; the merged head adds at most CAP_PERIODS periods at the cap and
     # the jog itself, the integer periods a few more. A whole-line cap (1.93 mm/s over 50 mm) took > 25 s.
     lines = jog_program()
+    lines[0] = "G21 G90 G61"          # corners as stops (blended, this jog is traversed at 0.016 mm/s)
     half = 50 / VMAX + VMAX / A + A / J
     pipe = Pipeline(lines, M)
     chunks = list(pipe.chunks())
