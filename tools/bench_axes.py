@@ -44,13 +44,13 @@ for name, prog, machine, out in jobs:
         print(json.dumps({"name": name, "cycle_time_s": rep["cycle_time_s"], "elapsed_s": rep["elapsed_s"]}),
               flush=True)
     except InputError as exc:
-        print(json.dumps({"name": name, "error": str(exc)[:200]}), flush=True)
+        print(json.dumps({"name": name, "error": exc.message[:120]}), flush=True)
     except Exception as exc:
         print(json.dumps({"name": name, "error": "crash: " + repr(exc)[:200]}), flush=True)
 """
 
 
-def programs(only: set[str] | None) -> list[tuple[str, str, str | None]]:
+def programs(only: set[str] | None, skip: set[str] = frozenset()) -> list[tuple[str, str, str | None]]:
     """(name, program path, machine TOML or None) of every benchmarked program."""
     out = []
     for p in sorted((ROOT / "gcode_samples").iterdir()):
@@ -62,7 +62,7 @@ def programs(only: set[str] | None) -> list[tuple[str, str, str | None]]:
             out += [(f"{d.name}/{p.name}", str(p), None) for p in sorted(d.iterdir()) if p.suffix in SUFFIXES]
     if only:
         out = [x for x in out if any(o in x[0] for o in only)]
-    return out
+    return [x for x in out if not any(s in x[0] for s in skip)]
 
 
 def run_side(root: Path, progs: list, tmp: Path, tag: str) -> dict[str, dict]:
@@ -70,6 +70,7 @@ def run_side(root: Path, progs: list, tmp: Path, tag: str) -> dict[str, dict]:
     sys.path.insert(0, str(ROOT))
     from cnc.audit import audit_arrays, axis_limits, path_limits
     from cnc.config import load_machine
+    (tmp / tag).mkdir(parents=True, exist_ok=True)
     jobs = [(n, p, m, str(tmp / tag / f"{i}")) for i, (n, p, m) in enumerate(progs)]
     env = dict(os.environ, PYTHONPATH=str(root))
     proc = subprocess.run([sys.executable, "-c", CHILD, json.dumps(jobs)], env=env, capture_output=True,
@@ -90,6 +91,7 @@ def run_side(root: Path, progs: list, tmp: Path, tag: str) -> dict[str, dict]:
                  over_by_quantity=[int(x) for x in a.axis_over.sum(axis=1)])
         for f in Path(out).iterdir():
             f.unlink()
+        Path(out).rmdir()
     return res
 
 
@@ -105,9 +107,11 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ref", help="checkout of the reference code (default: a worktree of main)")
     ap.add_argument("--only", help="comma-separated substrings of program names")
+    ap.add_argument("--skip", help="comma-separated substrings of program names left out")
     ap.add_argument("--json", help="write the figures here")
     args = ap.parse_args()
-    progs = programs(set(args.only.split(",")) if args.only else None)
+    progs = programs(set(args.only.split(",")) if args.only else None,
+                     set(args.skip.split(",")) if args.skip else set())
     with tempfile.TemporaryDirectory(prefix="bench_axes.") as t:
         tmp = Path(t)
         made = args.ref is None
