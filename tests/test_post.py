@@ -73,14 +73,17 @@ def test_cli_writes_exactly_the_listed_arrays(prog, tmp_path, capsys):
     assert rep["max_jerk_mm_s3"] == pytest.approx(np.abs(j).max(), rel=1e-12)
     pv = np.abs(np.diff(z["position"], axis=0)).max(axis=0) / ts
     assert list(rep["axis_max_velocity_mm_s"].values()) == pytest.approx(pv.tolist(), rel=1e-12)
-    err = max(np.abs(s[z["span_end"]] - np.cumsum(z["span_length"])).max(), abs(s[-1] - z["span_length"].sum()))
+    cum = np.cumsum(z["span_length"])         # the cumulative span length (pairwise sum() rounds differently)
+    err = max(np.abs(s[z["span_end"]] - cum).max(), abs(s[-1] - cum[-1]))
     assert rep["rounding_error_mm"] == pytest.approx(err, abs=1e-15) and err <= 1e-9
     assert rep["final_position_mm"] == pytest.approx([0, 0, 0], abs=1e-9)
     assert rep["final_counts"] == [0, 0, 0]
     assert rep["max_chord_error_mm"] <= 1e-3 and rep["limits_held"]
     # path length: 20 + 90deg arc r=10 + 10 + dwell + helix (full circle r=5, rise 2) + line back; + the rapid
     helix = math.hypot(2 * math.pi * 5, 2)
-    assert rep["path_length_mm"] == pytest.approx(5 + 20 + 5 * math.pi + 10 + helix + math.hypot(35, 20, 2))
+    # (G64: the corners are blended within 0.01 mm, each transition a little shorter than the corner it cuts)
+    programmed = 5 + 20 + 5 * math.pi + 10 + helix + math.hypot(35, 20, 2)
+    assert programmed - 0.02 <= rep["path_length_mm"] <= programmed
 
     csv = np.loadtxt(out / "setpoints.csv", delimiter=",", skiprows=1)
     assert csv.shape == (n1, 6)
