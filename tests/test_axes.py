@@ -23,7 +23,7 @@ TS = M.motion.period_s
 
 
 def setpoints(lines: list[str]) -> tuple[np.ndarray, np.ndarray]:
-    chunks = list(Pipeline(lines, M, jobs=1).chunks())
+    chunks = list(Pipeline(lines, M).chunks())
     return np.concatenate([c.s for c in chunks]), np.concatenate([c.position for c in chunks])
 
 
@@ -117,7 +117,7 @@ def test_cnc_audit_command_on_a_post(tmp_path, capsys):
     prog = tmp_path / "sq.ngc"
     prog.write_text("G21 G90 G1 X10 F3000\nY10\nX0\nY0\nM2\n")
     out = tmp_path / "sq.post"
-    assert main(["post", str(prog), "-o", str(out), "--jobs", "1"]) == 0
+    assert main(["post", str(prog), "-o", str(out)]) == 0
     rep = json.loads((out / "report.json").read_text())
     # the corners are blended within the machine's G64 tolerance (0.01 mm): that is the contour deviation
     assert rep["limits_held"] and 0.0 < rep["contour_deviation_mm"] <= 0.01 * (1 + 1e-9)

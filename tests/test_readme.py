@@ -40,7 +40,7 @@ FENCE = re.compile(r"^```([a-z-]+)\n(.*?)^```", re.S | re.M)
 SMOKE = {   # benchmark -> small-size arguments (same code path, seconds instead of minutes)
     "tools/bench_scheduler.py": "-n 300 --ref-n 0",
     "tools/bench_parse.py": "--lines 2000 --runs 1 --pygcode-lines 300",
-    "tools/bench_post.py": "--quick --repeat 1 --programs gcode_samples/helical_bore.nc",
+    "tools/bench_post.py": "--quick --repeat 1 --programs gcode_samples/helical_bore.nc --copies 1 --workers 2",
     "tools/bench_stream.py": "--periods 2000 --repeats 1 --skip-realtime",
     "tools/bench_geometry.py": "--n 1000 --repeat 1",
     "tools/bench_axes.py": "--ref . --only quick-tests-square.ngc",
@@ -101,10 +101,26 @@ def test_machine_config_block_is_the_defaults():
     m, d = machine_from_dict(data, "README"), Machine()
     assert (m.motion, m.axes, m.offsets, m.tools) == (d.motion, d.axes, d.offsets, d.tools)
     assert bus_config(m) == BusConfig() and servo_config(m) == ServoConfig()
-    # every key of every section is listed
-    assert set(data["motion"]) == set(Machine().motion.__dataclass_fields__)
+    # every key of every section is listed (a key whose default is "LinuxCNC's, per unit system" as a comment)
+    commented = set(re.findall(r"^# (\w+) = ", block, re.M))
+    assert set(data["motion"]) | (commented & set(Machine().motion.__dataclass_fields__)) \
+        == set(Machine().motion.__dataclass_fields__)
     assert set(data["bus"]) == set(BusConfig.__dataclass_fields__)
     assert set(data["servo"]) == set(ServoConfig.__dataclass_fields__)
+
+
+def test_machine_config_block_states_the_valid_ranges():
+    """Each key with a valid range says it ("range LO .. HI"), equal to the ranges the loader enforces."""
+    from cnc.bus.config import RANGES as BUS_RANGES
+    from cnc.config import RANGES
+    ranges, shown, table = {**RANGES, **BUS_RANGES}, {}, None
+    for line in _blocks("toml")[0].splitlines():
+        if m := re.match(r"^\[(\w+)\]", line):
+            table = m.group(1)
+        elif m := re.match(r"^(?:# )?(\w+) = .*# .*range (\S+) \.\. (\S+)$", line):   # '# key': no fixed default
+            shown[(table, m.group(1))] = (float(m.group(2)), float(m.group(3)))
+    expected = {(tab, key): (lo, hi) for tab, keys in ranges.items() for key, (lo, hi, _) in keys.items()}
+    assert shown == expected
 
 
 def _env() -> dict[str, str]:

@@ -40,7 +40,7 @@ from cnc.post import post_program
 jobs = json.loads(sys.argv[1])
 for name, prog, machine, out in jobs:
     try:
-        rep = post_program(prog, out, load_machine(machine), jobs=1)
+        rep = post_program(prog, out, load_machine(machine))
         print(json.dumps({"name": name, "cycle_time_s": rep["cycle_time_s"], "elapsed_s": rep["elapsed_s"]}),
               flush=True)
     except InputError as exc:

@@ -6,18 +6,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from cnc.commands import machine as load_machine
+from cnc.commands import METHODS, machine as load_machine
 from cnc.errors import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 
 HELP = "post every program in DIR(s) and compare with the committed <program>.golden.json"
 DESCRIPTION = ("Post every program (*.nc *.ngc *.gcode *.tap) in each DIR and compare its figures and "
                "setpoint digest with the committed PROGRAM.golden.json beside it; nothing is written "
-               "unless --update.")
+               "unless --update. --jobs N posts N parts at a time in worker processes, --cluster ADDRESS on a "
+               "dask.distributed cluster.")
 EXITS = (EXIT_OK, EXIT_INPUT, EXIT_USAGE, EXIT_INTERRUPTED)
 EXIT_NOTES = {EXIT_OK: "every part as its golden (or accepted with --update)",
-              EXIT_INPUT: "a part differs from its golden, failed or was refused; or a bad DIR or --machine"}
-
-METHODS = ("exact", "he2023", "du2015", "naive")
+              EXIT_INPUT: "a part differs from its golden, failed or was refused; or a bad DIR, --machine or --cluster"}
 
 
 def _jobs(text: str) -> int:
@@ -37,7 +36,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the goldens of new and changed parts (atomically)")
     parser.add_argument("--method", choices=METHODS, default="exact", metavar="METHOD",
                         help="scheduler: exact (default), he2023, du2015, naive")
-    parser.add_argument("--jobs", type=_jobs, default=1, metavar="N", help="parts posted in N processes")
+    parser.add_argument("--jobs", type=_jobs, default=1, metavar="N",
+                        help="parts posted in N worker processes (default 1: in this process)")
+    parser.add_argument("--cluster", default=None, metavar="ADDRESS",
+                        help="post the parts on the dask.distributed cluster at ADDRESS (extra cnc[cluster])")
     parser.add_argument("--stream", action="store_true",
                         help="also stream each part to the simulated drives; require exact final positions")
     parser.add_argument("--allow-refused", action="store_true",
@@ -54,7 +56,8 @@ def run(args: argparse.Namespace) -> int:
     dirs = args.dirs or [Path("gcode_samples")]
     outcome = regress(dirs, update=args.update, method=args.method, jobs=args.jobs, stream=args.stream,
                       allow_refused=args.allow_refused,
-                      machine_file=Path(args.machine) if args.machine is not None else None)
+                      machine_file=Path(args.machine) if args.machine is not None else None,
+                      cluster=args.cluster)
     print(outcome.table)
     if outcome.exit_code:
         print("cnc regress: differences or failures (see above); "

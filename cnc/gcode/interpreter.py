@@ -15,21 +15,32 @@ So ``F`` is read in the units in force before the block's G20/G21, exactly as Li
 
 from __future__ import annotations
 
+import math
+import re
+
 from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode.codes import (AXIS_USERS, G_GROUPS, G_REFUSED, LETTER_REFUSED, LETTERS, M_GROUPS,
                              M_REFUSED, MOTION, STOPS, code_key)
 from cnc.gcode.diagnostics import Diagnostics
 from cnc.gcode.fault import Fault
+from cnc.gcode.flow import FlowError, LineSource
 from cnc.gcode.lexer import PLAIN_RE, TAPE, lex_line
+from cnc.gcode.cycles import CycleModal
 from cnc.gcode.motion_arcs import ArcMoves
+from cnc.gcode.motion_comp import CompMoves
+from cnc.gcode.motion_cycles import CYCLES, CycleMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
+from cnc.gcode.ngc import OWord, ParamError, Reader, split_comments, substitute
 from cnc.gcode.nurbs_blocks import FanucCurve, LinuxCurve
+from cnc.gcode.owords import OWordMoves
+from cnc.gcode.params import Parameters
 from cnc.gcode.words import AXES, IDX, column_of_nth, first_axis, whole
 from cnc.geometry import Blend, Dwell, Line, Stop
 
 _INCH = 25.4
-_WORK = ("G54", "G55", "G56", "G57", "G58", "G59")
+_WORK = ("G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3")
+"""The coordinate systems, P1..P9 of G10; G59.1-G59.3 start at zero (the machine config has G54..G59)."""
 _ALWAYS_USED = {"F", "S", "T", "X", "Y", "Z"}
 _FAST_WORDS = {"X", "Y", "Z", "F"}
 _FAST_G = {"0": "0", "00": "0", "1": "1", "01": "1"}
@@ -37,6 +48,16 @@ _PLAIN = PLAIN_RE.fullmatch
 _following = Line.following
 _GKEYS: dict[str, str] = {}
 _MKEYS: dict[str, str] = {}
+_NGC = re.compile(r"[#\[\]oO@^]").search
+_MSG_KINDS = re.compile(r"\s*(msg|print|debug)\s*,", re.IGNORECASE)
+
+
+def _cos_sin(degrees: float) -> tuple[float, float]:
+    """cos and sin of an angle in degrees, exact at multiples of 90 (so 90 degrees maps X to Y exactly)."""
+    if degrees % 90.0 == 0.0:
+        return {0: (1.0, 0.0), 1: (0.0, 1.0), 2: (-1.0, 0.0), 3: (0.0, -1.0)}[int(degrees // 90.0) % 4]
+    r = math.radians(degrees)
+    return math.cos(r), math.sin(r)
 
 
 def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str]:
@@ -44,7 +65,7 @@ def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str
     return {a: v for a, v in zip(AXES, (vx, vy, vz)) if v is not None}
 
 
-class Interpreter(ArcMoves, NurbsMoves):
+class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
     """RS274/NGC modal state machine for one program; feed it lines with :meth:`feed_line`.
 
     Arc and NURBS moves live in the :class:`ArcMoves` and :class:`NurbsMoves` mixins (same state).
@@ -54,7 +75,8 @@ class Interpreter(ArcMoves, NurbsMoves):
     """
 
     def __init__(self, machine: Machine | None = None, *, file: str = "<input>", lenient: bool = False,
-                 diagnostics: Diagnostics | None = None, block_delete: bool = True) -> None:
+                 diagnostics: Diagnostics | None = None, block_delete: bool = True, canon=None,
+                 sub_path: tuple[str, ...] = (), tool_table=None) -> None:
         self.machine = m = machine or Machine()
         self.file = file
         self.lenient = lenient
@@ -65,8 +87,6 @@ class Interpreter(ArcMoves, NurbsMoves):
         self.lo, self.hi = list(m.axes.min_mm), list(m.axes.max_mm)
         self.bbox_lo, self.bbox_hi = list(self.pos), list(self.pos)
         self.rapid_feed = float(m.motion.rapid_feed_mm_s)
-        self.tol_abs = m.motion.arc_radius_tolerance_mm
-        self.tol_rel = m.motion.arc_radius_tolerance_rel
         self.motion: str | None = None      # '0', '1', '2', '3', '5.2', '6.2' or None (start, G80, G5.3)
         self.plane = 2
         self.units = 1.0
@@ -91,7 +111,38 @@ class Interpreter(ArcMoves, NurbsMoves):
         self._pos_list = self.pos           # self.pos (replaced, never changed in place) and its float
         #                                     tuple, which the next Line shares as its start
         self._pos_tuple = tuple(self.pos)
+        self.canon = canon                  # a cnc.gcode.canon.Canon told every canonical call, or None
+        self.sub_path = sub_path
+        self.source = LineSource((), file)   # replaced by lines(); feed_line alone has no jump targets
+        self.source.now = lambda: (self.lineno, self.raw)
+        self.params = Parameters(self._predefined)
+        self.params.globals.update({"_value": 0.0, "_value_returned": 0.0})
+        self.reader = Reader(self.params.get, self.params.exists)
+        self.blocks_run = 0
+        self.program_ended = False          # by M2/M30 (not by the end of the file or a closing %)
+        self.retract = "G98"                # G98 / G99: canned-cycle retract level
+        self.cycle_modal = CycleModal()
+        self.cycle_previous: str | None = None
+        self.tool_table = tool_table        # a cnc.gcode.tooltable.ToolTable (G41/G42 D) or None
+        self.comp = None                    # the cutter compensation transformer, from the first G41/G42
+        self._comp_items: list | None = None    # moves G40 flushed, for the block's items
+        self.work_offsets = {k: tuple(m.offsets.get(k, (0.0, 0.0, 0.0))) for k in _WORK}   # mm; G10 sets them
+        self.rotations = {k: 0.0 for k in _WORK}     # G10 R: XY rotation of each system, degrees
+        self.rot = 0.0                               # the rotation in force, and its cos/sin
+        self._cs = (1.0, 0.0)
         self._offset()
+        if canon is not None:
+            canon.begin(self)
+
+    def lines(self, lines) -> LineSource:
+        """The source of this program's lines in execution order (see :mod:`cnc.gcode.flow`)."""
+        path = tuple(self.sub_path)
+        if self.file not in ("<input>", "-"):
+            from pathlib import Path
+            path = (str(Path(self.file).resolve().parent),) + path
+        self.source = LineSource(lines, self.file, path)
+        self.source.now = lambda: (self.lineno, self.raw)
+        return self.source
 
     # ----------------------------------------------------------------------------------------------
     def feed_line(self, raw: str, lineno: int) -> list | None:
@@ -102,23 +153,34 @@ class Interpreter(ArcMoves, NurbsMoves):
         if self.ended:
             return None
         m = _PLAIN(raw)
-        if m is not None and m.lastindex is not None and self.curve is None:
+        if m is not None and m.lastindex is not None and self.curve is None and self.comp is None \
+                and self.rot == 0.0:
             g, vx, vy, vz, vf = m.groups()          # a plain G0/G1 X Y Z F line, lexed by one regex
             mode = self.motion if g is None else g
             if mode == "1" or mode == "0":
                 self.lineno, self.raw = lineno, raw
+                self.blocks_run += 1
                 if g is not None:
                     self.motion = g
+                    if self.cycle_previous is not None:
+                        self._end_cycles()
                 try:
                     return self._plain_line(mode, vx, vy, vz, vf)
                 except Fault as f:
                     raise self._input_error(f, raw, lineno) from None
+        comments = None
+        if "(" in raw or ";" in raw or ")" in raw:
+            code, comments = split_comments(raw, self.file, lineno)
+            if _NGC(code) is not None:
+                return self._ngc_line(raw, code, comments, lineno)
+        elif _NGC(raw) is not None:
+            return self._ngc_line(raw, raw, None, lineno)
         words, messages, deleted = lex_line(raw, self.file, lineno)
         if deleted and self.block_delete:
             return None
-        if messages:
-            self.diagnostics.messages.extend(messages)
-            self.pending_message = messages[-1]
+        self.lineno, self.raw = lineno, raw
+        if comments:
+            self._comments(comments)
         if words is TAPE:
             self.tape += 1
             if self.tape == 2:
@@ -126,30 +188,133 @@ class Interpreter(ArcMoves, NurbsMoves):
             return None
         if not words:
             return None
-        self.lineno, self.raw = lineno, raw
         try:
+            self.blocks_run += 1
             return self._block(words)
         except Fault as f:
             raise self._input_error(f, raw, lineno) from None
+
+    def _ngc_line(self, raw: str, code: str, comments: list[str] | None, lineno: int) -> list | None:
+        """A line with parameters, expressions or an O-word (:mod:`cnc.gcode.ngc`)."""
+        if self.block_delete and code.lstrip().startswith("/"):
+            return None
+        self.lineno, self.raw = lineno, raw
+        line = self.reader.line(code, raw, self.file, lineno)
+        try:
+            for key, value in line.assigns:
+                self.params.set(key, value)
+        except ParamError as exc:
+            raise InputError(str(exc), file=self.file, line=lineno, col=raw.find("#") + 1,
+                             text=raw.rstrip("\r\n"), rule="parameter setting") from None
+        if comments and line.oword is None:        # LinuxCNC ignores comments on O-word lines
+            self._comments(comments)
+        try:
+            if line.oword is not None:
+                self._oword(line.oword, raw)
+                return None
+            if not line.words:
+                return None
+            self.blocks_run += 1
+            return self._block(line.words)
+        except Fault as f:
+            raise self._input_error(f, raw, lineno) from None
+        except FlowError as exc:
+            raise InputError(str(exc), file=self.file, line=lineno, col=1, text=raw.rstrip("\r\n"),
+                             rule="O-word control flow") from None
+
+    def _values(self, ow: OWord, raw: str, lineno: int | None = None) -> list[float]:
+        """The ``[expr]`` values after an O-word's keyword."""
+        return self.reader.values(ow.args, raw, self.file, lineno or self.lineno)
+
+    def _read_oword(self, raw: str, lineno: int) -> OWord:
+        code, _ = split_comments(raw, self.file, lineno)
+        return self.reader.line(code, raw, self.file, lineno).oword
+
+    def _comments(self, bodies: list[str]) -> None:
+        """( ) comments of the current line: MSG and DEBUG are messages, PRINT a printed line, the rest
+        comments (only the canonical output shows those)."""
+        for body in bodies:
+            m = _MSG_KINDS.match(body)
+            if m is None:
+                if self.canon is not None:
+                    self.canon.comment(body)
+                continue
+            kind, text = m.group(1).lower(), body[m.end():]
+            if kind != "msg":
+                text = substitute(text, self.params.get)
+            if kind == "print":
+                self.diagnostics.printed.append(text)
+                if self.canon is not None:
+                    self.canon.printed(text)
+                continue
+            self.diagnostics.messages.append(text.strip())
+            self.pending_message = text.strip()
+            if self.canon is not None:
+                self.canon.message(text)
+
+    def _predefined(self, key: int | str) -> float | None:
+        """Read-only parameters LinuxCNC's programs read: position, offsets, tool, modes."""
+        if isinstance(key, int):
+            if 5420 <= key <= 5428:
+                return self._program(self.pos)[key - 5420] if key < 5423 else 0.0
+            if key == 5220:
+                return float(_WORK.index(self.work) + 1)
+            if 5221 <= key <= 5400 and (key - 5221) % 20 < 9:
+                n, axis = divmod(key - 5221, 20)
+                if n < len(_WORK):
+                    return self.work_offsets[_WORK[n]][axis] if axis < 3 else 0.0
+                return 0.0
+            if 5211 <= key <= 5219:
+                return self.g92[key - 5211] / self.units if key < 5214 else 0.0
+            if key == 5400:
+                return float(self.tool)
+            if 5401 <= key <= 5409:
+                return self.tool_length / self.units if key == 5403 else 0.0
+            return None
+        axis = "xyzabcuvw".find(key[1:]) if key.startswith("_") and len(key) == 2 else -1
+        if axis >= 0:
+            return self._program(self.pos)[axis] if axis < 3 else 0.0
+        return {
+            "_line": float(self.lineno), "_metric": float(self.units == 1.0),
+            "_imperial": float(self.units != 1.0), "_absolute": float(self.absolute),
+            "_incremental": float(not self.absolute), "_feed": self.feed * 60.0 / self.units,
+            "_rpm": self.speed, "_current_tool": float(self.tool),
+            "_selected_tool": float(self.selected_tool if self.selected_tool is not None else -1),
+            "_coord_system": float(self.work[1:].replace(".", "")) * (10.0 if "." not in self.work else 1.0),
+            "_plane": {2: 170.0, 1: 180.0, 0: 190.0}[self.plane],
+            "_motion_mode": float(self.motion.replace(".", "")) * 10 if self.motion else 800.0,
+        }.get(key)
 
     def _input_error(self, f: Fault, raw: str, lineno: int) -> InputError:
         col = column_of_nth(raw, f.letter, f.nth) if f.letter else 1
         return InputError(f.message, file=self.file, line=lineno, col=col, text=raw.rstrip("\r\n"),
                           rule=f.rule)
 
-    def finish(self) -> None:
-        """End of input: an unfinished NURBS curve is an error naming its first line."""
+    def finish(self) -> list | None:
+        """End of input: an unfinished NURBS curve is an error naming its first line; a move cutter
+        compensation still holds (a program without M2/M30) is returned."""
         if self.curve is not None:
             what = ("G06.2 curve" if isinstance(self.curve, FanucCurve) else "G5.2 curve (no G5.3)")
             raise InputError(f"{what} starting here is not finished at the end of the program",
                              file=self.file, line=self.curve.line, col=1,
                              rule="NURBS curve must be closed")
+        more = None
+        if self.comp is not None and not self.ended:
+            try:
+                more = self._comp_emit(self.comp.flush())
+            except Fault as f:
+                raise self._input_error(f, self.raw, self.lineno) from None
+        if self.canon is not None and not self.program_ended:
+            self.canon.finish()
+        return more
 
     # ----------------------------------------------------------------------------------------------
     def _offset(self) -> None:
-        w = self.machine.offsets[self.work]
+        w = self.work_offsets[self.work]
         g = self.g92
         self.off = [w[0] + g[0], w[1] + g[1], w[2] + g[2] + self.tool_length]
+        self.rot = self.rotations[self.work]
+        self._cs = _cos_sin(self.rot)
 
     def _block(self, words: list[tuple[str, str]]) -> list | None:
         vals = dict(words)
@@ -161,15 +326,23 @@ class Interpreter(ArcMoves, NurbsMoves):
         if "N" in vals:
             if words[0][0] != "N":
                 raise Fault("N (line number) must be the first word of the block", "N word first", "N")
-            if not vals.pop("N").isdigit():
-                raise Fault("N (line number) must be a whole number", "N word integer", "N")
+            n = vals.pop("N")
+            if not n.replace(".", "", 1).isdigit():
+                raise Fault("N (line number) must be a number >= 0", "N word number", "N")
+            if self.canon is not None:
+                self.canon.number = (self.lineno, int(float(n)))
             if not vals and g is None and mw is None:
                 return None
-        if mw is None and self.curve is None and vals.keys() <= _FAST_WORDS:
+        if "@" in vals or "^" in vals:
+            self._polar(vals)
+        if mw is None and self.curve is None and self.comp is None and self.rot == 0.0 \
+                and vals.keys() <= _FAST_WORDS:
             mode = self.motion if g is None else _FAST_G.get(g[0]) if len(g) == 1 else None
             if mode is not None and (mode == "1" or mode == "0"):
                 if g is not None:
                     self.motion = mode
+                    if self.cycle_previous is not None:
+                        self._end_cycles()
                 return self._fast_line(mode, vals)
         gk = self._gcodes(g) if g else ()
         mk = self._mcodes(mw) if mw else ()
@@ -213,6 +386,8 @@ class Interpreter(ArcMoves, NurbsMoves):
             if fv < 0:
                 raise Fault(f"negative feed F{f}", "feed >= 0", "F")
             self.feed = fv * self.units / 60.0
+            if self.canon is not None:
+                self.canon.feed(fv)
         p = self.pos
         u = self.units
         if self.absolute:
@@ -225,6 +400,8 @@ class Interpreter(ArcMoves, NurbsMoves):
             y = p[1] if vy is None else p[1] + float(vy) * u
             z = p[2] if vz is None else p[2] + float(vz) * u
         if x == p[0] and y == p[1] and z == p[2]:
+            if self.canon is not None and (vx is not None or vy is not None or vz is not None):
+                self.canon.straight(mode == "0", p)
             return None
         if mode == "1" and self.feed <= 0.0:
             self._no_feed("G1", _axis_words(vx, vy, vz))
@@ -264,6 +441,8 @@ class Interpreter(ArcMoves, NurbsMoves):
         if not rapid:
             self.feeds.add(self.feed)
         self._pos_list, self._pos_tuple = end, p1
+        if self.canon is not None:
+            self.canon.straight(rapid, end)
         return seg
 
     def _letter_fault(self, words, vals) -> None:
@@ -339,25 +518,33 @@ class Interpreter(ArcMoves, NurbsMoves):
             if f < 0:
                 raise Fault(f"negative feed F{vals['F']}", "feed >= 0", "F")
             self.feed = f * self.units / 60.0
+            if self.canon is not None:
+                self.canon.feed(f)
         if "S" in vals:
             s = float(vals["S"])
             if s < 0:
                 raise Fault(f"negative spindle speed S{vals['S']}", "spindle speed >= 0", "S")
             self.speed = s
+            if self.canon is not None:
+                self.canon.speed(s)
         if "T" in vals:
             self.selected_tool = whole(vals["T"], "T", "tool number")
         if mk:
             items = self._mcodes_before(mk)
         if gk and (len(gk) > 1 or motion_code is None):
             used = self._modal_gcodes(gk, vals)
+            if self._comp_items:
+                items = (items or []) + self._comp_items
+                self._comp_items = None
             if group0 == "4":
                 items = (items or []) + [self._dwell(vals)]
-        axes = "X" in vals or "Y" in vals or "Z" in vals
+        axes = ("X" in vals or "Y" in vals or "Z" in vals) and "43.1" not in gk   # G43.1 Z is an offset
         if group0 in AXIS_USERS:
             if motion_code is not None and axes:
                 raise Fault(f"G{group0} and G{motion_code} both use the axis words: put them in separate "
                             "blocks", "one axis-word user per block", "G")
             more = self._group0_move(group0, vals)
+            self._comp_sync()
             if more:
                 items = (items or []) + more
         else:
@@ -366,6 +553,8 @@ class Interpreter(ArcMoves, NurbsMoves):
                     raise Fault("G5.3 without a G5.2 curve to end", "G5.3 ends a G5.2 curve", "G")
                 else:
                     self.motion = motion_code
+                    if self.cycle_previous is not None and motion_code not in CYCLES:
+                        self._end_cycles()
             if axes or (motion_code is not None and motion_code in MOTION):
                 mode = self.motion
                 if mode is None:
@@ -378,6 +567,9 @@ class Interpreter(ArcMoves, NurbsMoves):
             elif group0 == "53":
                 pass
         if mk:
+            if "98" in mk:
+                self._m98_vals = vals
+                used = (used or set()) | {"P", "L"}
             items = self._mcodes_after(mk, items)
         extra = vals.keys() - _ALWAYS_USED
         if extra and (used is None or not extra <= used):
@@ -393,20 +585,39 @@ class Interpreter(ArcMoves, NurbsMoves):
                 if self.selected_tool is not None:
                     self.tool = self.selected_tool
                 items = [Stop("M6", self.lineno, f"tool change to T{self.tool}")]
+                if self.canon is not None:
+                    self.canon.tool_change(self.tool)
             elif k in ("3", "4", "5"):
                 self.spindle = "M" + k
+                if self.canon is not None:
+                    self.canon.spindle(self.spindle, self.speed)
             elif k in ("7", "8", "9"):
                 self.coolant = "M" + k
         return items
 
     def _mcodes_after(self, mk, items):
         for k in mk:
+            if k == "98":
+                self._m98(self._m98_vals)
+                continue
+            if k == "99":
+                self._m99()
+                continue
             code = STOPS.get(k)
             if code is not None:
                 items = (items or []) + [Stop(code, self.lineno, self.pending_message)]
                 self.pending_message = ""
                 if k in ("2", "30"):
+                    self.program_ended = True
+                    if self.comp is not None:
+                        more = self._comp_emit(self.comp.flush())
+                        if more:
+                            items[-1:-1] = more
                     self.ended = True
+                    if self.source is not None:
+                        self.source.end_program()
+                if self.canon is not None:
+                    self.canon.end(k) if k in ("2", "30") else self.canon.stop(code)
         return items
 
     def _dwell(self, vals) -> Dwell:
@@ -415,21 +626,50 @@ class Interpreter(ArcMoves, NurbsMoves):
         p = float(vals["P"])
         if p < 0:
             raise Fault(f"negative dwell time P{vals['P']}", "dwell >= 0", "P")
+        if self.canon is not None:
+            self.canon.dwell(p)
         return Dwell(p, self.lineno)
 
     def _modal_gcodes(self, gk, vals) -> set[str]:
         """Non-motion G codes in execution order; returns the letters they consume."""
         used: set[str] = set()
         ks = set(gk)
+        c = self.canon
         if "4" in ks:
             used.add("P")
+        if "94" in ks and c is not None:
+            c.comment("interpreter: feed mode set to units per minute")
+            c.call("SET_FEED_MODE(0, 0)")
+            c.call("SET_FEED_RATE(0.0000)")
         for k in ("17", "18", "19"):
             if k in ks:
                 self.plane = {"17": 2, "18": 1, "19": 0}[k]
+                if self.canon is not None:
+                    self.canon.plane(self.plane)
         if "20" in ks:
             self.units = _INCH
+            if self.canon is not None:
+                self.canon.units(True)
         if "21" in ks:
             self.units = 1.0
+            if self.canon is not None:
+                self.canon.units(False)
+        g7 = ks & {"40", "41", "42", "41.1", "42.1"}
+        if g7:
+            more, used7 = self._comp_mode(g7.pop(), vals)
+            used |= used7
+            self._comp_items = more
+        if "10" in ks:
+            used |= self._g10(vals)
+        if "43.1" in ks:
+            if "Z" not in vals:
+                raise Fault("G43.1 needs Z (the tool length offset)", "G43.1 needs Z", "G")
+            self.tool_length = float(vals["Z"]) * self.units
+            self._offset()
+            used.add("Z")
+            if self.canon is not None:
+                self.canon.call(f"USE_TOOL_LENGTH_OFFSET(0.0000, 0.0000, {self.tool_length / self.units:.4f}, "
+                                "0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000)")
         if "43" in ks:
             if "H" in vals:
                 h = whole(vals["H"], "H", "tool length offset number")
@@ -441,14 +681,26 @@ class Interpreter(ArcMoves, NurbsMoves):
         if "49" in ks:
             self.tool_length = 0.0
             self._offset()
+            if c is not None:
+                c.call("USE_TOOL_LENGTH_OFFSET(0.0000 0.0000 0.0000, 0.0000 0.0000 0.0000, 0.0000 0.0000 0.0000)")
         for k in _WORK:
             if k[1:] in ks:
+                same = k == self.work
                 self.work = k
                 self._offset()
+                if c is not None:
+                    if same:
+                        c.comment("interpreter: continuing to use same coordinate system")
+                    else:
+                        c.offsets()
         if "61" in ks:
             self.blend = Blend("G61")
+            if c is not None:
+                c.call("SET_MOTION_CONTROL_MODE(CANON_EXACT_PATH)")
         if "61.1" in ks:
             self.blend = Blend("G61.1")
+            if c is not None:
+                c.call("SET_MOTION_CONTROL_MODE(CANON_EXACT_STOP)")
         if "64" in ks:
             p = q = None
             if "P" in vals:
@@ -457,11 +709,34 @@ class Interpreter(ArcMoves, NurbsMoves):
             if "Q" in vals:
                 q = self._tolerance(vals, "Q")
                 used.add("Q")
+            if "R" in vals:                   # LinuxCNC's planner peak scale: no effect on the path here
+                used.add("R")
             self.blend = Blend("G64", p, q)
-        if "90" in ks:
-            self.absolute = True
-        if "91" in ks:
-            self.absolute = False
+            if c is not None:
+                pp = (p or 0.0) / self.units
+                qq = pp if q is None else q / self.units
+                c.call(f"SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, {pp:.6f})")
+                c.call(f"SET_NAIVECAM_TOLERANCE({qq:.4f})")
+                if "R" in vals:                 # LinuxCNC keeps the peak scale within 0.1 .. 1
+                    r = float(vals["R"])
+                    scale = min(max(r, 0.1), 1.0) if r > 0 else -1.0
+                    c.call(f"SET_PLANNER_MODE(type={1 if r > 0 else 0}, peak_scale={scale:.6f})")
+        if "90" in ks or "91" in ks:
+            absolute = "90" in ks
+            if c is not None and absolute != self.absolute:
+                c.comment(f"interpreter: distance mode changed to {'absolute' if absolute else 'incremental'}")
+            self.absolute = absolute
+        if "98" in ks or "99" in ks:
+            self.retract = "G98" if "98" in ks else "G99"
+            if c is not None:
+                c.comment(f"interpreter: retract mode set to {'old_z' if '98' in ks else 'r_plane'}")
+        if "80" in ks:
+            if self.motion in CYCLES:
+                self.motion = None
+            if self.cycle_previous is not None:
+                self._end_cycles()
+            if c is not None:
+                c.comment("interpreter: motion mode set to none")
         if "90.1" in ks:
             self.arc_absolute = True
         if "91.1" in ks:
@@ -469,10 +744,67 @@ class Interpreter(ArcMoves, NurbsMoves):
         if "92.1" in ks:
             self.g92 = [0.0, 0.0, 0.0]
             self._offset()
+            if self.canon is not None:
+                self.canon.g92()
         if "53" in ks and not self.absolute:
             raise Fault("G53 (machine coordinates) cannot be used in G91 incremental mode",
                         "G53 needs G90", "G")
         return used
+
+    def _polar(self, vals: dict[str, str]) -> None:
+        """``@`` radius and ``^`` angle (degrees) -> X, Y words (G17 only): from the work origin in G90, from
+        the current point in G91; a missing one is the current point's."""
+        if self.plane != 2:
+            raise Fault("polar coordinates (@ ^) only in the G17 (XY) plane", "polar in XY", "@" if "@" in vals else "^")
+        if "X" in vals or "Y" in vals:
+            raise Fault("polar coordinates (@ ^) cannot be combined with X or Y words", "polar or XY", "X" if "X" in vals else "Y")
+        if self.absolute:
+            x, y, _ = self._program(self.pos)
+            r0, a0 = math.hypot(x, y), math.degrees(math.atan2(y, x))
+        else:
+            r0, a0 = 0.0, 0.0
+        r = float(vals.pop("@")) if "@" in vals else r0
+        a = math.radians(float(vals.pop("^")) if "^" in vals else a0)
+        vals["X"], vals["Y"] = repr(r * math.cos(a)), repr(r * math.sin(a))
+
+    def _g10(self, vals) -> set[str]:
+        """G10 L2 P<n> (work offset n = the axis words, mm after units) and G10 L20 P<n> (offset n such
+        that the current point has the axis words' coordinates); P0 is the system in force."""
+        if "L" not in vals or "P" not in vals:
+            raise Fault("G10 needs L and P words", "G10 words", "G")
+        lv, pv = float(vals["L"]), float(vals["P"])
+        if lv not in (2.0, 20.0):
+            raise Fault(f"G10 L{vals['L']} (tool table from the program) is not supported yet; G10 L2 and "
+                        "L20 are", "G10 L not supported", "L")
+        if pv != int(pv) or not 0 <= pv <= 9:
+            raise Fault(f"G10 P{vals['P']}: coordinate system must be 0 (in force) or 1..9 (G54..G59.3)",
+                        "G10 P range", "P")
+        name = self.work if pv == 0 else _WORK[int(pv) - 1]
+        if "R" in vals:
+            if self.plane != 2 and float(vals["R"]) != 0.0:
+                raise Fault("G10 R rotation needs the G17 (XY) plane", "G10 R in XY", "R")
+            self.rotations[name] = float(vals["R"])
+        w = list(self.work_offsets[name])
+        u, m, g = self.units, self.pos, self.g92
+        if lv == 2.0:
+            for a, i in IDX.items():
+                if a in vals:
+                    w[i] = float(vals[a]) * u
+        else:                                   # L20: the origin that gives the current point these values
+            c, s = _cos_sin(self.rotations[name])
+            dx, dy = m[0] - w[0], m[1] - w[1]
+            qx = float(vals["X"]) * u if "X" in vals else c * dx + s * dy - g[0]
+            qy = float(vals["Y"]) * u if "Y" in vals else c * dy - s * dx - g[1]
+            x, y = qx + g[0], qy + g[1]
+            w[0], w[1] = m[0] - (c * x - s * y), m[1] - (s * x + c * y)
+            if "Z" in vals:
+                w[2] = m[2] - float(vals["Z"]) * u - g[2] - self.tool_length
+        self.work_offsets[name] = tuple(w)
+        if name == self.work:
+            self._offset()
+            if self.canon is not None:
+                self.canon.offsets()
+        return {"L", "P", "R", "X", "Y", "Z"} & vals.keys()
 
     def _tolerance(self, vals, letter: str) -> float:
         v = float(vals[letter])
@@ -481,14 +813,21 @@ class Interpreter(ArcMoves, NurbsMoves):
         return v * self.units
 
     # ----------------------------------------------------------------------------------------------
-    def _target(self, vals: dict[str, str], machine: bool = False) -> list[float]:
-        """End point (machine mm) of a move from the block's axis words."""
-        p, u = self.pos, self.units
+    def _target(self, vals: dict[str, str], machine: bool = False, base: list[float] | None = None) -> list[float]:
+        """End point (machine mm) of a move from the block's axis words (from ``base``, default the
+        current position; with cutter compensation the programmed one)."""
+        p, u = self.pos if base is None else base, self.units
         t = list(p)
         if machine:
             for a, i in IDX.items():
                 if a in vals:
                     t[i] = float(vals[a]) * u
+        elif self.rot != 0.0:
+            q = self._program(p)
+            for a, i in IDX.items():
+                if a in vals:
+                    q[i] = float(vals[a]) if self.absolute else q[i] + float(vals[a])
+            t = self._machine(q)
         elif self.absolute:
             o = self.off
             for a, i in IDX.items():
@@ -517,6 +856,8 @@ class Interpreter(ArcMoves, NurbsMoves):
     def _line(self, end: list[float], rapid: bool, letter: str | None = None) -> Line | None:
         p = self.pos
         if end == p:
+            if self.canon is not None:
+                self.canon.straight(rapid, p)
             return None
         lo = [min(a, b) for a, b in zip(p, end)]
         hi = [max(a, b) for a, b in zip(p, end)]
@@ -542,14 +883,30 @@ class Interpreter(ArcMoves, NurbsMoves):
     def _motion(self, mode: str, vals, axes: bool, g53: bool) -> tuple[list | None, set[str] | None]:
         if g53 and mode not in ("0", "1"):
             raise Fault("G53 needs G0 or G1 motion", "G53 with G0/G1", "G")
+        if self.comp is not None and mode in ("0", "1", "2", "3") and not (g53 and self._comp_idle()):
+            if not axes and mode in ("0", "1"):
+                return None, None
+            return self._comp_motion(mode, vals, g53)
         if mode == "0" or mode == "1":
             if not axes:
                 return None, None
             if mode == "1" and self.feed <= 0.0:
                 self._no_feed("G1", vals)
             seg = self._line(self._target(vals, g53), mode == "0", first_axis(vals))
+            self._comp_sync()
             return ([seg] if seg is not None else None), None
+        if mode == "33" or mode == "33.1":
+            return self._spindle_sync(mode, vals)
+        if mode in CYCLES:
+            if self.comp is not None and self.comp.active:
+                raise Fault("Cannot use canned cycles with cutter compensation on", "cycles without comp", "G")
+            more = self._cycle(mode, vals)
+            self._comp_sync()
+            return more
         self._need_feed(mode, vals)
+        if self.rot != 0.0 and mode in ("5.2", "6.2"):
+            raise Fault("NURBS curves in a rotated coordinate system (G10 R) are not supported yet",
+                        "NURBS without rotation", "G")
         if mode == "2" or mode == "3":
             return self._arc(mode == "2", vals)
         if mode == "6.2":
@@ -558,15 +915,22 @@ class Interpreter(ArcMoves, NurbsMoves):
 
     # ----------------------------------------------------------------------------------------------
     def _group0_move(self, code: str, vals) -> list | None:
+        if code == "10":
+            return None                       # G10 set its offsets with the modal codes
         axes = "X" in vals or "Y" in vals or "Z" in vals
         if code == "92":
             if not axes:
                 raise Fault("G92 needs at least one axis word", "G92 needs axes", "G")
-            u, w = self.units, self.machine.offsets[self.work]
+            u, w = self.units, self.work_offsets[self.work]
+            c, s = self._cs
+            dx, dy = self.pos[0] - w[0], self.pos[1] - w[1]
+            unrotated = [c * dx + s * dy, c * dy - s * dx, self.pos[2] - w[2] - self.tool_length]
             for a, i in IDX.items():
                 if a in vals:
-                    self.g92[i] = self.pos[i] - w[i] - (self.tool_length if i == 2 else 0.0) - float(vals[a]) * u
+                    self.g92[i] = unrotated[i] - float(vals[a]) * u
             self._offset()
+            if self.canon is not None:
+                self.canon.g92()
             return None
         home = [float(v) for v in self.machine.offsets["G" + code]]
         items = []
@@ -585,6 +949,23 @@ class Interpreter(ArcMoves, NurbsMoves):
 
     def _program(self, p: list[float]) -> list[float]:
         """Machine mm -> program coordinates in the current units (for messages)."""
-        return [(v - o) / self.units for v, o in zip(p, self.off)]
+        if self.rot == 0.0:
+            return [(v - o) / self.units for v, o in zip(p, self.off)]
+        c, s = self._cs
+        w, g, u = self.work_offsets[self.work], self.g92, self.units
+        dx, dy = p[0] - w[0], p[1] - w[1]
+        return [(c * dx + s * dy - g[0]) / u, (c * dy - s * dx - g[1]) / u, (p[2] - self.off[2]) / u]
+
+    def _machine(self, q) -> list[float]:
+        """Program coordinates (current units) -> machine mm: G92, then the G10 R rotation about the work
+        origin, then the work offset and tool length (LinuxCNC's order)."""
+        u = self.units
+        if self.rot == 0.0:
+            o = self.off
+            return [q[0] * u + o[0], q[1] * u + o[1], q[2] * u + o[2]]
+        c, s = self._cs
+        w, g = self.work_offsets[self.work], self.g92
+        x, y = q[0] * u + g[0], q[1] * u + g[1]
+        return [w[0] + c * x - s * y, w[1] + s * x + c * y, q[2] * u + self.off[2]]
 
 

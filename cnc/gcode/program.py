@@ -13,6 +13,7 @@ import numpy as np
 from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode.diagnostics import Diagnostics
+from cnc.gcode.flow import FlowError, LineSource
 from cnc.gcode.interpreter import Interpreter
 
 
@@ -37,7 +38,8 @@ class Program:
 
 def _run(interp: Interpreter, lines: Iterable[str]) -> Iterator:
     feed_line = interp.feed_line
-    for lineno, raw in enumerate(lines, 1):
+    source = interp.lines(lines)
+    for lineno, raw in _located(interp, source):
         items = feed_line(raw, lineno)
         if items:
             if len(items) == 1:
@@ -46,7 +48,25 @@ def _run(interp: Interpreter, lines: Iterable[str]) -> Iterator:
                 yield from items
         if interp.ended:
             break
-    interp.finish()
+    yield from interp.finish() or ()
+
+
+def _located(interp: Interpreter, source: LineSource) -> Iterator[tuple[int, str]]:
+    """The source's lines; the interpreter names the file each comes from (subroutine files), and a
+    control-flow fault of the source (a file ending inside a subroutine) is located there."""
+    main = interp.file
+    try:
+        for item in source:
+            buf = source.buffer
+            if buf is not None:
+                interp.file = buf.file if buf is not source.main else main
+            yield item
+    except FlowError as exc:
+        raise InputError(str(exc), file=interp.file, line=interp.lineno, col=1,
+                         rule="O-word control flow") from None
+    if source.calls:
+        raise InputError(f"end of the program inside {source.calls[-1].name}", file=interp.file,
+                         line=interp.lineno, col=1, rule="O-word control flow")
 
 
 def iter_items(lines: Iterable[str], machine: Machine | None = None, *, file: str = "<input>",
@@ -73,7 +93,7 @@ def _collect(interp: Interpreter, lines: Iterable[str]) -> list:
     was_enabled = gc.isenabled()
     gc.disable()
     try:
-        for lineno, raw in enumerate(lines, 1):
+        for lineno, raw in _located(interp, interp.lines(lines)):
             more = feed_line(raw, lineno)
             if more:
                 extend(more)
@@ -82,7 +102,7 @@ def _collect(interp: Interpreter, lines: Iterable[str]) -> list:
     finally:
         if was_enabled:
             gc.enable()
-    interp.finish()
+    items.extend(interp.finish() or ())
     return items
 
 
@@ -95,9 +115,9 @@ def _program(interp: Interpreter, lines: Iterable[str], file: str) -> Program:
 
 
 def parse_text(text: str, machine: Machine | None = None, *, file: str = "<input>", lenient: bool = False,
-               block_delete: bool = True) -> Program:
-    """Parse a whole program given as text."""
-    interp = Interpreter(machine, file=file, lenient=lenient, block_delete=block_delete)
+               block_delete: bool = True, tool_table=None) -> Program:
+    """Parse a whole program given as text (``tool_table``: a cnc.gcode.tooltable.ToolTable for G41/G42 D)."""
+    interp = Interpreter(machine, file=file, lenient=lenient, block_delete=block_delete, tool_table=tool_table)
     return _program(interp, text.split("\n"), file)
 
 
@@ -144,10 +164,11 @@ def _lines_one_by_one(path: str | Path, name: str, skip: int) -> Iterator[str]:
 
 
 def parse_file(path: str | Path, machine: Machine | None = None, *, lenient: bool = False,
-               block_delete: bool = True) -> Program:
-    """Read and parse a program file (UTF-8)."""
+               block_delete: bool = True, tool_table=None) -> Program:
+    """Read and parse a program file (UTF-8); ``tool_table``: a cnc.gcode.tooltable.ToolTable for G41/G42 D.
+    Subroutine files are looked up in the program's directory."""
     name = str(path)
     if Path(path).is_dir():
         raise InputError("cannot read the program: it is a directory", file=name, rule="readable file")
-    interp = Interpreter(machine, file=name, lenient=lenient, block_delete=block_delete)
+    interp = Interpreter(machine, file=name, lenient=lenient, block_delete=block_delete, tool_table=tool_table)
     return _program(interp, read_lines(path), name)
