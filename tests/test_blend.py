@@ -272,7 +272,7 @@ def test_random_chain_stays_within_tolerance(points, tol):
 
 
 def setpoints(lines: list[str]) -> np.ndarray:
-    pipe = Pipeline(lines, M, jobs=1)
+    pipe = Pipeline(lines, M)
     return np.concatenate([c.position for c in pipe.chunks()]), pipe
 
 
