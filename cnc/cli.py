@@ -19,7 +19,7 @@ import textwrap
 from . import errors
 from .errors import InputError, one_line
 
-COMMANDS = ("parse", "post", "stream", "servo_sim", "regress", "canon")
+COMMANDS = ("parse", "post", "stream", "servo_sim", "regress", "canon", "audit")
 
 DESCRIPTION = ("Turn G-code programs into exact, jerk-limited motion: per-period axis setpoints written to "
                "files (post) or streamed over a CAN bus to servo drives (stream).")

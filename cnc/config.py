@@ -31,6 +31,7 @@ tangential_jerk_mm_s3 = 30000.0
 normal_acceleration_mm_s2 = 1000.0
 normal_jerk_mm_s3 = 30000.0
 # arc_radius_tolerance = 0.0283       # G2/G3 end-radius tolerance, mm (default: LinuxCNC's, 0.0283 mm in G21, 0.00283 in in G20)
+blend_tolerance_mm = 0.01             # corner-blend path tolerance of G64 without P
 
 [axes]
 names = ["X", "Y", "Z"]
@@ -38,6 +39,9 @@ counts_per_mm = [10000, 10000, 10000] # encoder resolution
 min_mm = [-1000.0, -1000.0, -1000.0]  # travel limits (machine coordinates)
 max_mm = [1000.0, 1000.0, 1000.0]
 start_mm = [0.0, 0.0, 0.0]            # machine position at program start
+max_velocity_mm_s = [100.0, 100.0, 100.0]          # per-axis limits, held at every period
+max_acceleration_mm_s2 = [1000.0, 1000.0, 1000.0]
+max_jerk_mm_s3 = [30000.0, 30000.0, 30000.0]
 
 [offsets]                             # work offsets, mm (machine coordinates of the work zero)
 G54 = [0.0, 0.0, 0.0]
@@ -70,17 +74,25 @@ class Motion:
     arc_radius_tolerance: float | None = None
     """G2/G3 end-radius tolerance, mm, in both unit systems; None: LinuxCNC's per unit system
     (2 * 0.01 * sqrt(2) mm in G21, 2 * 0.001 * sqrt(2) in in G20)."""
+    blend_tolerance_mm: float = 0.01
 
 
 @dataclass(frozen=True)
 class Axes:
-    """Linear axes: names, resolution (counts/mm), travel limits and start position (mm)."""
+    """Linear axes: names, resolution (counts/mm), travel limits and start position (mm), and the
+    per-axis velocity, acceleration and jerk limits (mm/s, mm/s^2, mm/s^3) every period must respect."""
 
     names: tuple[str, ...] = ("X", "Y", "Z")
     counts_per_mm: tuple[float, ...] = (10000.0, 10000.0, 10000.0)
     min_mm: tuple[float, ...] = (-1000.0, -1000.0, -1000.0)
     max_mm: tuple[float, ...] = (1000.0, 1000.0, 1000.0)
     start_mm: tuple[float, ...] = (0.0, 0.0, 0.0)
+    max_velocity_mm_s: tuple[float, ...] = (100.0, 100.0, 100.0)
+    max_acceleration_mm_s2: tuple[float, ...] = (1000.0, 1000.0, 1000.0)
+    max_jerk_mm_s3: tuple[float, ...] = (30000.0, 30000.0, 30000.0)
+
+
+AXIS_LIMITS = ("max_velocity_mm_s", "max_acceleration_mm_s2", "max_jerk_mm_s3")
 
 
 def _zero3() -> tuple[float, float, float]:
@@ -148,12 +160,16 @@ RANGES: dict[str, dict[str, tuple[float, float, str]]] = {
         "normal_acceleration_mm_s2": (1.0, 1e6, "mm/s²"),
         "normal_jerk_mm_s3": (10.0, 1e9, "mm/s³"),
         "arc_radius_tolerance": (1e-3, 1.0, "mm"),      # LinuxCNC's INI allows down to 0.001 mm
+        "blend_tolerance_mm": (1e-9, 1.0, "mm"),
     },
     "axes": {
         "counts_per_mm": (1.0, 1e7, "counts/mm"),
         "min_mm": (-1e5, 1e5, "mm"),
         "max_mm": (-1e5, 1e5, "mm"),
         "start_mm": (-1e5, 1e5, "mm"),
+        "max_velocity_mm_s": (1e-3, 1e4, "mm/s"),
+        "max_acceleration_mm_s2": (1.0, 1e6, "mm/s²"),
+        "max_jerk_mm_s3": (10.0, 1e9, "mm/s³"),
     },
 }
 # Tables whose keys are free (a work offset, a tool number): one range for every value.
@@ -227,7 +243,7 @@ def _axes(source: str, table: dict[str, Any]) -> Axes:
         raise config_error(source, "[axes] names must be [\"X\", \"Y\", \"Z\"] (3 linear axes; others not supported yet)")
     n = len(names)
     values: dict[str, Any] = {"names": tuple(names)}
-    for key in ("counts_per_mm", "min_mm", "max_mm", "start_mm"):
+    for key in ("counts_per_mm", "min_mm", "max_mm", "start_mm", *AXIS_LIMITS):
         if key in table:
             values[key] = _vector(source, f"[axes] {key}", table[key], n)
             check_range(source, "axes", key, values[key])

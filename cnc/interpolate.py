@@ -155,6 +155,11 @@ class Interpolator:
         self.span_length = array("d")         # mm
         self.span_s_end = array("d")          # s written at each span's end row, mm
         self.max_chord_error_mm = 0.0
+        # contour deviation: pieces that leave the programmed path (corner blends) carry ``deviation`` (mm), the
+        # largest distance of their points from it, computed for the curve; the worst piece relative to its
+        # tolerance (G64 P, else the machine's blend_tolerance_mm) is kept
+        self.blend_tolerance = machine.motion.blend_tolerance_mm
+        self.contour_deviation_mm, self.contour_tolerance_mm = 0.0, self.blend_tolerance
         self._span_k, self._span_s = 0, 0.0   # k and s at the start of the span being interpolated
         self._s_last = 0.0                    # its profile's s (from the span's start) at row k, mm
         self._rows: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
@@ -188,6 +193,17 @@ class Interpolator:
         return SetpointChunk(int(k[0]), k * self.period, s, pos, counts_of(pos, self.cpm))
 
     # -- items ---------------------------------------------------------------------------------------------
+    def _deviation(self, span: Span) -> None:
+        """Raise the contour deviation to that of the span's pieces (0 for pieces of the programmed path)."""
+        for g in span.segments:
+            dev = getattr(g, "deviation", 0.0)
+            if dev > 0.0:
+                p = getattr(getattr(g, "blend", None), "p", None)
+                tol = self.blend_tolerance if p is None else p
+                worst = self.contour_deviation_mm - self.contour_tolerance_mm
+                if dev - tol > worst or (dev > self.contour_deviation_mm and dev - tol == worst):
+                    self.contour_deviation_mm, self.contour_tolerance_mm = float(dev), float(tol)
+
     def _hold(self, hold: Hold) -> Iterator[SetpointChunk]:
         n = hold.periods
         for b0 in range(1, n + 1, self.chunk_rows):
@@ -202,6 +218,8 @@ class Interpolator:
         windows: list[tuple[Planned, int, int]] = []
         rows = 0
         for item in planned:
+            if not item.span.lines_only:
+                self._deviation(item.span)
             n, k = item.profile.periods, 1
             if n == 0:
                 windows.append((item, 1, 0))

@@ -30,9 +30,11 @@ from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode import Diagnostics, iter_items, read_lines
 from cnc.interpolate import CHUNK_ROWS, Interpolator
+from cnc import audit
 from cnc.lookahead import Lookahead
 from cnc.report import Report, StreamStats, build
 from cnc.setpoints import SetpointChunk, SetpointHeader
+from cnc.blend import blend_segments, default_tolerance
 from cnc.spans import Hold, iter_spans
 
 
@@ -106,6 +108,7 @@ class Pipeline:
         """The setpoint stream (parse, cut, plan and interpolate lazily)."""
         items = iter_items(self._source_lines(), self.machine, file=self.file, lenient=self.lenient,
                            diagnostics=self.diagnostics)
+        items = blend_segments(items, default_tolerance(self.machine), warnings=self.warnings)
         spans = iter_spans(items, self.machine, self.warnings)
         yield from self.interpolator.run(self._count_holds(self.lookahead.run(spans)))
         self.warnings.extend(str(w) for w in self.diagnostics.warnings)
@@ -321,7 +324,8 @@ def default_outdir(program: str | os.PathLike) -> Path:
 def run_stream(pipe: Pipeline, sinks: list) -> tuple[StreamStats, float]:
     """Drive the pipeline into ``sinks`` (objects with ``append(chunk)``); returns stats and wall time."""
     t0 = time.perf_counter()
-    stats = StreamStats(pipe.machine.motion.period_s, len(pipe.machine.axes.names))
+    m = pipe.machine
+    stats = StreamStats(m.motion.period_s, len(m.axes.names), audit.axis_limits(m), audit.path_limits(m))
     for chunk in pipe.chunks():
         stats.update(chunk)
         for sink in sinks:
@@ -334,7 +338,8 @@ def _report(pipe: Pipeline, stats: StreamStats, elapsed: float) -> Report:
     return build(program=pipe.file, method=pipe.method, machine=pipe.machine, stats=stats,
                  span_s_end=np.asarray(ip.span_s_end), span_length=np.asarray(ip.span_length),
                  holds=pipe.holds, max_chord_error=ip.max_chord_error_mm, elapsed=elapsed,
-                 warnings=pipe.warnings, repairs=pipe.lookahead.repairs)
+                 warnings=pipe.warnings, repairs=pipe.lookahead.repairs,
+                 contour_deviation=ip.contour_deviation_mm, contour_tolerance=ip.contour_tolerance_mm)
 
 
 def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, machine: Machine,
@@ -374,7 +379,8 @@ def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, mach
         npz.close(tmp / "setpoints.npz", {
             "axes": np.array(machine.axes.names, dtype=str),
             "span_end": np.asarray(ip.span_end, dtype=np.int64),
-            "span_length": np.asarray(ip.span_length, dtype=np.float64)})
+            "span_length": np.asarray(ip.span_length, dtype=np.float64),
+            **audit.npz_extra(machine, ip.contour_deviation_mm, ip.contour_tolerance_mm)})
         report.write(tmp / "report.json")
         write_marker(tmp, files)
     report.outdir, report.files = outdir, files

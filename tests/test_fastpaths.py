@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 
 import cnc.spans.cut as spans_mod
+from cnc.blend import blend_segments, default_tolerance
 from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.gcode import iter_items, read_lines
@@ -34,6 +35,7 @@ from cnc.report import StreamStats
 from cnc.setpoints import SetpointChunk
 from cnc.spans import MAX_PIECES, Span, iter_spans, junction_velocity
 from cnc.spans.cut import _junction, _line_junction, _line_junctions
+from cnc.spans.limits import TURN_MERGE
 
 M = Machine()
 MO = M.motion
@@ -69,7 +71,7 @@ def random_items(seed: int, n: int = 700) -> list:
             feed = rng.choice([20.0, 50.0, 50.0 * (1 + 1e-13), 100.0, 250.0])
         if rng.random() < 0.03:
             blend = g61 if blend is g64 else g64
-        turn = rng.choice([0.0, 0.0, 1e-4, 5e-3, 0.01, 0.3, 2.0])
+        turn = rng.choice([0.0, 0.0, 0.0, 0.0, 1e-12, 1e-4, 5e-3, 0.3, 2.0])
         direction = direction + turn * np.array([rng.gauss(0, 1), rng.gauss(0, 1), rng.gauss(0, 0.2)])
         direction /= np.linalg.norm(direction)
         step = rng.choice([0.0, 1e-10, 0.2, 0.2, 1.0, 3.0])
@@ -128,8 +130,9 @@ def unit(g) -> np.ndarray:
 
 @pytest.mark.parametrize("seed", [4, 5])
 def test_cut_line_spans_follow_the_junction_model(seed):
-    """Independent check: between two line spans the break limit is min(feeds, A_n Ts / |t2 - t1|) (0 after
-    G61); inside a span every junction is tangent (v |t2 - t1| <= A_n Ts, same feed and rapid flag)."""
+    """Independent check: between two line spans the break limit is min(feeds) where the lines are tangent
+    (|t2 - t1| <= TURN_MERGE), else 0 (a corner; and after G61); inside a span every junction is tangent
+    (the same feed and rapid flag)."""
     items = [x for x in random_items(seed) if not isinstance(x, (Arc, Dwell, Stop))]
     vmax = MO.max_feed_mm_s
     raw = list(spans_mod._cut(iter(items), M, spans_mod.FeedClamp(M, None)))   # before short spans merge
@@ -141,7 +144,7 @@ def test_cut_line_spans_follow_the_junction_model(seed):
             assert not a.blend.exact_stop and a.rapid == b.rapid
             va, vb = min(a.feed, vmax), min(b.feed, vmax)
             assert va == pytest.approx(vb, rel=1e-12)
-            assert min(va, vb) * np.linalg.norm(unit(b) - unit(a)) <= AN_TS * (1 + 1e-12)
+            assert np.linalg.norm(unit(b) - unit(a)) <= TURN_MERGE
     for s, nxt in zip(raw, raw[1:]):
         a, b = s.segments[-1], nxt.segments[0]
         va, vb = min(a.feed, vmax), min(b.feed, vmax)
@@ -149,7 +152,7 @@ def test_cut_line_spans_follow_the_junction_model(seed):
             assert s.end_limit == 0.0
             continue
         dv = np.linalg.norm(unit(b) - unit(a))
-        expect = min(va, vb, AN_TS / dv if dv > 0 else math.inf)
+        expect = min(va, vb) if dv <= TURN_MERGE else 0.0
         assert s.end_limit == pytest.approx(expect, rel=1e-12)
 
 
@@ -160,19 +163,20 @@ def test_line_junction_vectorized_equals_scalar_and_general():
     t /= np.linalg.norm(t, axis=1)[:, None]
     t[10:20] = t[10]                                        # parallel runs: no limit from the junction
     t[30] = -t[29]                                          # reversal
-    t[50:60] = t[50] + 1e-9 * rng.normal(size=(10, 3))      # nearly tangent
+    t[50:60] = t[50] + 1e-10 * rng.normal(size=(10, 3))     # nearly tangent
+    t[70:80] = t[70] + 1e-8 * rng.normal(size=(10, 3))      # corners of 1e-8
     feeds = rng.choice([10.0, 50.0, 50.0 * (1 + 1e-13), 100.0], n)
     rapid = rng.random(n) < 0.1
     exact = rng.random(n) < 0.05
-    brk, limit = _line_junctions(t, feeds, rapid, exact, AN_TS)
+    brk, limit = _line_junctions(t, feeds, rapid, exact)
     g61, g64 = Blend("G61"), Blend()
     for i in range(n - 1):
         a = Line([0, 0, 0], [1, 0, 0], feed=feeds[i], rapid=bool(rapid[i]), blend=g61 if exact[i] else g64)
         b = Line([1, 0, 0], [2, 0, 0], feed=feeds[i + 1], rapid=bool(rapid[i + 1]))
         t1, t2 = tuple(t[i].tolist()), tuple(t[i + 1].tolist())
-        scalar = _line_junction(t1, t2, a, float(feeds[i]), b, float(feeds[i + 1]), AN_TS)
-        general = _junction((np.array(t1), 0.0), (np.array(t2), 0.0), a, float(feeds[i]), b,
-                            float(feeds[i + 1]), MO)
+        scalar = _line_junction(t1, t2, a, float(feeds[i]), b, float(feeds[i + 1]))
+        general = _junction((np.array(t1), (0, 0, 0), math.inf), (np.array(t2), (0, 0, 0), math.inf), a,
+                            float(feeds[i]), b, float(feeds[i + 1]))
         assert (bool(brk[i]), float(limit[i])) == scalar == general
         if not exact[i]:
             assert float(limit[i]) == min(junction_velocity(t[i], t[i + 1], MO), feeds[i], feeds[i + 1])
@@ -305,29 +309,31 @@ def test_stream_stats_equal_whole_array_differences_exactly():
     assert st.rows == n and np.array_equal(st.last_position, pos[-1])
 
 
-def polyline_point(pts: np.ndarray, s: float) -> np.ndarray:
-    seg = np.linalg.norm(np.diff(pts, axis=0), axis=1)
-    cum = np.concatenate([[0.0], np.cumsum(seg)])
-    i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(seg) - 1))
-    u = min(max(s - cum[i], 0.0), seg[i]) / seg[i]
-    return pts[i] + u * (pts[i + 1] - pts[i])
+def chain_point(items: list, s: float) -> np.ndarray:
+    """The point at arc length s (mm) of a chain of moving segments."""
+    lengths = np.array([g.length for g in items])
+    cum = np.concatenate([[0.0], np.cumsum(lengths)])
+    i = int(np.clip(np.searchsorted(cum, s, side="right") - 1, 0, len(items) - 1))
+    return items[i].point(min(max(s - cum[i], 0.0), lengths[i]))[0]
 
 
-def test_chord_error_of_a_line_only_program_is_the_polyline_deviation():
-    # a fine zigzag, turns of 0.23 deg (tangent junctions at 100 mm/s: one span), so chords cut its corners
+def test_chord_error_of_a_line_program_is_the_deviation_from_its_path():
+    # a fine zigzag, turns of 0.23 deg (blended: one span at 100 mm/s), so chords cut its curves; the path
+    # followed is the blended chain of lines and clothoids
     pts = np.array([[0.2 * i, 0.0004 * (i % 2), 0.0] for i in range(120)])
     lines = ["G21 G90 G1 F6000"] + [f"X{x:.4f} Y{y:.4f} Z{z:.4f}" for x, y, z in pts[1:]] + ["M2"]
+    path = [g for g in blend_segments(iter_items(lines, M), default_tolerance(M)) if hasattr(g, "length")]
     pipe = Pipeline(lines, M)
     chunks = list(pipe.chunks())
     s = np.concatenate([c.s for c in chunks])
     pos = np.concatenate([c.position for c in chunks])
     worst = 0.0
     for k in range(len(s) - 1):
-        m = polyline_point(pts, 0.5 * (s[k] + s[k + 1]))
+        m = chain_point(path, 0.5 * (s[k] + s[k + 1]))
         d = pos[k + 1] - pos[k]
         t = np.clip(np.dot(m - pos[k], d) / np.dot(d, d), 0, 1) if np.dot(d, d) > 0 else 0.0
         worst = max(worst, float(np.linalg.norm(m - pos[k] - t * d)))
-    assert worst > 1e-5 and len(pipe.interpolator.span_end) <= 3
+    assert worst > 1e-6 and len(pipe.interpolator.span_end) <= 3
     assert pipe.interpolator.max_chord_error_mm == pytest.approx(worst, rel=1e-6, abs=1e-12)
 
 

@@ -10,15 +10,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cnc.config import Motion
+from cnc.blend.clothoid import ClothoidTable
 from cnc.geometry.line import Line
-from cnc.spans.limits import curvature_velocity
+from cnc.geometry.frenet import frenet
+from cnc.spans.limits import Budget, velocity_limit
 
 MIN_SPAN_PERIODS = 4         # a span shorter than this many periods at its v_max is merged with a neighbour
 # A merge caps only CAP_PERIODS periods (at the cap) of a long neighbour: a capped piece must absorb up to one
 # period of distance by a dip below its cap, and a dip of depth dv over T covers ~J T^3 / 16, so one period at
 # 100 mm/s takes T = (16 v Ts / J)^(1/3) = 38 periods (Table 1).
 CAP_PERIODS = 48
+CURVED = ("nurbs",)     # piece kinds of varying curvature checked along the span (cnc.lookahead)
 
 
 def _line_coords(seg) -> tuple:
@@ -53,7 +55,7 @@ class Span:
     """
 
     __slots__ = ("segments", "s0", "lens", "cum", "_length", "v_max", "end_limit", "rapid", "line", "curved",
-                 "lines_only", "_line_mask", "_p0", "_dir")
+                 "lines_only", "_line_mask", "_p0", "_dir", "_clothoids")
 
     def __init__(self, pieces: list[tuple[object, float, float]], v_max: float, end_limit: float,
                  rapid: bool, line: int) -> None:
@@ -75,6 +77,7 @@ class Span:
     def _setup(self, segments: list, s0: np.ndarray, lens: np.ndarray, v_max: float, end_limit: float,
                rapid: bool, line: int, lines: tuple[np.ndarray, np.ndarray] | None) -> None:
         self.segments, self.s0, self.lens = segments, s0, lens
+        self._clothoids = None
         if len(segments) == 1:                 # most spans of CAM output: the same values, fewer numpy calls
             self._length = float(lens[0])
             self.cum = np.array((0.0, self._length))
@@ -90,7 +93,10 @@ class Span:
             self.lines_only = True         # every piece is a line: ``point`` is elementwise, in closed form
             return
         kinds = [getattr(g, "kind", "line") for g in segments]
-        self.curved = "nurbs" in kinds
+        # sampled along the span by the look-ahead: NURBS, spirals and any other curve (not a line or a
+        # circle / helix or a corner's clothoid, whose v_max bounds them)
+        self.curved = any(k == "nurbs" or (k == "arc" and not g.circular) or k not in ("line", "arc", "clothoid")
+                          for k, g in zip(kinds, segments))
         self._line_mask = np.fromiter((k == "line" for k in kinds), dtype=bool, count=len(kinds))
         self._p0 = self._dir = None
         self.lines_only = bool(self._line_mask.all())
@@ -155,13 +161,24 @@ class Span:
         shape = (s.size, 3) if what != "curvature" else (s.size,)
         out = np.empty(shape)
         is_line = self._line_mask[idx]
-        if what == "point" and is_line.any():
+        if is_line.any():               # lines: p0 + d u, tangent d (zeros on a zero-length line), curvature 0
             p0, d = self._lines()
             li = idx[is_line]
-            out[is_line] = p0[li] + d[li] * local[is_line][:, None]
+            if what == "point":
+                out[is_line] = p0[li] + d[li] * local[is_line][:, None]
+            elif what == "tangent":
+                out[is_line] = d[li]
+            else:
+                out[is_line] = 0.0
             rest = ~is_line
         else:
             rest = np.ones(s.size, dtype=bool)
+        if rest.any():
+            rows, table = self._clothoid_table()
+            on = rest & (rows[idx] >= 0)
+            if on.any():
+                out[on] = getattr(table, what)(rows[idx[on]], local[on])
+                rest = rest & ~on
         if rest.any():
             ridx = idx[rest]
             where = np.flatnonzero(rest)
@@ -174,6 +191,17 @@ class Span:
                 out[rows] = getattr(g, what)(local[rows])
         return out
 
+    def _clothoid_table(self):
+        """(row of each piece in the table, -1 if no clothoid; the ``ClothoidTable`` of the clothoid pieces),
+        cached: the clothoid pieces are evaluated together."""
+        if self._clothoids is None:
+            kinds = [getattr(g, "kind", "line") for g in self.segments]
+            rows = np.cumsum([k == "clothoid" for k in kinds]) - 1
+            rows = np.where(np.array([k == "clothoid" for k in kinds], dtype=bool), rows, -1)
+            pieces = [g for g, k in zip(self.segments, kinds) if k == "clothoid"]
+            self._clothoids = (rows, ClothoidTable(pieces) if pieces else None)
+        return self._clothoids
+
     def point(self, s: np.ndarray | float) -> np.ndarray:
         """Positions (n, 3), mm, at span arc lengths ``s`` (mm)."""
         return self._evaluate(s, "point")
@@ -185,6 +213,23 @@ class Span:
     def curvature(self, s: np.ndarray | float) -> np.ndarray:
         """Curvature (n,), 1/mm, at span arc lengths ``s`` (mm)."""
         return self._evaluate(s, "curvature")
+
+    def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r', r'', r''') (n, 3) at span arc lengths ``s`` (mm): cnc.geometry.frenet of each piece."""
+        s = np.atleast_1d(np.asarray(s, dtype=np.float64))
+        idx, local = self._locate(s)
+        out = tuple(np.empty((s.size, 3)) for _ in range(3))
+        for i in np.unique(idx).tolist():
+            rows = idx == i
+            for o, x in zip(out, frenet(self.segments[i], local[rows])):
+                o[rows] = x
+        return out
+
+    def velocity_limit(self, s: np.ndarray | float, budget: Budget, at: np.ndarray | None = None) -> np.ndarray:
+        """Curvature- and axis-limited velocity (n,) mm/s at span arc lengths ``s`` (cnc.spans.limits; with
+        ``at``, only where the velocities ``at`` break it, inf elsewhere)."""
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return velocity_limit(*self.frenet(s), budget, at=at)
 
     def split(self, s: float, limit: float) -> tuple["Span", "Span"]:
         """Two spans meeting at span arc length ``s`` (mm) with break-point limit ``limit`` (mm/s)."""
@@ -202,7 +247,7 @@ class Span:
         v = min(self.v_max, other.v_max, self.end_limit)
         return Span(self.pieces + other.pieces, v, other.end_limit, self.rapid and other.rapid, self.line)
 
-    def merged_near(self, other: "Span", keep_self: float, keep_other: float, motion: Motion) -> list["Span"]:
+    def merged_near(self, other: "Span", keep_self: float, keep_other: float, budget: Budget) -> list["Span"]:
         """This span followed by ``other``, the break between them removed, its limit capping only near it.
 
         The merged span (``merged``: v_max lowered to the removed break's limit) holds the last
@@ -213,28 +258,27 @@ class Span:
         """
         head, tail = [], []
         a, b = self, other
-        if self._cuttable(keep_self, motion):
+        if self._cuttable(keep_self, budget):
             cut = self.length - keep_self
-            first, a = self.split(cut, self.limit_at(cut, motion))
+            first, a = self.split(cut, self.limit_at(cut, budget))
             head = [first]
-        if other._cuttable(keep_other, motion):
-            b, last = other.split(keep_other, other.limit_at(keep_other, motion))
+        if other._cuttable(keep_other, budget):
+            b, last = other.split(keep_other, other.limit_at(keep_other, budget))
             tail = [last]
         return head + [a.merged(b)] + tail
 
-    def _cuttable(self, keep: float, motion: Motion) -> bool:
+    def _cuttable(self, keep: float, budget: Budget) -> bool:
         """A piece of ``keep`` mm can be cut off, leaving a remainder that is no short span."""
         rest = self.length - keep
-        return math.isfinite(keep) and rest >= max(keep, MIN_SPAN_PERIODS * motion.period_s * self.v_max)
+        return math.isfinite(keep) and rest >= max(keep, MIN_SPAN_PERIODS * budget.motion.period_s * self.v_max)
 
-    def limit_at(self, s: float, motion: Motion) -> float:
-        """Limit (mm/s) of a break point cut at span arc length s (mm): v_max, on a NURBS piece lowered to
-        the curvature-limited velocity there (v_max holds at every other interior point: junctions inside a
-        span are tangent, arcs and merged junctions are in v_max)."""
+    def limit_at(self, s: float, budget: Budget) -> float:
+        """Limit (mm/s) of a break point cut at span arc length s (mm): v_max, on a sampled (``curved``)
+        piece lowered to the curvature- and axis-limited velocity there (v_max holds at every other interior
+        point: joints inside a span are curvature-continuous, circles and merged junctions are in v_max)."""
         if not self.curved:
             return self.v_max
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return min(self.v_max, float(curvature_velocity(self.curvature(np.array([s])), motion)[0]))
+        return min(self.v_max, float(self.velocity_limit(np.array([s]), budget)[0]))
 
     def __repr__(self) -> str:
         return (f"Span({len(self.segments)} pieces, length={self.length:.6g} mm, v_max={self.v_max:.6g}, "
