@@ -159,19 +159,24 @@ def test_the_tolerance_binds_when_the_lines_are_long():
 
 
 def test_polyline_gets_its_real_curvature():
-    # a circle of radius 5 approximated by 0.05 mm chords: each small corner is blended, and the peak
-    # curvature is of the order of the circle's (turn / segment length), not zero
+    # a circle of radius 5 approximated by 0.05 mm chords: the run is fitted by one spline whose curvature is
+    # the circle's (1/r), not 0 on the chords and a peak at each joint, within the tolerance of the chords
     r, n = 5.0, 200
     ang = np.linspace(0.0, 2 * math.pi * n * 0.05 / (2 * math.pi * r), n + 1)
     pts = np.column_stack([r * np.cos(ang), r * np.sin(ang), np.zeros(n + 1)])
     items = [Line(p, q, feed=50.0) for p, q in zip(pts[:-1], pts[1:])]
     stats = BlendStats()
     out = list(blend_segments(items, 0.01, stats))
-    assert stats.blended == n - 1 and stats.kept == 0
-    peaks = [g.peak_curvature for g in out if g.kind == "clothoid"]
-    assert min(peaks) > 1.0 / r and max(peaks) < 4.0 / r
-    s = np.concatenate([g.point(np.linspace(0, g.length, 20)) for g in out])
-    assert distance_to_polyline(s, pts).max() <= 0.01
+    assert [g.kind for g in out] == ["nurbs"] and stats.kept == 0
+    curve = out[0]
+    assert np.array_equal(curve.start, pts[0]) and np.array_equal(curve.end, pts[-1])
+    s = np.linspace(0.0, curve.length, 2001)
+    k = curve.curvature(s)
+    inner = (s > 0.5) & (s < curve.length - 0.5)          # the free ends of the fit bend a little more or less
+    assert np.abs(k[inner] * r - 1.0).max() <= 0.05
+    assert distance_to_polyline(curve.point(s), pts).max() <= 0.01
+    # the chords' own length and the curve's agree to the sag of the chords
+    assert curve.length == pytest.approx(np.linalg.norm(np.diff(pts, axis=0), axis=1).sum(), rel=1e-4)
 
 
 @pytest.mark.parametrize("mode,p", [("G61", None), ("G61.1", None), ("G64", 0.0)])

@@ -57,13 +57,18 @@ def control_points(p0, t0, k0, p5, t5, k5) -> np.ndarray:
 
 
 def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Distance (n,) of points p (n, 3) from the polyline through pts (m, 3), vectorized over both."""
-    a, d = pts[:-1], np.diff(pts, axis=0)
-    dd = np.einsum("ij,ij->i", d, d)
-    rel = p[:, None, :] - a[None, :, :]
-    t = np.clip(np.einsum("nmj,mj->nm", rel, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-    gap = rel - t[:, :, None] * d[None, :, :]
-    return np.sqrt(np.einsum("nmj,nmj->nm", gap, gap).min(axis=1))
+    """Upper bound (n,) on the distance of points p (n, 3) from the polyline through pts (m, 3): the distance
+    to the two segments at each point's nearest vertex (exact on a dense smooth polyline; never below)."""
+    from scipy.spatial import cKDTree
+    _, j = cKDTree(pts).query(p)
+    best = np.full(len(p), np.inf)
+    for lo in (j - 1, j):
+        i = np.clip(lo, 0, len(pts) - 2)
+        a, d = pts[i], pts[i + 1] - pts[i]
+        dd = np.einsum("ij,ij->i", d, d)
+        t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(p - a - t[:, None] * d, axis=1))
+    return best
 
 
 def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float]:

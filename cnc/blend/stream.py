@@ -24,6 +24,7 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from cnc.blend.clothoid import Clothoid, shape_ratios
+from cnc.blend.polyline import FIT_SHARE, fit_polylines
 from cnc.blend.quintic import fit, part, transition
 from cnc.geometry.frenet import frenet
 from cnc.geometry.base import Blend, Dwell, Stop
@@ -198,6 +199,8 @@ class _Blender:
             self._take(seg, None)
             return
         tol = corner_tolerance(a.blend, seg.blend, self.tolerance)
+        if getattr(a, "fitted", False) or getattr(seg, "fitted", False):
+            tol *= 1.0 - FIT_SHARE                 # measured against a fit already within FIT_SHARE of it
         tangent = float(np.linalg.norm(ta - tb)) <= _G2_TANGENT
         found = fit(a, self.head_trim, seg, tol, self.share, MAX_TRIM * seg.length, tangent) if tol > 0 else None
         if found is None:
@@ -237,7 +240,7 @@ def blend_segments(items: Iterable, tolerance_default: float = DEFAULT_TOLERANCE
     """
     stats = BlendStats() if stats is None else stats
     b = _Blender(float(tolerance_default), stats)
-    for item in items:
+    for item in fit_polylines(items, float(tolerance_default)):
         if type(item) is Line:
             yield from b.line(item)
         elif isinstance(item, (Dwell, Stop)):

@@ -156,9 +156,14 @@ class Nurbs:
         """Parameter u (n,) at arc lengths ``s`` (mm, clipped to [0, length]).
 
         Hermite first guess on the table (within ~1e-7 mm) and one Newton step: S(param(s)) = s to
-        rounding level (measured 6e-14 mm on the butterfly), well inside ``tolerance``.
+        rounding level (measured 6e-14 mm on the butterfly), well inside ``tolerance``. The ends map to the
+        ends of the knot range exactly (so end tangents and curvatures are the curve's own there).
         """
-        return self._table.param(clip_lengths(s, self.length), self.speed, newton_steps=1)
+        s = clip_lengths(s, self.length)
+        u = self._table.param(s, self.speed, newton_steps=1)
+        u[s <= 0.0] = self.domain[0]
+        u[s >= self.length] = self.domain[1]
+        return u
 
     # -- the Segment contract ----------------------------------------------------------------------
 

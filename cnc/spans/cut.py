@@ -17,7 +17,8 @@ from cnc.errors import InputError
 from cnc.geometry.base import Dwell, Stop
 from cnc.geometry.line import Line, line_arrays
 from cnc.geometry.frenet import frenet
-from cnc.spans.limits import TURN_MERGE, Budget, joint_is_tangent, velocity_limit
+from cnc.spans.limits import (BISECT_STEPS, TURN_MERGE, Budget, curvature_velocity_at, joint_is_tangent,
+                              velocity_limit)
 from cnc.spans.span import CAP_PERIODS, MIN_SPAN_PERIODS, Hold, Span, _line_coords
 
 ZERO_LENGTH_MM = 1e-9        # segments shorter than this are dropped (no motion)
@@ -55,6 +56,29 @@ class FeedClamp:
         self.seen.clear()
 
 
+def _clothoid_cap(k: float, dk: float, budget: Budget) -> float:
+    """Velocity cap (mm/s) of a corner's clothoid pair of peak curvature ``k`` (1/mm) and |kappa'| ``dk``
+    (1/mm^2): |r''| = kappa and |r'''| = sqrt(kappa^4 + kappa'^2) are largest at its middle, so the
+    vector-length bounds of ``Budget`` there (no torsion) hold along all of it: the path's curvature limits
+    and, by bisection in floats, v <= V, a_t^2 + k^2 v^4 <= A^2, (j_t + k^2 v^3)^2 + (3 k v a_t + dk v^3)^2
+    <= J^2 with the smallest axis limits."""
+    at, jt = budget.a_curve, budget.j_curve
+    vmax = float(budget.v_axis.min())
+    a2, j2 = float(budget.a_axis.min()) ** 2, float(budget.j_axis.min()) ** 2
+
+    def ok(v: float) -> bool:
+        v3 = v * v * v
+        return at * at + k * k * v3 * v <= a2 and (jt + k * k * v3) ** 2 + (3.0 * k * v * at + dk * v3) ** 2 <= j2
+
+    lo, hi = 0.0, vmax
+    if not ok(hi):
+        for _ in range(BISECT_STEPS):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+        hi = lo
+    return min(hi, curvature_velocity_at(k, budget.motion))
+
+
 ARC_SAMPLES = 17             # points of a spiral's velocity limit (its v_max; the look-ahead samples it too)
 
 
@@ -70,10 +94,9 @@ def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, 
         circ = seg.circular
         s = np.zeros(1) if circ else np.linspace(0.0, length, ARC_SAMPLES)
         return [(0.0, length, math.inf)], min(feed, float(velocity_limit(*frenet(seg, s), budget, not circ).min()))
-    if kind == "clothoid":     # a corner transition: |r''| and |r'''| are largest at its middle, so the
-        # vector-length bounds there hold along all of it
-        mid = np.array([seg.half])
-        return [(0.0, length, math.inf)], min(feed, float(velocity_limit(*frenet(seg, mid), budget, False)[0]))
+    if kind == "clothoid":
+        cap = _clothoid_cap(seg.peak_curvature, seg.deflection / seg.half ** 2, budget)
+        return [(0.0, length, math.inf)], min(feed, cap)
     if kind != "nurbs":
         return [(0.0, length, math.inf)], feed
     m = np.asarray(seg.curvature_maxima(), dtype=np.float64)

@@ -1,0 +1,145 @@
+"""CAM polylines as the curves they approximate: runs of short, gently turning lines fitted by a quintic spline.
+
+A run is at least RUN_MIN_LINES consecutive G64 feed ``Line`` s of one feed and blend mode, each at most
+RUN_MAX_LINE_MM long, turning by at most RUN_MAX_TURN_RAD at each joint. Its vertices are fitted by a
+smoothing B-spline of degree 5 (FITPACK ``splprep``, chord-length parameters), clamped to the run's first and
+last points exactly, and taken as the project's ``Nurbs`` (unit weights). So the path's curvature is the
+curve's (about turn angle / segment length), smooth, with a small curvature derivative, instead of a zero
+curvature on every line and a peak at every joint.
+
+The fit is accepted when its deviation from the programmed polyline is within FIT_SHARE of the tolerance
+(the transitions joining the run to its neighbours, measured against the fit, get the rest): the largest
+distance of samples of the spline, at most SAMPLE_STEP tolerances apart, from the polyline, plus half their
+largest spacing (the distance is 1-Lipschitz along the curve). Otherwise the smoothing is reduced (FIT_TRIES
+times) and, failing that, the run stays lines (its corners are blended one by one). Units: mm, rad.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import Iterable, Iterator
+
+import numpy as np
+
+from cnc.geometry.line import Line
+from cnc.geometry.nurbs import Nurbs
+
+RUN_MIN_LINES = 8
+RUN_MAX_LINES = 2000
+RUN_MAX_LINE_MM = 2.0
+RUN_MAX_TURN_RAD = math.radians(15.0)
+SMOOTHING = 0.25             # RMS residual of the fit at the vertices, in tolerances (then / 4 per retry)
+FIT_TRIES = 4
+SAMPLE_STEP = 0.1            # spacing of the deviation samples, in tolerances
+WINDOW = 4                   # polyline segments either side of a sample's own that its distance is taken to
+DEGREE = 5
+FIT_SHARE = 0.5              # share of the tolerance for the fit; the transitions at a run's ends get the rest
+
+
+@functools.cache
+def _splprep():
+    from scipy.interpolate import splprep
+    return splprep
+
+
+def _joinable(a: Line, b: Line) -> bool:
+    """Lines a, b can be in one run: same feed, feed moves, the same G64 mode, both short, a gentle turn."""
+    if a.rapid or b.rapid or a.feed != b.feed or a.blend != b.blend or a.blend.mode != "G64":
+        return False
+    if not (0 < a.length <= RUN_MAX_LINE_MM and 0 < b.length <= RUN_MAX_LINE_MM):
+        return False
+    (p0, p1), (_, p2) = a.coords, b.coords
+    u = np.subtract(p1, p0) / a.length
+    v = np.subtract(p2, p1) / b.length
+    return math.atan2(float(np.linalg.norm(np.cross(u, v))), float(u @ v)) <= RUN_MAX_TURN_RAD
+
+
+def _distance(q: np.ndarray, seg_of: np.ndarray, pts: np.ndarray) -> np.ndarray:
+    """Distance (n,) of points q (n, 3) from the polyline pts, over the WINDOW segments around seg_of."""
+    a_all, d_all = pts[:-1], np.diff(pts, axis=0)
+    dd_all = np.einsum("ij,ij->i", d_all, d_all)
+    best = np.full(len(q), np.inf)
+    m = len(d_all)
+    for off in range(-WINDOW, WINDOW + 1):
+        j = np.clip(seg_of + off, 0, m - 1)
+        a, d, dd = a_all[j], d_all[j], dd_all[j]
+        t = np.clip(np.einsum("ij,ij->i", q - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+        best = np.minimum(best, np.linalg.norm(q - a - t[:, None] * d, axis=1))
+    return best
+
+
+def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """(knots, control points (n, 3)) of a degree-5 spline from pts[0] to pts[-1] within ``tolerance`` (mm)
+    of the polyline through ``pts`` (m, 3), or None."""
+    chord = np.linalg.norm(np.diff(pts, axis=0), axis=1)
+    u = np.concatenate([[0.0], np.cumsum(chord)])
+    u /= u[-1]
+    m = len(pts)
+    w = np.ones(m)
+    w[0] = w[-1] = 1e4                                   # the ends: (nearly) interpolated, then exact
+    s = m * (SMOOTHING * tolerance) ** 2
+    total = float(chord.sum())
+    n_samples = int(min(2_000_000, max(4 * m, math.ceil(total / (SAMPLE_STEP * tolerance)))))
+    uq = np.linspace(0.0, 1.0, n_samples)
+    seg_of = np.clip(np.searchsorted(u, uq, side="right") - 1, 0, m - 2)
+    for _ in range(FIT_TRIES):
+        try:
+            (t, c, k), _ = _splprep()(pts.T, w=w, u=u, k=DEGREE, s=s)
+        except Exception:           # FITPACK refuses (too few points for the degree, ...): no fit
+            return None
+        ctrl = np.column_stack([np.asarray(ci, dtype=np.float64)[:len(t) - k - 1] for ci in c])
+        ctrl[0], ctrl[-1] = pts[0], pts[-1]
+        q = _evaluate(t, ctrl, uq)
+        gap = float(np.linalg.norm(np.diff(q, axis=0), axis=1).max())
+        if float(_distance(q, seg_of, pts).max()) + 0.5 * gap <= tolerance:
+            return np.asarray(t, dtype=np.float64), ctrl
+        s /= 4.0
+    return None
+
+
+def _evaluate(t: np.ndarray, ctrl: np.ndarray, u: np.ndarray) -> np.ndarray:
+    from scipy.interpolate import BSpline
+    return BSpline(t, ctrl, DEGREE)(u)
+
+
+def fit_polylines(items: Iterable, tolerance_default: float) -> Iterator:
+    """The item stream with each run of a CAM polyline (module docstring) replaced by its fitted ``Nurbs``
+    when the fit is within the run's G64 tolerance (P, else ``tolerance_default``); the rest unchanged."""
+    run: list[Line] = []
+    for item in items:
+        if type(item) is Line and item.length > 0:
+            if run and (not _joinable(run[-1], item) or len(run) >= RUN_MAX_LINES):
+                yield from _flush(run, tolerance_default)
+                run = []
+            run.append(item)
+            continue
+        if type(item) is Line:                         # zero length: no direction, not in a run
+            yield from _flush(run, tolerance_default)
+            run = []
+            yield item
+            continue
+        yield from _flush(run, tolerance_default)
+        run = []
+        yield item
+    yield from _flush(run, tolerance_default)
+
+
+def _flush(run: list[Line], tolerance_default: float) -> Iterator:
+    if len(run) < RUN_MIN_LINES:
+        yield from run
+        return
+    a = run[0]
+    tol = tolerance_default if a.blend.p is None else a.blend.p
+    if not tol > 0:
+        yield from run
+        return
+    pts = np.array([run[0].coords[0]] + [g.coords[1] for g in run], dtype=np.float64)
+    fitted = fit_run(pts, FIT_SHARE * tol)
+    if fitted is None:
+        yield from run
+        return
+    knots, ctrl = fitted
+    curve = Nurbs(DEGREE, ctrl, np.ones(len(ctrl)), knots, feed=a.feed, blend=a.blend, line=a.line)
+    curve.fitted = True             # the junctions at its ends take the other share of the tolerance
+    yield curve
