@@ -50,8 +50,7 @@ from cnc.spans.limits import Budget
 WINDOW_SPANS = 256          # spans held by the look-ahead at most
 MIN_WINDOW_SPANS = 8        # plan once the window holds this many spans and ...
 WINDOW_KEEPS = 8            # ... this many keep distances (the part after the last keep distance is planned
-#   again with the next window: 4 keeps re-planned a quarter, 8 an eighth; LHchips4: 11,066 -> 10,781
-#   scheduler calls, the same plan on every sample and corpus program)
+#   again with the next window, so 8 keep distances re-plan about an eighth of the window)
 MAX_REPAIRS = 400           # repairs (merge / backtrack / split) per window before giving up
 V_MATCH = 1e-11             # mm/s, velocities this close meet at a split point (jerk error < 1e-5 mm/s^3)
 REL = 1e-9                  # relative tolerance of limit comparisons
@@ -60,7 +59,7 @@ KINK_SHARE = 0.5            # share of the axis jerk a kink between two samples 
 V_FLOOR = 1e-3              # mm/s, lowest span v_max the curvature check sets
 SPLIT_NEAR_FACTOR = 1.25    # the capped piece reaches this many times the violation's distance from its end
 # The integer-period reach (one 0.2-0.5 ms scheduler call) is skipped where the continuous reach (4 us)
-# is at least REACH_FACTOR * limit + REACH_MARGIN: measured on 4000 random spans (Table 1, S 0.01-30 mm,
+# is at least REACH_FACTOR * limit + REACH_MARGIN: on random spans (default limits, S 0.01-30 mm,
 # v 0.1-100 mm/s) the integer reach falls short of the continuous one by at most 21 % below 5 mm/s and
 # 10 % above, so it still exceeds the limit there. A miss would cost one repair, never safety.
 # `exact` plans with a_max (1 - 1e-7) and J_max (1 - 1e-5): the report's finite differences of the float64
@@ -128,6 +127,8 @@ class Lookahead:
         self._reach_memo: dict[tuple[Span, float, float], float] = {}
         self._back: dict[tuple[Span, float, float], Profile] = {}    # the scan's decelerations (see _reach)
         self._sched_memo: dict[tuple[Span, float, float], Profile | None] = {}
+        # in-span check results by (span, id(profile)): a window planned again checks only new profiles
+        self._checked: dict[tuple[Span, int], tuple[Profile, tuple[float, float] | None]] = {}
         self._raw_memo: dict[tuple[float, float, float, float], Profile | tuple] = {}
         self._limits: dict[tuple[float, bool], Limits] = {}      # Limits by span v_max, curved (immutable, shared)
         # scheduler results computed elsewhere (``learn``), moved into _raw_memo on first use
@@ -264,7 +265,7 @@ class Lookahead:
         motion = self.machine.motion
         s, v, _, _ = p.sample()
         with np.errstate(divide="ignore", invalid="ignore"):
-            vc = span.velocity_limit(s, self.budget)
+            vc = span.velocity_limit(s, self.budget, at=v * (1.0 + REL))
             tan = span.tangent(s)
             turn = np.linalg.norm(np.diff(tan, axis=0), axis=1)
             vt = np.where(turn > 0, TURN_SLACK * motion.normal_acceleration_mm_s2 * motion.period_s / turn,
@@ -274,7 +275,7 @@ class Lookahead:
             # v |dt| / Ts^2, so v <= KINK_SHARE J Ts^2 / |dt|
             k = span.curvature(s)
             bound = 2.0 * np.maximum(k[:-1], k[1:]) * np.diff(s) + 1e-9
-            kink = ~(turn <= bound)
+            kink = turn > bound                        # (an undefined tangent: the curvature check)
             if kink.any():
                 vk = KINK_SHARE * float(self.budget.j_axis.min()) * motion.period_s ** 2 / turn
                 vt = np.where(kink, np.minimum(vt, vk * TURN_SLACK), vt)
@@ -427,7 +428,10 @@ class Lookahead:
                         and min(span.v_max, spans[i + 1].v_max, span.end_limit) >= vs:
                     return out, ("merge", i, None)
                 return out, ("lower", i, vs)
-            bad = self._curvature_violation(span, p)
+            hit = self._checked.get((span, id(p)))
+            if hit is None or hit[0] is not p:
+                hit = self._checked[(span, id(p))] = (p, self._curvature_violation(span, p))
+            bad = hit[1]
             if bad is not None:
                 return out, ("split", i, bad)
             out.append(p)
@@ -449,6 +453,7 @@ class Lookahead:
         self._reach_memo = {k: v for k, v in self._reach_memo.items() if id(k[0]) in live}
         self._sched_memo = {k: v for k, v in self._sched_memo.items() if id(k[0]) in live}
         self._back = {k: v for k, v in self._back.items() if id(k[0]) in live}
+        self._checked = {k: v for k, v in self._checked.items() if id(k[0]) in live}
 
     def _full(self, spans: list[Span], length: float) -> bool:
         return len(spans) >= WINDOW_SPANS or (len(spans) >= MIN_WINDOW_SPANS

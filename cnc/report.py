@@ -48,7 +48,8 @@ KEYS = {
     "max_chord_error_mm": "mm, max distance of the path at mid arc length from the chord between setpoints",
     "limits": "limits used (mm/s, mm/s^2, mm/s^3, mm)",
     "limits_held": "true if the path and every axis limit hold at every period and the contour deviation is "
-                   "within its tolerance (cnc.audit: relative 1e-9 + the differences' float round-off)",
+                   "within its tolerance (cnc.audit: relative 1e-9 + the differences' float round-off), and "
+                   "the chord error is within its tolerance",
     "axis_periods_over": "per axis: periods over its velocity, acceleration, jerk limit",
     "path_periods_over": "periods over the path feed, tangential acceleration, jerk limit",
     "worst_limit_ratio": "largest figure / limit over the axes and the path",
@@ -174,6 +175,14 @@ def rounding_error(span_s_end: np.ndarray, span_length: np.ndarray, s_final: flo
     return float(max(np.abs(span_s_end - cum).max(), abs(s_final - cum[-1])))
 
 
+def chord_warning(max_chord_error: float, motion) -> list[str]:
+    """The warning (a list of 0 or 1) when the measured chord error (mm) exceeds the chord tolerance."""
+    if max_chord_error <= motion.chord_tolerance_mm * (1.0 + 1e-9):
+        return []
+    return [f"chord error {max_chord_error * 1e3:.4g} um exceeds chord_tolerance_mm = "
+            f"{motion.chord_tolerance_mm * 1e3:g} um: shorten [motion] period_s or raise the tolerance"]
+
+
 def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end: np.ndarray,
           span_length: np.ndarray, holds: int, max_chord_error: float, elapsed: float,
           warnings: list[str], repairs: int, contour_deviation: float = 0.0,
@@ -190,7 +199,7 @@ def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end:
               "arc_length_tolerance_mm": m.arc_length_tolerance_mm}
     noise = fd_noise(stats.last_s, m.period_s)
     audit = stats.result(tuple(axes.names), contour_deviation, contour_tolerance)
-    held = audit.held
+    held = audit.held and max_chord_error <= m.chord_tolerance_mm * (1.0 + 1e-9)
     limits["axes"] = {a: {"velocity_mm_s": v, "acceleration_mm_s2": acc, "jerk_mm_s3": j}
                       for a, v, acc, j in zip(axes.names, *audit.axis_limits.tolist())}
     data = {
@@ -213,6 +222,6 @@ def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end:
         "final_position_mm": stats.last_position.tolist(), "final_counts": stats.last_counts.tolist(),
         "elapsed_s": elapsed, "real_time_factor": cycle / elapsed if elapsed > 0 else float("inf"),
         "setpoints_per_s": stats.rows / elapsed if elapsed > 0 else float("inf"),
-        "warnings": list(warnings), "repairs": int(repairs),
+        "warnings": list(warnings) + chord_warning(max_chord_error, m), "repairs": int(repairs),
     }
     return Report(data)

@@ -6,7 +6,7 @@ Along a path r(s) traversed with path velocity v = ds/dt, a = d2s/dt2, j = d3s/d
     acceleration a r' + v^2 r''
     jerk         j r' + 3 v a r'' + v^3 r'''
 
-(REFERENCE §7 in this form), so r', r'' and r''' bound every axis component (cnc.spans.limits).
+(the Frenet frame in arc length), so r', r'' and r''' bound every axis component (cnc.spans.limits).
 ``frenet(seg, s)`` returns them for any segment: the segment's own ``frenet(s)`` (closed form for lines and
 arcs, the NURBS's parametric derivatives), else finite differences of its tangents. Units: 1, 1/mm, 1/mm^2.
 """
