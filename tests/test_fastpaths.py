@@ -319,8 +319,8 @@ def chain_point(items: list, s: float) -> np.ndarray:
 
 
 def test_chord_error_of_a_line_program_is_the_deviation_from_its_path():
-    # a fine zigzag, turns of 0.23 deg (blended: one span at 100 mm/s), so chords cut its curves; the path
-    # followed is the blended chain of lines and clothoids
+    # a fine zigzag, turns of 0.23 deg (fitted by a spline as a CAM polyline: one span at 100 mm/s), so
+    # chords cut its curve; the path followed is the blend stage's output
     pts = np.array([[0.2 * i, 0.0004 * (i % 2), 0.0] for i in range(120)])
     lines = ["G21 G90 G1 F6000"] + [f"X{x:.4f} Y{y:.4f} Z{z:.4f}" for x, y, z in pts[1:]] + ["M2"]
     path = [g for g in blend_segments(iter_items(lines, M), default_tolerance(M)) if hasattr(g, "length")]
@@ -334,7 +334,7 @@ def test_chord_error_of_a_line_program_is_the_deviation_from_its_path():
         d = pos[k + 1] - pos[k]
         t = np.clip(np.dot(m - pos[k], d) / np.dot(d, d), 0, 1) if np.dot(d, d) > 0 else 0.0
         worst = max(worst, float(np.linalg.norm(m - pos[k] - t * d)))
-    assert worst > 1e-6 and len(pipe.interpolator.span_end) <= 3
+    assert worst > 1e-9 and len(pipe.interpolator.span_end) <= 3
     assert pipe.interpolator.max_chord_error_mm == pytest.approx(worst, rel=1e-6, abs=1e-12)
 
 

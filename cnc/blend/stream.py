@@ -1,16 +1,17 @@
-"""The blending stage: corners of the parser's item stream replaced by curvature-continuous transitions.
+"""The blending stage: junctions of the parser's item stream replaced by curvature-continuous transitions.
 
 ``blend_segments`` reads the parser's items (``Line``, ``Arc``, ``Nurbs``, ``Dwell``, ``Stop``) and yields the
-same path with every corner between two lines under G64 replaced by a symmetric clothoid pair
-(``cnc.blend.clothoid``) whose deviation from the corner is at most the active tolerance: G64 P<tol> (mm), or
-the machine default for G64 without P. The two lines are trimmed to meet it; each end of a line gives at most
-half of the line (``MAX_TRIM``), so no line is consumed and the next corner has its own share. A run of
-short, nearly collinear lines (CAM polylines) thus becomes the chain of clothoids through its small corners:
-its curvature is that of the curve it approximates (about turn angle / segment length), not zero.
+same path with every junction under G64 that is not curvature-continuous replaced by a G2 transition whose
+deviation from the programmed path is at most the active tolerance: G64 P<tol> (mm), or the machine default
+for G64 without P. Between two lines: a symmetric clothoid pair (``cnc.blend.clothoid``); at arcs and NURBS:
+a G2 quintic (``cnc.blend.quintic``); runs of CAM polylines are first fitted by a spline
+(``cnc.blend.polyline``). The neighbours are trimmed to meet the transition: the junction at a line's start
+takes at most half of it (``MAX_TRIM``), the one at its end the rest; arcs and NURBS give at most half at
+each end. A line that two corners would leave as a sliver is taken by them (the two pairs meet).
 
-A corner is left as it is (and counted in ``BlendStats.kept``) under G61 / G61.1, G64 P0, or when the pair would
-be shorter than ``MIN_HALF_MM``; junctions with arcs and NURBS that are not curvature-continuous are left as
-they are and counted too. The motion must stop at those (the cutter's business).
+A junction is left as it is (and counted in ``BlendStats.kept``) under G61 / G61.1, G64 P0, or when no
+transition fits (too short, or no quintic within the tolerance): the motion must stop there (the cutter's
+business).
 
 Units: mm, rad.
 """
@@ -47,10 +48,12 @@ _G2_CURVATURE = 1e-9         # curvature vectors closer than this (1/mm, relativ
 
 @dataclass
 class BlendStats:
-    """Counts of one stream: corners blended, corners kept (not curvature-continuous: the motion stops)."""
+    """Counts of one stream: junctions blended, junctions kept (not curvature-continuous: the motion stops
+    there), polyline runs fitted, and the largest deviation of a transition (mm)."""
 
     blended: int = 0
     kept: int = 0
+    fitted: int = 0             # runs of CAM polylines replaced by a fitted spline
     max_deviation_mm: float = 0.0
 
 
@@ -242,6 +245,8 @@ def blend_segments(items: Iterable, tolerance_default: float = DEFAULT_TOLERANCE
     stats = BlendStats() if stats is None else stats
     b = _Blender(float(tolerance_default), stats)
     for item in fit_polylines(items, float(tolerance_default)):
+        if getattr(item, "fitted", False):
+            stats.fitted += 1
         if type(item) is Line:
             yield from b.line(item)
         elif isinstance(item, (Dwell, Stop)):
