@@ -26,7 +26,7 @@ from cnc.geometry.line import Line
 from cnc.geometry.nurbs import Nurbs
 
 RUN_MIN_LINES = 8
-RUN_MAX_LINES = 2000
+RUN_MAX_LINES = 250           # a longer run is fitted in pieces (each fit stalls the stream while it runs)
 RUN_MAX_LINE_MM = 2.0
 RUN_MAX_TURN_RAD = math.radians(15.0)
 SMOOTHING = 0.25             # RMS residual of the fit at the vertices, in tolerances (then / 4 per retry)
