@@ -20,7 +20,8 @@ ROOT = Path(__file__).resolve().parents[1]
 BUTTERFLY = ROOT / "gcode_samples" / "butterfly.nc"
 
 TABLES = [("motion", cfg.RANGES), ("axes", cfg.RANGES), ("bus", bus_cfg.RANGES), ("servo", bus_cfg.RANGES)]
-VECTOR = {"counts_per_mm", "min_mm", "max_mm", "start_mm", "node_ids"}
+VECTOR = {"counts_per_mm", "min_mm", "max_mm", "start_mm", "node_ids", "max_velocity_mm_s",
+          "max_acceleration_mm_s2", "max_jerk_mm_s3"}
 
 
 def toml_value(table: str, key: str, x: float) -> str:
