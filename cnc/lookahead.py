@@ -1,4 +1,4 @@
-"""Look-ahead: break-point velocities and the profiles of a window of spans (seed §4, Algorithm 1).
+"""Look-ahead: break-point velocities and the profiles of a window of spans (the paper's §4, Algorithm 1; see docs/design.md).
 
 For a window of spans (break points b_0 .. b_m, b_0 = the committed start with its actual velocity):
 
