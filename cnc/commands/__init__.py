@@ -29,3 +29,14 @@ def machine(path: str | None) -> Machine:
     for text in config_warnings(m):
         print(f"cnc: {m.source}: warning: {text}", file=sys.stderr)
     return m
+
+
+def positive_int(text: str) -> int:
+    """argparse ``type`` for a count such as ``--jobs N``: a whole number >= 1."""
+    try:
+        n = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
+    if n < 1:
+        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
+    return n

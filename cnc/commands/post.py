@@ -13,7 +13,7 @@ import os
 import sys
 from pathlib import Path
 
-from cnc.commands import METHODS, NO_MOTION, add_machine_argument, machine as load_machine
+from cnc.commands import METHODS, NO_MOTION, add_machine_argument, machine as load_machine, positive_int
 from cnc.errors import EXIT_INPUT, InputError, one_line
 
 HELP = "plan and interpolate programs: setpoints.npz, report.json (+ csv, plots) in OUTDIR"
@@ -29,16 +29,6 @@ DESCRIPTION = (
     "one line and the others still post.")
 
 
-def _positive(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"must be a positive integer, got {text!r}")
-    return n
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("programs", nargs="+", metavar="PROGRAM", help="G-code program(s) (.nc, .ngc, ...)")
     parser.add_argument("-o", "--outdir", metavar="OUTDIR", default=None,
@@ -52,7 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", action="store_true", help="also write profile.png and path.png (matplotlib)")
     parser.add_argument("--csv", action="store_true", help="also write setpoints.csv (k, t, s, axes in mm)")
     parser.add_argument("--lenient", action="store_true", help="unknown M codes become warnings")
-    parser.add_argument("--jobs", type=_positive, default=1, metavar="N",
+    parser.add_argument("--jobs", type=positive_int, default=1, metavar="N",
                         help="programs posted at the same time, in N worker processes (default 1: one "
                              "after the other, in this process)")
     parser.add_argument("--cluster", default=None, metavar="ADDRESS",

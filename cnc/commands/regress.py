@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from cnc.commands import METHODS, machine as load_machine
+from cnc.commands import METHODS, machine as load_machine, positive_int
 from cnc.errors import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 
 HELP = "post every program in DIR(s) and compare with the committed <program>.golden.json"
@@ -19,16 +19,6 @@ EXIT_NOTES = {EXIT_OK: "every part as its golden (or accepted with --update)",
               EXIT_INPUT: "a part differs from its golden, failed or was refused; or a bad DIR, --machine or --cluster"}
 
 
-def _jobs(text: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"--jobs must be a positive integer, got {text!r}") from None
-    if n < 1:
-        raise argparse.ArgumentTypeError(f"--jobs must be a positive integer, got {text!r}")
-    return n
-
-
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("dirs", nargs="*", type=Path, metavar="DIR",
                         help="directories of programs (*.nc *.ngc *.gcode *.tap); default gcode_samples/")
@@ -36,7 +26,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="write the goldens of new and changed parts (atomically)")
     parser.add_argument("--method", choices=METHODS, default="exact", metavar="METHOD",
                         help="scheduler: exact (default), he2023, du2015, naive")
-    parser.add_argument("--jobs", type=_jobs, default=1, metavar="N",
+    parser.add_argument("--jobs", type=positive_int, default=1, metavar="N",
                         help="parts posted in N worker processes (default 1: in this process)")
     parser.add_argument("--cluster", default=None, metavar="ADDRESS",
                         help="post the parts on the dask.distributed cluster at ADDRESS (extra cnc[cluster])")
