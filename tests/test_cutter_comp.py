@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from cnc.gcode.cutter_comp import Arc, CutterComp, Line
 from cnc.gcode.fault import Fault
@@ -297,3 +298,44 @@ def test_held_move_delays_other_calls():
     out = comp.line((5.0, 0.0, 0.0))  # a right turn with the tool on the left: outside corner
     assert isinstance(out[0], Line) and out[1] == "F" and isinstance(out[2], Arc)
     assert comp.flush()[0].end[:2] == pytest.approx((5.0, 0.5))
+
+
+def _distance_to_polygon(p, poly):
+    best = math.inf
+    for a, b in zip(poly, poly[1:] + poly[:1]):
+        ax, ay = b[0] - a[0], b[1] - a[1]
+        t = max(0.0, min(1.0, ((p[0] - a[0]) * ax + (p[1] - a[1]) * ay) / (ax * ax + ay * ay)))
+        best = min(best, math.hypot(p[0] - a[0] - t * ax, p[1] - a[1] - t * ay))
+    return best
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(4, 8), jitter=st.lists(st.floats(-0.2, 0.2), min_size=8, max_size=8),
+       r=st.floats(0.05, 1.0), side=st.sampled_from(["left", "right"]))
+def test_convex_polygon_offset_is_at_the_tool_radius(n, jitter, r, side):
+    """A convex CCW polygon cut with G41 (inside) or G42 (outside): after the entry move, every
+    compensated end point lies at exactly r from the polygon; outside corners are arcs of radius r
+    about the vertices, inside corners need none."""
+    step = 2 * math.pi / n
+    poly = [(20 * math.cos(step * (k + jitter[k])), 20 * math.sin(step * (k + jitter[k])))
+            for k in range(n)]
+    start = (0.0, 0.0, 0.0) if side == "left" else (poly[0][0] * 1.5, poly[0][1] * 1.5, 0.0)
+    comp = CutterComp(start)
+    recs = comp.on(side, 2 * r)
+    for x, y in poly + poly[:2]:  # enter at vertex 0, once round, on to vertex 1
+        recs += comp.line((x, y, 0.0))
+    recs += comp.off()
+    # the entry move ends wherever the first corner puts it; the last, flushed by G40, ends at the
+    # plain offset of its programmed end: r from vertex 1, perpendicular to the last edge
+    body, last = recs[1:-1], recs[-1]
+    assert math.dist(last.end[:2], poly[1]) == pytest.approx(r, abs=1e-12)
+    edge = (poly[1][0] - poly[0][0], poly[1][1] - poly[0][1])
+    assert abs((last.end[0] - poly[1][0]) * edge[0] + (last.end[1] - poly[1][1]) * edge[1]) < 1e-9
+    for rec in body:
+        assert abs(_distance_to_polygon(rec.end[:2], poly) - r) < 1e-9
+    arcs = [rec for rec in body if isinstance(rec, Arc)]
+    if side == "left":
+        assert not arcs
+    else:
+        assert len(arcs) == n and all(a.center in poly for a in arcs)
+        assert all(math.dist(a.end[:2], a.center) == pytest.approx(r, abs=1e-12) for a in arcs)
