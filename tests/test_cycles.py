@@ -224,6 +224,19 @@ def test_lcnc_bad_case_a_in_canned_cycle():
     assert err.value.message == message
 
 
+def test_g74_is_g84_with_the_spindle_reversed():
+    """Left-hand tapping: the same moves as G84, the spindle directions swapped."""
+    words = {"X": 1.0, "Z": -1.0, "R": 1.0, "P": 0.5}
+    g84 = expand_cycle("G84", words, position=(0.0, 0.0, 3.0), spindle_direction="cw")
+    g74 = expand_cycle("G74", words, position=(0.0, 0.0, 3.0), spindle_direction="ccw")
+    swap = {"START_SPINDLE_CLOCKWISE": "START_SPINDLE_COUNTERCLOCKWISE",
+            "START_SPINDLE_COUNTERCLOCKWISE": "START_SPINDLE_CLOCKWISE"}
+    assert g74.events == tuple(Canon(swap.get(e.name, e.name), e.args) if isinstance(e, Canon) else e
+                               for e in g84.events)
+    with pytest.raises(Fault, match="Spindle turning clockwise in G74"):
+        expand_cycle("G74", words, position=(0.0, 0.0, 3.0), spindle_direction="cw")
+
+
 def test_g88_and_g87_calls():
     g88 = expand_cycle("G88", {"Z": -1.0, "R": 1.0, "P": 2.0}, position=(0.0, 0.0, 3.0),
                        spindle_direction="ccw", exact_path=True)

@@ -6,7 +6,8 @@ Interface
 previous_motion=None, modal=CycleModal(), ...) -> CycleResult``
 
 ``code``
-    "G73", "G81", "G82", "G83", "G84", "G85", "G86", "G87", "G88" or "G89".
+    "G73", "G74", "G81", "G82", "G83", "G84", "G85", "G86", "G87", "G88" or "G89" (G74 is G84
+    for left-hand taps: spindle counter-clockwise, reversed to clockwise at the bottom).
 ``words``
     The block's words that matter, already evaluated, in program units (lengths) and seconds (P):
     a mapping from upper-case letter to float for the letters present among
@@ -30,7 +31,7 @@ previous_motion=None, modal=CycleModal(), ...) -> CycleResult``
     "initial level" of a series of cycles: the interpreter MUST reset it (``modal.end_series()``)
     whenever it executes any motion that is not a canned cycle (G0, G1, G2, G3, G33, G38.x, G80 ...).
 Keyword options with LinuxCNC's meaning: ``spindle_direction`` ("cw", "ccw" or "off", the M3/M4/M5
-state; G84 needs "cw", G86/G87/G88 a turning spindle), ``spindle`` (spindle number in the calls),
+state; G84 needs "cw", G74 "ccw", G86/G87/G88 a turning spindle), ``spindle`` (spindle number in the calls),
 ``exact_path`` (True when G61 is already in effect: no ``PathMode`` records are emitted),
 ``feed_override``/``speed_override`` (M48/M49 state: what G84 restores), ``peck_clearance`` (the
 G73/G83 back-off; LinuxCNC uses 1 on a metric machine and 0.050 on an inch machine, as a number in
@@ -58,7 +59,7 @@ unspecified in xy plane canned cycle"), R below the bottom ("R less than z in cy
 P missing for G82/G86/G88/G89, Q missing for G73/G83 or not positive, I/J/K missing for G87, the
 spindle stopped or turning the wrong way, and the ``max_moves`` budget.
 
-LinuxCNC quirk kept on purpose: in G18 and G19, G84's two feed moves pass the cycle's coordinates
+LinuxCNC quirk kept on purpose: in G18 and G19, G84's (and G74's) two feed moves pass the cycle's coordinates
 to the canonical call in the wrong order (LinuxCNC's own regression output shows it), so the tap
 goes to a point with the bottom level on the plane's first axis; the interpreter's idea of the
 position afterwards is the hole at the clearance level, as for every other cycle.
@@ -72,7 +73,7 @@ from dataclasses import dataclass, replace
 
 from cnc.gcode.fault import Fault
 
-CODES = ("G73", "G81", "G82", "G83", "G84", "G85", "G86", "G87", "G88", "G89")
+CODES = ("G73", "G74", "G81", "G82", "G83", "G84", "G85", "G86", "G87", "G88", "G89")
 # plane -> (first plane axis, second plane axis, drilling axis) as indices into (x, y, z)
 PLANES = {"G17": (0, 1, 2), "G18": (2, 0, 1), "G19": (1, 2, 0)}
 _PLANE_NAME = {"G17": "xy", "G18": "xz", "G19": "yz"}
@@ -289,12 +290,15 @@ def _body(code, words, same, modal, incremental, bottom, direction):
         for letter in "IJK":
             if letter not in words:
                 raise Fault(f"{letter} word missing with g87", f"G87 {letter}", None)
-    if code == "G84" and direction != "cw":
-        raise Fault("Spindle not turning in G84" if direction == "off"
-                    else "Spindle turning counterclockwise in G84", "G84 spindle", None)
+    if code in ("G74", "G84") and direction == "off":
+        raise Fault(f"Spindle not turning in {code}", f"{code} spindle", None)
+    if code == "G84" and direction == "ccw":
+        raise Fault("Spindle turning counterclockwise in G84", "G84 spindle", None)
+    if code == "G74" and direction == "cw":
+        raise Fault("Spindle turning clockwise in G74", "G74 spindle", None)
     if code in ("G86", "G87", "G88") and direction == "off":
         raise Fault(f"Spindle not turning in {code.lower()}", f"{code} spindle", None)
-    if code in ("G82", "G84", "G86", "G88", "G89"):
+    if code in ("G74", "G82", "G84", "G86", "G88", "G89"):
         modal = replace(modal, p=words.get("P", modal.p))
     if code in ("G73", "G83"):
         modal = replace(modal, q=words.get("Q", modal.q))
@@ -316,8 +320,8 @@ def _body(code, words, same, modal, incremental, bottom, direction):
                     out.traverse(a, b, r)
                 out.traverse(a, b, depth + back)
                 depth = depth - m.q
-        if code == "G84":
-            _tap(out, plane, a, b, clear, bot, sp, fo, so, m.p)
+        if code in ("G74", "G84"):
+            _tap(out, plane, a, b, clear, bot, sp, fo, so, m.p, left_hand=code == "G74")
             return
         if code == "G87":
             _back_bore(out, plane, a, b, r, clear, bot, m, incremental, sp, cw)
@@ -342,8 +346,11 @@ def _body(code, words, same, modal, incremental, bottom, direction):
     return drill, modal
 
 
-def _tap(out, plane, a, b, clear, bottom, sp, feed_override, speed_override, dwell):
-    """G84: feed in, reverse the spindle, dwell, feed out, restore; overrides off meanwhile."""
+def _tap(out, plane, a, b, clear, bottom, sp, feed_override, speed_override, dwell, left_hand):
+    """G84/G74: feed in, reverse the spindle, dwell, feed out, restore; overrides off meanwhile."""
+    reverse, forward = "START_SPINDLE_COUNTERCLOCKWISE", "START_SPINDLE_CLOCKWISE"
+    if left_hand:
+        reverse, forward = forward, reverse
     def feed_to(level):
         if plane == "G17":
             out.feed(a, b, level)
@@ -355,11 +362,11 @@ def _tap(out, plane, a, b, clear, bottom, sp, feed_override, speed_override, dwe
     out.call("DISABLE_SPEED_OVERRIDE", sp)
     feed_to(bottom)
     out.call("STOP_SPINDLE_TURNING", sp)
-    out.call("START_SPINDLE_COUNTERCLOCKWISE", sp)
+    out.call(reverse, sp)
     out.add(Dwell(dwell))
     feed_to(clear)
     out.call("STOP_SPINDLE_TURNING", sp)
-    out.call("START_SPINDLE_CLOCKWISE", sp)
+    out.call(forward, sp)
     if feed_override:
         out.call("ENABLE_FEED_OVERRIDE")
     if speed_override:
