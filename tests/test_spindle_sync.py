@@ -9,7 +9,7 @@ import pytest
 
 from cnc.gcode.cycles import Move
 from cnc.gcode.fault import Fault
-from cnc.gcode.threading import REFUSAL, SpeedFeedSync, expand_g33, expand_g33_1, expand_g76
+from cnc.gcode.spindle_sync import REFUSAL, SpeedFeedSync, expand_g33, expand_g33_1, expand_g76
 
 INTERP = Path(__file__).resolve().parent.parent / ".." / "shared" / "lcnc_interp"
 
