@@ -30,7 +30,8 @@ Every G0/G1/G2/G3 move goes through the transformer, compensation on or off, in 
     SET_FEED_MODE, MIST/FLOOD ON/OFF, spindle start/stop/speed/mode/orient, COMMENT, user M
     codes): returned at once when nothing is held, else emitted later in order.
 ``flush() -> list``
-    Program end (M2/M30): emits whatever is held.
+    Program end (M2/M30): emits whatever is held and turns compensation off, as LinuxCNC's M2 does
+    (no exit-move rule follows).
 ``sync(position)``
     Tell the transformer the programmed position changed by other means (canned cycles, G28,
     G92 ...); only while compensation is off.
@@ -209,11 +210,12 @@ class CutterComp:
         return [item]
 
     def flush(self) -> list:
-        if not self._queue:
-            return []
-        c1, c2, _ = self._p(self._cur)
-        out = self._move_endpoint_and_flush(c1, c2)
-        return out + self._dequeue()
+        out: list = []
+        if self._queue:
+            c1, c2, _ = self._p(self._cur)
+            out = self._move_endpoint_and_flush(c1, c2) + self._dequeue()
+        self.side, self.first = None, True
+        return out
 
     # ---- the held-move queue --------------------------------------------------------------------
     def _dequeue(self) -> list:
