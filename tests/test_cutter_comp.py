@@ -76,8 +76,10 @@ class _Run:
         for code in g:
             if code in (41.1, 42.1):
                 self.emit(self.comp.on("left" if code == 41.1 else "right", vals["D"]))
-            if code in (41, 42):  # D omitted: the tool in the spindle
-                self.emit(self.comp.on("left" if code == 41 else "right", self.diameters[self.tool]))
+            if code in (41, 42):  # D names a tool; without it, the tool in the spindle
+                tool = int(vals["D"]) if "D" in vals else self.tool
+                self.emit(self.comp.on("left" if code == 41 else "right",
+                                       self.diameters.get(tool, 0.0)))
         for code in g:
             if code in (0, 1, 2, 3):
                 self.motion = f"G{int(code)}"
