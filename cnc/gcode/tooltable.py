@@ -16,7 +16,8 @@ Interface
     in file order, what ``SET_TOOL_TABLE_ENTRY``'s first argument counts) to the tool.
 
 Units: every length (``diameter``, ``x`` ... ``w``) is stored as written, in the machine's length
-units (mm for ``rs274`` and this project). LinuxCNC passes the offsets to USE_TOOL_LENGTH_OFFSET as
+units (mm in this project; LinuxCNC's stand-alone ``rs274`` without an INI file, which printed the
+regression outputs, takes them as inches). LinuxCNC passes the offsets to USE_TOOL_LENGTH_OFFSET as
 they are, but converts the diameter into program units for G41/G42 (under G20 on a mm machine,
 ``D6.35`` is a 0.25 in cutter). ``a``, ``b``, ``c`` are degrees, ``i`` and ``j`` (lathe front and back
 angles) degrees, ``q`` the lathe orientation 0..9.
