@@ -17,9 +17,9 @@ Interface
 
 Units: every length (``diameter``, ``x`` ... ``w``) is stored as written, in the machine's length
 units (mm in this project; LinuxCNC's stand-alone ``rs274`` without an INI file, which printed the
-regression outputs, takes them as inches). LinuxCNC passes the offsets to USE_TOOL_LENGTH_OFFSET as
-they are, but converts the diameter into program units for G41/G42 (under G20 on a mm machine,
-``D6.35`` is a 0.25 in cutter). ``a``, ``b``, ``c`` are degrees, ``i`` and ``j`` (lathe front and back
+regression outputs, takes them as inches). LinuxCNC converts them into program units where it uses
+them (G43's USE_TOOL_LENGTH_OFFSET, the G41/G42 radius): under G20 on a mm machine ``D6.35`` is a
+0.25 in cutter. ``a``, ``b``, ``c`` are degrees, ``i`` and ``j`` (lathe front and back
 angles) degrees, ``q`` the lathe orientation 0..9.
 
 Format (LinuxCNC ``tooldata_read_entry``): one tool a line; everything after the first ``;`` is the
