@@ -21,7 +21,10 @@ Every G0/G1/G2/G3 move goes through the transformer, compensation on or off, in 
     G41 (``side`` "left") / G42 ("right"); ``diameter`` in program units: the tool table diameter of
     the D tool (G41, G42; LinuxCNC converts it from machine to program units, so divide a mm table's
     value by 25.4 under G20) or the D word as written (G41.1, G42.1). A negative diameter swaps the
-    side, as in LinuxCNC; zero diameter leaves moves uncompensated.
+    side, as in LinuxCNC; zero diameter leaves moves uncompensated. The block-level checks are the
+    caller's, with LinuxCNC's messages: "G41.1 with no D word", "G41 requires D word to be a whole
+    number", "Negative d word tool radius index used", "Requested tool 7 not found in the tool
+    table" (G41 without D uses the tool in the spindle), "Cannot use g53 with cutter radius comp".
 ``off() -> list``
     G40: flushes the held move; the next move starts from the compensated point and goes straight
     to its programmed end (LinuxCNC's exit move); it must not be an arc.
