@@ -341,3 +341,40 @@ def test_convex_polygon_offset_is_at_the_tool_radius(n, jitter, r, side):
     else:
         assert len(arcs) == n and all(a.center in poly for a in arcs)
         assert all(math.dist(a.end[:2], a.center) == pytest.approx(r, abs=1e-12) for a in arcs)
+
+
+@settings(max_examples=300, deadline=None)
+@given(moves=st.lists(st.tuples(st.sampled_from(["G0", "G1", "G2", "G3", "Z"]),
+                                st.integers(-20, 20), st.integers(-20, 20), st.integers(-30, 30)),
+                      min_size=1, max_size=12),
+       diameter=st.sampled_from([0.5, 2.0, 5.0, -3.0]), side=st.sampled_from(["left", "right"]),
+       plane=st.sampled_from(["G17", "G18"]))
+def test_random_paths_fail_only_with_faults(moves, diameter, side, plane):
+    """Whatever the path, compensation either succeeds or raises a Fault (LinuxCNC's refusal),
+    never another exception, and every emitted record is finite."""
+    comp = CutterComp((0.0, 0.0, 0.0), plane=plane)
+    i, j = PLANE_IDX[plane]
+    pos = [0.0, 0.0, 0.0]
+    out = comp.on(side, diameter)
+    try:
+        for kind, u, v, t in moves:
+            end = list(pos)
+            if kind == "Z":
+                end[3 - i - j] += 1.0
+                out += comp.line(tuple(end))
+            else:
+                end[i], end[j] = float(u), float(v)
+                if kind in ("G0", "G1"):
+                    out += comp.line(tuple(end), rapid=kind == "G0")
+                elif (end[i], end[j]) != (pos[i], pos[j]):
+                    # centre on the chord's perpendicular bisector, t/10 chords from the middle
+                    du, dv = end[i] - pos[i], end[j] - pos[j]
+                    centre = ((pos[i] + end[i]) / 2 - dv * t / 10, (pos[j] + end[j]) / 2 + du * t / 10)
+                    out += comp.arc(tuple(end), centre, 1 if kind == "G3" else -1)
+                else:
+                    continue
+            pos = end
+        out += comp.off() + comp.flush()
+    except Fault:
+        return
+    assert all(math.isfinite(v) for rec in out for v in rec.end)
