@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from cnc.errors import InputError
+from cnc.gcode.fault import Fault
 from cnc.gcode.tooltable import Tool, load_tool_table, parse_tool_table
 
 INTERP = Path(__file__).resolve().parent.parent / ".." / "shared" / "lcnc_interp"
@@ -36,6 +37,17 @@ def test_skipped_lines_missing_words_and_no_trailing_newline():
 def test_duplicate_tool_first_line_wins():
     t = parse_tool_table("T1 P1 D1\nT1 P2 D2\n")
     assert len(t) == 2 and t.get(1).diameter == 1.0 and t.pockets[2].diameter == 2.0
+    assert t.index(1) == 1 and t.index(5) is None
+
+
+def test_replace_changes_one_entry():
+    """G10 L1 P2 Z3 rewrites tool 2's entry and nothing else; an unknown tool is LinuxCNC's error."""
+    t = parse_tool_table("T1 P1 D1\nT2 P2 D2 Z1\n")
+    u = t.replace(2, z=3.0, x=0.5)
+    assert u.get(2).offsets[:3] == (0.5, 0.0, 3.0) and u.get(2).diameter == 2.0
+    assert u.get(1) == t.get(1) and t.get(2).z == 1.0 and u.index(2) == 2
+    with pytest.raises(Fault, match="Requested tool 7 not found in the tool table"):
+        t.replace(7, z=1.0)
 
 
 @pytest.mark.parametrize("text,col,what", [

@@ -13,7 +13,11 @@ Interface
     are never found); ``None`` if the table has no such tool.
 ``ToolTable.tools``
     Every entry in file order; ``ToolTable.pockets`` maps LinuxCNC's internal pocket index (1, 2, ...
-    in file order, what ``SET_TOOL_TABLE_ENTRY``'s first argument counts) to the tool.
+    in file order, what ``SET_TOOL_TABLE_ENTRY``'s first argument counts) to the tool, and
+    ``ToolTable.index(number)`` is the pocket index of the tool ``get`` finds (None if absent).
+``ToolTable.replace(number, **fields) -> ToolTable``
+    A new table with that tool's fields changed (G10 L1/L10/L11 rewrite offsets and diameter);
+    ``Fault("Requested tool 7 not found in the tool table")`` if the table has no such tool.
 
 Units: every length (``diameter``, ``x`` ... ``w``) is stored as written, in the machine's length
 units (mm in this project; LinuxCNC's stand-alone ``rs274`` without an INI file, which printed the
@@ -37,10 +41,11 @@ refused rather than guessed.
 from __future__ import annotations
 
 import re
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from cnc.errors import InputError
+from cnc.gcode.fault import Fault
 
 POCKETS_MAX = 1001  # LinuxCNC's CANON_POCKETS_MAX: pockets 0..1000
 
@@ -99,6 +104,20 @@ class ToolTable:
     def get(self, number: int) -> Tool | None:
         """The first tool with ``number``, or None."""
         return self._first.get(number)
+
+    def index(self, number: int) -> int | None:
+        """LinuxCNC's 1-based pocket index of the tool ``get(number)`` returns, or None."""
+        tool = self._first.get(number)
+        return None if tool is None else next(k for k, t in enumerate(self.tools, 1) if t is tool)
+
+    def replace(self, number: int, **fields) -> ToolTable:
+        """A copy of the table with tool ``number``'s first entry changed (G10 L1/L10/L11)."""
+        k = self.index(number)
+        if k is None:
+            raise Fault(f"Requested tool {number} not found in the tool table", "tool number")
+        tools = list(self.tools)
+        tools[k - 1] = replace(tools[k - 1], **fields)
+        return ToolTable(tools=tuple(tools), file=self.file)
 
     @property
     def pockets(self) -> dict[int, Tool]:
