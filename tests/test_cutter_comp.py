@@ -39,8 +39,10 @@ class _Run:
     G0/G1/G2/G3 with X Y Z and I J K offsets, F, G17/G18, G41.1/G42.1 D, G40, subroutines called
     with one parameter, and ``O if [#n NE 0]`` around the G41.1."""
 
-    def __init__(self, units: str, diameters: dict[int, float] | None = None) -> None:
+    def __init__(self, units: str, diameters: dict[int, float] | None = None,
+                 orientations: dict[int, int] | None = None) -> None:
         self.diameters = diameters or {}
+        self.orientations = orientations or {}
         self.tool = self.selected = 0
         self.pos = (0.0,) * 6
         self.plane = "G17"
@@ -79,7 +81,7 @@ class _Run:
             if code in (41, 42):  # D names a tool; without it, the tool in the spindle
                 tool = int(vals["D"]) if "D" in vals else self.tool
                 self.emit(self.comp.on("left" if code == 41 else "right",
-                                       self.diameters.get(tool, 0.0)))
+                                       self.diameters.get(tool, 0.0), self.orientations.get(tool, 0)))
         for code in g:
             if code in (0, 1, 2, 3):
                 self.motion = f"G{int(code)}"
@@ -95,7 +97,11 @@ class _Run:
         else:
             i, j = PLANE_IDX[self.plane]
             off = {"G17": ("I", "J"), "G18": ("K", "I")}[self.plane]
-            center = (self.pos[i] + vals.get(off[0], 0.0), self.pos[j] + vals.get(off[1], 0.0))
+            if "R" in vals:
+                center = _r_centre(self.pos[i], self.pos[j], end[i], end[j], vals["R"],
+                                   self.motion == "G2")
+            else:
+                center = (self.pos[i] + vals.get(off[0], 0.0), self.pos[j] + vals.get(off[1], 0.0))
             self.emit(self.comp.arc(end, center, 1 if self.motion == "G3" else -1))
         self.pos = end
 
@@ -137,6 +143,16 @@ class _Run:
                 continue
             if not skipping and line:
                 self.block(line)
+
+
+def _r_centre(x0, y0, x1, y1, radius, clockwise):
+    """The centre of an R-format arc (the smaller arc for R > 0, the larger for R < 0)."""
+    half = math.hypot(x1 - x0, y1 - y0) / 2
+    half = min(half, abs(radius))
+    side = -1.0 if clockwise == (radius > 0) else 1.0
+    theta = math.atan2(y1 - y0, x1 - x0) + side * math.pi / 2
+    offset = abs(radius) * math.cos(math.asin(half / abs(radius)))
+    return (x0 + x1) / 2 + offset * math.cos(theta), (y0 + y1) / 2 + offset * math.sin(theta)
 
 
 def _calls(lines):
@@ -378,3 +394,36 @@ def test_random_paths_fail_only_with_faults(moves, diameter, side, plane):
     except Fault:
         return
     assert all(math.isfinite(v) for rec in out for v in rec.end)
+
+
+def test_lathe_orientation_shifts_to_the_tool_tip():
+    """G18 with an oriented lathe tool (tool table Q): every compensated point and centre is the
+    nose-centre path shifted by the nose radius, per LinuxCNC's orientation table (Q2: -r in Z
+    and X, Q8: +r in X only); an entry arc is preceded by a move of the tool origin."""
+    r = 0.05
+    path = [("line", (0.1, 0.0, 0.0)), ("arc", (0.0, 0.0, 0.1), (0.1, 0.1), 1),
+            ("line", (0.0, 0.0, 1.0))]
+
+    def run(q, start=(0.3, 0.0, 0.0), steps=path):
+        comp = CutterComp(start, plane="G18", units="in")
+        out = comp.on("left", 2 * r, orientation=q)
+        for op, *args in steps:
+            out += comp.line(*args) if op == "line" else comp.arc(*args)
+        return out + comp.off()
+
+    def assert_shifted(base, shifted, dz, dx):
+        assert len(shifted) == len(base)
+        for a, b in zip(base, shifted):
+            assert (b.end[2] - a.end[2], b.end[0] - a.end[0]) == pytest.approx((dz, dx), abs=1e-12)
+            if isinstance(a, Arc):
+                assert (b.center[0] - a.center[0], b.center[1] - a.center[1]) == pytest.approx((dz, dx))
+
+    for q, (dz, dx) in ((2, (-r, -r)), (8, (0.0, r))):
+        assert_shifted(run(0), run(q), dz, dx)
+    arc_entry = dict(start=(0.3, 0.0, 0.2), steps=[("arc", (0.1, 0.0, 0.0), (0.2, 0.2), 1),
+                                                   ("line", (0.0, 0.0, -1.0))])
+    plain, oriented = run(0, **arc_entry), run(2, **arc_entry)
+    assert isinstance(oriented[0], Line) and oriented[0].end[1] == 0.0
+    assert_shifted(plain, oriented[1:], -r, -r)
+    with pytest.raises(Fault, match="G41 with lathe tool, but plane is not G18"):
+        CutterComp((0.0, 0.0, 0.0)).on("left", 0.1, orientation=2)

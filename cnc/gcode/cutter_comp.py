@@ -17,8 +17,10 @@ Every G0/G1/G2/G3 move goes through the transformer, compensation on or off, in 
     An arc to ``end``; ``center`` is the arc centre in plane coordinates (G17: (x, y); G18: (z, x))
     computed, as LinuxCNC does, from the programmed start point (the previous programmed end);
     ``turn`` is LinuxCNC's turn count: +n for G3, -n for G2 with P n.
-``on(side, diameter) -> list``
-    G41 (``side`` "left") / G42 ("right"); ``diameter`` in program units: the tool table diameter of
+``on(side, diameter, orientation=0) -> list``
+    G41 (``side`` "left") / G42 ("right"); ``orientation`` is the lathe tool's orientation (tool table
+    Q, 0..9; G18 only): for 1..8 the controlled point is the tool tip, not the nose centre, so every
+    emitted point is shifted by the nose radius as LinuxCNC does. ``diameter`` in program units: the tool table diameter of
     the D tool (G41, G42; LinuxCNC converts it from machine to program units, so divide a mm table's
     value by 25.4 under G20) or the D word as written (G41.1, G42.1). A negative diameter swaps the
     side, as in LinuxCNC; zero diameter leaves moves uncompensated. The block-level checks are the
@@ -55,8 +57,8 @@ cutter compensation entry move is not greater than the tool radius", "Tool radiu
 radius with comp", "Straight feed in concave corner cannot be reached by the tool without gouging",
 "Arc to arc motion makes a corner the compensated tool can't fit in without gouging", "The move just
 after exiting cutter compensation mode must be straight, not an arc", "Cannot turn cutter radius
-comp on when on", "Cutter radius compensation allowed only in XY, XZ planes". Lathe tool
-orientations (tool table Q) are not modelled: the tool point is the cutter centre.
+comp on when on", "Cutter radius compensation allowed only in XY, XZ planes", "G41 with lathe tool,
+but plane is not G18".
 """
 
 from __future__ import annotations
@@ -133,6 +135,7 @@ class CutterComp:
     def __init__(self, position: Sequence[float], plane: str = "G17", units: str = "mm") -> None:
         self.units = units
         self.side: str | None = None
+        self.orientation = 0
         self._plane = plane
         self.radius = 0.0
         self.first = True
@@ -182,13 +185,17 @@ class CutterComp:
         return tuple(out)
 
     # ---- G41 / G42 / G40 ------------------------------------------------------------------------
-    def on(self, side: str, diameter: float) -> list:
+    def on(self, side: str, diameter: float, orientation: int = 0) -> list:
         if self._plane not in PLANES:
             raise Fault("Cutter radius compensation allowed only in XY, XZ planes", "comp plane")
         if self.side is not None:
             raise Fault("Cannot turn cutter radius comp on when on", "comp on twice")
         if side not in ("left", "right"):
             raise ValueError(f"side must be 'left' or 'right', got {side!r}")
+        if orientation not in (0, 9) and self._plane != "G18":
+            raise Fault(f"G{41 if side == 'left' else 42} with lathe tool, but plane is not G18",
+                        "comp lathe plane")
+        self.orientation = orientation
         radius = diameter / 2.0
         if radius < 0.0:
             radius = -radius
@@ -221,15 +228,24 @@ class CutterComp:
         return out
 
     # ---- the held-move queue --------------------------------------------------------------------
+    def _tip(self, first: float, second: float) -> tuple[float, float]:
+        """LinuxCNC's lathe tool origin: the tip of an oriented tool, from the nose centre (G18)."""
+        o, r = self.orientation, self.radius
+        if self._plane != "G18" or o in (0, 9):
+            return first, second
+        z = first - r if o in (2, 7, 3) else first + r if o in (1, 5, 4) else first
+        x = second - r if o in (2, 6, 1) else second + r if o in (3, 8, 4) else second
+        return z, x
+
     def _dequeue(self) -> list:
         out = []
         for q in self._queue:
             if isinstance(q, _Held):
                 i, j, _ = self._idx()
                 end = list(q.rest)
-                end[i], end[j] = q.e1, q.e2
+                end[i], end[j] = self._tip(q.e1, q.e2)
                 out.append(Line(tuple(end), q.rapid) if q.kind == "line"
-                           else Arc(tuple(end), (q.c1, q.c2), q.turn))
+                           else Arc(tuple(end), self._tip(q.c1, q.c2), q.turn))
             else:
                 out.append(q)
         self._queue = []
@@ -415,6 +431,9 @@ class CutterComp:
         if abs(math.hypot(nx - ex, ny - ey) - math.hypot(nx - cx, ny - cy)) > SPIRAL_TOL[self.units]:
             raise Fault("Bug in tool radius comp", "comp bug")
         sweep = find_turn(cx, cy, nx, ny, turn, ex, ey)
+        if self.orientation not in (0, 9):  # move the tool origin first, or the arc is not one
+            self._hold_line(cx, cy, self._p(self._cur)[2], end, False, 0.0, 0.0)
+            self._endpoint = (cx, cy)
         self._hold_arc(ex, ey, ez, end, nx, ny, turn, sweep)
         self._cur, self._prog = self._full(end, ex, ey, ez), prog
         return []
