@@ -12,7 +12,9 @@ Interface
 Every G0/G1/G2/G3 move goes through the transformer, compensation on or off, in program order:
 
 ``line(end, rapid=False) -> list``
-    A straight move to ``end`` (full position tuple, program units, absolute).
+    A straight move to ``end`` (full position tuple, program units, absolute). Omitted axes and G91
+    increments are taken from the programmed position, as LinuxCNC's ``find_ends`` does while
+    compensation is on (``programmed``, not the tool's ``current``).
 ``arc(end, center, turn) -> list``
     An arc to ``end``; ``center`` is the arc centre in plane coordinates (G17: (x, y); G18: (z, x))
     computed, as LinuxCNC does, from the programmed start point (the previous programmed end);
