@@ -202,7 +202,7 @@ def test_mixed_program_streams_exact(mixed, tmp_path):
 def test_realtime_cli(tmp_path, capsys):
     program = tmp_path / "short.nc"
     program.write_text("G21 G90\nG1 X2 Y-1 F3000\nM2\n")
-    cfg = tmp_path / "m.toml"        # relaxed watchdog: this VM stalls (see test_realtime_pacing_reports_lateness)
+    cfg = tmp_path / "m.toml"        # relaxed watchdog: a virtual machine may stall (see test_realtime_pacing_reports_lateness)
     cfg.write_text("[servo]\nwatchdog_periods = 2000\n")
     out = tmp_path / "rt.json"
     assert run_cli(str(program), "--channel", chan(), "--realtime", "--machine", str(cfg), "--json", str(out)) == 0
