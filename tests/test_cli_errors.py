@@ -7,13 +7,12 @@ import importlib.metadata
 import socket
 import subprocess
 import sys
-import threading
 import uuid
 from pathlib import Path
 
-import can
 import pytest
 
+from bus_sniffer import Sniffer
 from cnc.cli import COMMANDS, build_parser, main
 from cnc.errors import EXIT_BUS, EXIT_INPUT, EXIT_OK, EXIT_USAGE, InputError
 
@@ -199,29 +198,6 @@ def test_remote_server_refusing(capsys, tmp_path, prog):
 def test_bus_overload_names_the_bitrate(capsys, tmp_path, prog):
     argv = ["stream", str(prog), "--channel", chan(), "--bitrate", "125000", "--json", str(tmp_path / "s.json")]
     assert one_error(capsys, argv, EXIT_INPUT, tmp_path).startswith("cnc: --bitrate 125000: bus overloaded")
-
-
-class Sniffer:
-    """Every frame on a virtual channel, from a thread."""
-
-    def __init__(self, channel: str) -> None:
-        self.bus = can.Bus(interface="virtual", channel=channel)
-        self.frames: list[can.Message] = []
-        self._done = threading.Event()
-        self._th = threading.Thread(target=self._run, daemon=True)
-        self._th.start()
-
-    def _run(self) -> None:
-        while not self._done.is_set():
-            m = self.bus.recv(0.05)
-            if m is not None:
-                self.frames.append(m)
-
-    def stop(self) -> list[can.Message]:
-        self._done.set()
-        self._th.join(10.0)
-        self.bus.shutdown()
-        return self.frames
 
 
 def test_stream_moves_nothing_for_a_program_with_an_error_on_its_last_line(capsys, tmp_path):

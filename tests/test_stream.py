@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import re
-import threading
 import time
 import uuid
 from pathlib import Path
@@ -21,6 +20,7 @@ from cnc.bus.codec import (CONTROL_BASE, STATUS_BASE, SYNC_ID, decode_setpoint, 
 from cnc.cli import main
 from cnc.config import Machine, machine_from_dict
 from cnc.setpoints import SetpointChunk
+from bus_sniffer import Sniffer
 
 ROOT = Path(__file__).resolve().parents[1]
 BUTTERFLY = ROOT / "gcode_samples" / "butterfly.nc"
@@ -316,29 +316,6 @@ def test_sync_timeout_when_the_controller_falls_silent():
 
 
 # --- --log and replay ------------------------------------------------------------------------------------------------
-class Sniffer:
-    def __init__(self, channel: str) -> None:
-        self.bus = can.Bus(interface="virtual", channel=channel)
-        self.frames: list[can.Message] = []
-        self._done = threading.Event()
-        self._th = threading.Thread(target=self._run, daemon=True)
-        self._th.start()
-
-    def _run(self) -> None:
-        while True:
-            m = self.bus.recv(0.2)
-            if m is not None:
-                self.frames.append(m)
-            elif self._done.is_set():
-                return                              # stopped and drained
-
-    def stop(self) -> list[can.Message]:
-        self._done.set()
-        self._th.join(10.0)
-        self.bus.shutdown()
-        return self.frames
-
-
 def _by_id(frames) -> dict[int, list[bytes]]:
     out: dict[int, list[bytes]] = {}
     for m in frames:
