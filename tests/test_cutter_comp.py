@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings, strategies as st
 
 from cnc.gcode.cutter_comp import Arc, CutterComp, Line
 from cnc.gcode.fault import Fault
@@ -38,8 +39,10 @@ class _Run:
     G0/G1/G2/G3 with X Y Z and I J K offsets, F, G17/G18, G41.1/G42.1 D, G40, subroutines called
     with one parameter, and ``O if [#n NE 0]`` around the G41.1."""
 
-    def __init__(self, units: str, diameters: dict[int, float] | None = None) -> None:
+    def __init__(self, units: str, diameters: dict[int, float] | None = None,
+                 orientations: dict[int, int] | None = None) -> None:
         self.diameters = diameters or {}
+        self.orientations = orientations or {}
         self.tool = self.selected = 0
         self.pos = (0.0,) * 6
         self.plane = "G17"
@@ -75,8 +78,10 @@ class _Run:
         for code in g:
             if code in (41.1, 42.1):
                 self.emit(self.comp.on("left" if code == 41.1 else "right", vals["D"]))
-            if code in (41, 42):  # D omitted: the tool in the spindle
-                self.emit(self.comp.on("left" if code == 41 else "right", self.diameters[self.tool]))
+            if code in (41, 42):  # D names a tool; without it, the tool in the spindle
+                tool = int(vals["D"]) if "D" in vals else self.tool
+                self.emit(self.comp.on("left" if code == 41 else "right",
+                                       self.diameters.get(tool, 0.0), self.orientations.get(tool, 0)))
         for code in g:
             if code in (0, 1, 2, 3):
                 self.motion = f"G{int(code)}"
@@ -92,7 +97,11 @@ class _Run:
         else:
             i, j = PLANE_IDX[self.plane]
             off = {"G17": ("I", "J"), "G18": ("K", "I")}[self.plane]
-            center = (self.pos[i] + vals.get(off[0], 0.0), self.pos[j] + vals.get(off[1], 0.0))
+            if "R" in vals:
+                center = _r_centre(self.pos[i], self.pos[j], end[i], end[j], vals["R"],
+                                   self.motion == "G2")
+            else:
+                center = (self.pos[i] + vals.get(off[0], 0.0), self.pos[j] + vals.get(off[1], 0.0))
             self.emit(self.comp.arc(end, center, 1 if self.motion == "G3" else -1))
         self.pos = end
 
@@ -134,6 +143,16 @@ class _Run:
                 continue
             if not skipping and line:
                 self.block(line)
+
+
+def _r_centre(x0, y0, x1, y1, radius, clockwise):
+    """The centre of an R-format arc (the smaller arc for R > 0, the larger for R < 0)."""
+    half = math.hypot(x1 - x0, y1 - y0) / 2
+    half = min(half, abs(radius))
+    side = -1.0 if clockwise == (radius > 0) else 1.0
+    theta = math.atan2(y1 - y0, x1 - x0) + side * math.pi / 2
+    offset = abs(radius) * math.cos(math.asin(half / abs(radius)))
+    return (x0 + x1) / 2 + offset * math.cos(theta), (y0 + y1) / 2 + offset * math.sin(theta)
 
 
 def _calls(lines):
@@ -297,3 +316,114 @@ def test_held_move_delays_other_calls():
     out = comp.line((5.0, 0.0, 0.0))  # a right turn with the tool on the left: outside corner
     assert isinstance(out[0], Line) and out[1] == "F" and isinstance(out[2], Arc)
     assert comp.flush()[0].end[:2] == pytest.approx((5.0, 0.5))
+
+
+def _distance_to_polygon(p, poly):
+    best = math.inf
+    for a, b in zip(poly, poly[1:] + poly[:1]):
+        ax, ay = b[0] - a[0], b[1] - a[1]
+        t = max(0.0, min(1.0, ((p[0] - a[0]) * ax + (p[1] - a[1]) * ay) / (ax * ax + ay * ay)))
+        best = min(best, math.hypot(p[0] - a[0] - t * ax, p[1] - a[1] - t * ay))
+    return best
+
+
+@settings(max_examples=60, deadline=None)
+@given(n=st.integers(4, 8), jitter=st.lists(st.floats(-0.2, 0.2), min_size=8, max_size=8),
+       r=st.floats(0.05, 1.0), side=st.sampled_from(["left", "right"]))
+def test_convex_polygon_offset_is_at_the_tool_radius(n, jitter, r, side):
+    """A convex CCW polygon cut with G41 (inside) or G42 (outside): after the entry move, every
+    compensated end point lies at exactly r from the polygon; outside corners are arcs of radius r
+    about the vertices, inside corners need none."""
+    step = 2 * math.pi / n
+    poly = [(20 * math.cos(step * (k + jitter[k])), 20 * math.sin(step * (k + jitter[k])))
+            for k in range(n)]
+    start = (0.0, 0.0, 0.0) if side == "left" else (poly[0][0] * 1.5, poly[0][1] * 1.5, 0.0)
+    comp = CutterComp(start)
+    recs = comp.on(side, 2 * r)
+    for x, y in poly + poly[:2]:  # enter at vertex 0, once round, on to vertex 1
+        recs += comp.line((x, y, 0.0))
+    recs += comp.off()
+    # the entry move ends wherever the first corner puts it; the last, flushed by G40, ends at the
+    # plain offset of its programmed end: r from vertex 1, perpendicular to the last edge
+    body, last = recs[1:-1], recs[-1]
+    assert math.dist(last.end[:2], poly[1]) == pytest.approx(r, abs=1e-12)
+    edge = (poly[1][0] - poly[0][0], poly[1][1] - poly[0][1])
+    assert abs((last.end[0] - poly[1][0]) * edge[0] + (last.end[1] - poly[1][1]) * edge[1]) < 1e-9
+    for rec in body:
+        assert abs(_distance_to_polygon(rec.end[:2], poly) - r) < 1e-9
+    arcs = [rec for rec in body if isinstance(rec, Arc)]
+    if side == "left":
+        assert not arcs
+    else:
+        assert len(arcs) == n and all(a.center in poly for a in arcs)
+        assert all(math.dist(a.end[:2], a.center) == pytest.approx(r, abs=1e-12) for a in arcs)
+
+
+@settings(max_examples=300, deadline=None)
+@given(moves=st.lists(st.tuples(st.sampled_from(["G0", "G1", "G2", "G3", "Z"]),
+                                st.integers(-20, 20), st.integers(-20, 20), st.integers(-30, 30)),
+                      min_size=1, max_size=12),
+       diameter=st.sampled_from([0.5, 2.0, 5.0, -3.0]), side=st.sampled_from(["left", "right"]),
+       plane=st.sampled_from(["G17", "G18"]))
+def test_random_paths_fail_only_with_faults(moves, diameter, side, plane):
+    """Whatever the path, compensation either succeeds or raises a Fault (LinuxCNC's refusal),
+    never another exception, and every emitted record is finite."""
+    comp = CutterComp((0.0, 0.0, 0.0), plane=plane)
+    i, j = PLANE_IDX[plane]
+    pos = [0.0, 0.0, 0.0]
+    out = comp.on(side, diameter)
+    try:
+        for kind, u, v, t in moves:
+            end = list(pos)
+            if kind == "Z":
+                end[3 - i - j] += 1.0
+                out += comp.line(tuple(end))
+            else:
+                end[i], end[j] = float(u), float(v)
+                if kind in ("G0", "G1"):
+                    out += comp.line(tuple(end), rapid=kind == "G0")
+                elif (end[i], end[j]) != (pos[i], pos[j]):
+                    # centre on the chord's perpendicular bisector, t/10 chords from the middle
+                    du, dv = end[i] - pos[i], end[j] - pos[j]
+                    centre = ((pos[i] + end[i]) / 2 - dv * t / 10, (pos[j] + end[j]) / 2 + du * t / 10)
+                    out += comp.arc(tuple(end), centre, 1 if kind == "G3" else -1)
+                else:
+                    continue
+            pos = end
+        out += comp.off() + comp.flush()
+    except Fault:
+        return
+    assert all(math.isfinite(v) for rec in out for v in rec.end)
+
+
+def test_lathe_orientation_shifts_to_the_tool_tip():
+    """G18 with an oriented lathe tool (tool table Q): every compensated point and centre is the
+    nose-centre path shifted by the nose radius, per LinuxCNC's orientation table (Q2: -r in Z
+    and X, Q8: +r in X only); an entry arc is preceded by a move of the tool origin."""
+    r = 0.05
+    path = [("line", (0.1, 0.0, 0.0)), ("arc", (0.0, 0.0, 0.1), (0.1, 0.1), 1),
+            ("line", (0.0, 0.0, 1.0))]
+
+    def run(q, start=(0.3, 0.0, 0.0), steps=path):
+        comp = CutterComp(start, plane="G18", units="in")
+        out = comp.on("left", 2 * r, orientation=q)
+        for op, *args in steps:
+            out += comp.line(*args) if op == "line" else comp.arc(*args)
+        return out + comp.off()
+
+    def assert_shifted(base, shifted, dz, dx):
+        assert len(shifted) == len(base)
+        for a, b in zip(base, shifted):
+            assert (b.end[2] - a.end[2], b.end[0] - a.end[0]) == pytest.approx((dz, dx), abs=1e-12)
+            if isinstance(a, Arc):
+                assert (b.center[0] - a.center[0], b.center[1] - a.center[1]) == pytest.approx((dz, dx))
+
+    for q, (dz, dx) in ((2, (-r, -r)), (8, (0.0, r))):
+        assert_shifted(run(0), run(q), dz, dx)
+    arc_entry = dict(start=(0.3, 0.0, 0.2), steps=[("arc", (0.1, 0.0, 0.0), (0.2, 0.2), 1),
+                                                   ("line", (0.0, 0.0, -1.0))])
+    plain, oriented = run(0, **arc_entry), run(2, **arc_entry)
+    assert isinstance(oriented[0], Line) and oriented[0].end[1] == 0.0
+    assert_shifted(plain, oriented[1:], -r, -r)
+    with pytest.raises(Fault, match="G41 with lathe tool, but plane is not G18"):
+        CutterComp((0.0, 0.0, 0.0)).on("left", 0.1, orientation=2)

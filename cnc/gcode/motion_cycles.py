@@ -1,6 +1,6 @@
 """Canned cycles (G73, G81-G89) of the interpreter: each block expanded by :mod:`cnc.gcode.cycles` into
 LinuxCNC's moves, which become the interpreter's own straight moves (same limits, same canon calls);
-and spindle-synchronized G33/G33.1 (:mod:`cnc.gcode.threading`), which only the canonical output can
+and spindle-synchronized G33/G33.1 (:mod:`cnc.gcode.spindle_sync`), which only the canonical output can
 show: without a spindle position to follow, the motion pipeline refuses them.
 
 A mixin of :class:`cnc.gcode.interpreter.Interpreter`; the cycle works in program units and coordinates,
@@ -9,7 +9,7 @@ the moves are turned into machine mm here.
 
 from __future__ import annotations
 
-from cnc.gcode import cycles, threading
+from cnc.gcode import cycles, spindle_sync
 from cnc.gcode.fault import Fault
 from cnc.gcode.words import first_axis
 from cnc.geometry import Dwell
@@ -80,12 +80,12 @@ class CycleMoves:
         """G33 X.. Z.. K<pitch> / G33.1 (rigid tap): canonical calls only; refused for motion."""
         name = "G" + mode
         if self.canon is None:
-            raise Fault(threading.REFUSAL.format(code=name), f"{name} not supported", "G")
+            raise Fault(spindle_sync.REFUSAL.format(code=name), f"{name} not supported", "G")
         if "K" not in vals:
             raise Fault(f"{name} needs K (the pitch)", f"{name} needs K", "G")
         end = self._target(vals)
         prog_end = tuple(self._program(end))
-        expand = threading.expand_g33 if mode == "33" else threading.expand_g33_1
+        expand = spindle_sync.expand_g33 if mode == "33" else spindle_sync.expand_g33_1
         for ev in expand(prog_end, float(vals["K"]), spindle_direction=_SPINDLE.get(self.spindle, "off")):
             if isinstance(ev, cycles.Move):
                 self._line(end, False, first_axis(vals))
