@@ -45,7 +45,7 @@ from cnc.config import Machine
 from cnc.plan import InfeasibleSpan, Limits, Profile, schedule
 from cnc.plan.continuous import ramp_distance
 from cnc.spans import CAP_PERIODS, Hold, Span
-from cnc.spans.limits import Budget
+from cnc.spans.limits import Budget, axis_excess, curvature_velocity
 
 WINDOW_SPANS = 256          # spans held by the look-ahead at most
 MIN_WINDOW_SPANS = 8        # plan once the window holds this many spans and ...
@@ -113,12 +113,12 @@ class Lookahead:
         self.budget = Budget.of(machine)
         # (a_max, j_max) of spans of lines only and of spans with curved pieces (cnc.spans.limits.Budget)
         fa, fj = (1.0 - PLAN_MARGIN_A, 1.0 - PLAN_MARGIN_J) if self.safe else (1.0, 1.0)
-        self.tangential = {c: (a * fa, j * fj) for c in (False, True)
-                           for a, j in [self.budget.tangential(c)]}
-        self.a_max, self.j_max = self.tangential[False]
+        self.margin = fa, fj
+        self.a_max, self.j_max = (x * f for x, f in zip(self.budget.tangential(False), self.margin))
         # plan margin: the finite-difference figures stay <= the limits (see PLAN_MARGIN_*); the keep distance
-        # is the longer braking distance, that of the curved spans' smaller bounds
-        self.keep = 1.25 * stop_distance(max(m.max_feed_mm_s, m.rapid_feed_mm_s), *self.tangential[True]) + 1e-3
+        # is the braking distance with the curved spans' default bounds (a span with a smaller share is slow)
+        curved = (x * f for x, f in zip(self.budget.tangential(True), self.margin))
+        self.keep = 1.25 * stop_distance(max(m.max_feed_mm_s, m.rapid_feed_mm_s), *curved) + 1e-3
         self.repairs = 0          # statistics: repairs made over the whole program
         self.splits = 0           # spans split by the in-span curvature check
         self.schedules = 0        # scheduler calls
@@ -129,18 +129,19 @@ class Lookahead:
         # in-span check results by (span, id(profile)): a window planned again checks only new profiles
         self._checked: dict[tuple[Span, int], tuple[Profile, tuple[float, float] | None]] = {}
         self._raw_memo: dict[tuple[float, float, float, Limits, float, str], Profile | tuple] = {}
-        self._limits: dict[tuple[float, bool], Limits] = {}      # Limits by span v_max, curved (immutable, shared)
+        # Limits by span v_max, curved and share (immutable, shared)
+        self._limits: dict[tuple[float, bool, tuple[float, float] | None], Limits] = {}
 
     # -- helpers ---------------------------------------------------------------------------------------
     def limits(self, span: Span) -> Limits:
-        """The scheduler's bounds for ``span``: its v_max, the tangential a and j of its kind (lines only or
-        with curved pieces, cnc.spans.limits.Budget)."""
-        key = (span.v_max, not span.lines_only)
+        """The scheduler's bounds for ``span``: its v_max, the tangential a and j of its kind and share
+        (``Span.tangential``), with the plan margin."""
+        key = (span.v_max, not span.lines_only, span.share)
         lim = self._limits.get(key)
         if lim is None:
             if len(self._limits) >= RAW_MEMO_SIZE:
                 self._limits.clear()
-            a, j = self.tangential[key[1]]
+            a, j = (x * f for x, f in zip(span.tangential(self.budget), self.margin))
             lim = self._limits[key] = Limits(v_max=span.v_max, a_max=a, j_max=j)
         return lim
 
@@ -248,17 +249,23 @@ class Lookahead:
         if not span.curved or not self.safe:
             return None
         motion = self.machine.motion
-        s, v, _, _ = p.sample()
+        s, v, a, j = p.sample()
         with np.errstate(divide="ignore", invalid="ignore"):
-            vc = span.velocity_limit(s, self.budget, at=v * (1.0 + REL))
-            tan = span.tangent(s)
+            frame = span.frenet(s)
+            k = np.sqrt(np.einsum("ij,ij->i", frame[1], frame[1]))
+            vc = curvature_velocity(k, motion)
+            # the axes: the profile's own motion, exactly; where it breaks a limit, the bounds' velocity limit
+            # there (below v, the bounds being sufficient) is the split's cap
+            over = np.flatnonzero(~(axis_excess(*frame, v, a, j, self.budget) <= 1.0) & (v > 0))
+            if over.size:
+                vc[over] = np.minimum(vc[over], span.velocity_limit(s[over], self.budget))
+            tan = frame[0]
             turn = np.linalg.norm(np.diff(tan, axis=0), axis=1)
             vt = np.where(turn > 0, TURN_SLACK * motion.normal_acceleration_mm_s2 * motion.period_s / turn,
                           np.inf)
             # a kink between samples (the tangent turns more than twice the curvature there explains, e.g. a
             # cusp where the NURBS reverses): the velocity vector turns by v |dt| there, an axis jerk of
             # v |dt| / Ts^2, so v <= KINK_SHARE J Ts^2 / |dt|
-            k = span.curvature(s)
             bound = 2.0 * np.maximum(k[:-1], k[1:]) * np.diff(s) + 1e-9
             kink = turn > bound                        # (an undefined tangent: the curvature check)
             if kink.any():
@@ -321,8 +328,7 @@ class Lookahead:
                 self.splits += 1
                 return
             cap = max(min(sp.v_max, vlim), V_FLOOR)
-            spans[i] = Span(sp.pieces, cap, min(sp.end_limit, vlim) if b.length <= 0 else sp.end_limit,
-                            sp.rapid, sp.line)
+            spans[i] = sp.capped(cap, min(sp.end_limit, vlim) if b.length <= 0 else sp.end_limit)
             return
         at_start = s_at < length - s_at
         cut = max(SPLIT_NEAR_FACTOR * near, edge)
@@ -331,9 +337,9 @@ class Lookahead:
         cap = max(min(sp.v_max, vlim, self._lowest_curvature_velocity(sp, lo, hi)), V_FLOOR)
         a, b = sp.split(s_cut, sp.limit_at(s_cut, self.budget))
         if at_start:
-            a = Span(a.pieces, cap, min(a.end_limit, cap), a.rapid, a.line)
+            a = a.capped(cap, min(a.end_limit, cap))
         else:
-            b = Span(b.pieces, cap, min(b.end_limit, cap), b.rapid, b.line)
+            b = b.capped(cap, min(b.end_limit, cap))
         spans[i:i + 1] = [a, b]
         self.splits += 1
 

@@ -50,9 +50,11 @@ def _joinable(a: Line, b: Line) -> bool:
     if not (0 < a.length <= RUN_MAX_LINE_MM and 0 < b.length <= RUN_MAX_LINE_MM):
         return False
     (p0, p1), (_, p2) = a.coords, b.coords
-    u = np.subtract(p1, p0) / a.length
-    v = np.subtract(p2, p1) / b.length
-    return math.atan2(float(np.linalg.norm(np.cross(u, v))), float(u @ v)) <= RUN_MAX_TURN_RAD
+    la, lb = a.length, b.length
+    ux, uy, uz = (p1[0] - p0[0]) / la, (p1[1] - p0[1]) / la, (p1[2] - p0[2]) / la
+    vx, vy, vz = (p2[0] - p1[0]) / lb, (p2[1] - p1[1]) / lb, (p2[2] - p1[2]) / lb
+    cross = math.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2 + (ux * vy - uy * vx) ** 2)
+    return math.atan2(cross, ux * vx + uy * vy + uz * vz) <= RUN_MAX_TURN_RAD
 
 
 def _distance(q: np.ndarray, seg_of: np.ndarray, pts: np.ndarray) -> np.ndarray:

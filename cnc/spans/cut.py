@@ -17,9 +17,9 @@ from cnc.errors import InputError
 from cnc.geometry.base import Dwell, Stop
 from cnc.geometry.line import Line, line_arrays
 from cnc.geometry.frenet import frenet
-from cnc.spans.limits import (BISECT_STEPS, TURN_MERGE, Budget, curvature_velocity_at, joint_is_tangent,
+from cnc.spans.limits import (BISECT_STEPS, CURVE_SHARE_MIN, TRANSITION_SHARE_MIN, TURN_MERGE, Budget, curvature_velocity_at, joint_is_tangent,
                               velocity_limit)
-from cnc.spans.span import CAP_PERIODS, MIN_SPAN_PERIODS, Hold, Span, _line_coords
+from cnc.spans.span import CAP_PERIODS, MIN_SPAN_PERIODS, Hold, Span, _line_coords, lower_share
 
 ZERO_LENGTH_MM = 1e-9        # segments shorter than this are dropped (no motion)
 MAX_PIECES = 2048            # pieces per span (memory bound for endless tangent chains); more -> a break
@@ -82,44 +82,63 @@ def _clothoid_cap(k: float, dk: float, budget: Budget) -> float:
 ARC_SAMPLES = 17             # points of a spiral's velocity limit (its v_max; the look-ahead samples it too)
 
 
-def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, float]], float]:
-    """(s0, s1, end_limit) pieces of one segment and its v_max (mm/s); NURBS break at curvature maxima
-    whose curvature- and axis-limited velocity is below the feed.
+NURBS_SAMPLES = 9            # points of a NURBS (with its curvature maxima) its tangential share is sized at
+
+
+def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, float]], float, tuple]:
+    """(s0, s1, end_limit) pieces of one segment, its v_max (mm/s) and its tangential share
+    (``Budget.share_at``, None for a line); NURBS break at curvature maxima whose curvature- and
+    axis-limited velocity is below the feed.
 
     A circle or helix has the same limit everywhere (``velocity_limit`` with the vector-length bounds); a
-    spiral takes the lowest of ARC_SAMPLES points (the look-ahead checks every period of it)."""
+    spiral takes the lowest of ARC_SAMPLES points (the look-ahead checks every period of it), a clothoid
+    pair its middle, where every curvature term is largest."""
     length = seg.length
     kind = getattr(seg, "kind", "line")
+    whole = [(0.0, length, math.inf)]
     if kind == "arc":
         circ = seg.circular
-        s = np.zeros(1) if circ else np.linspace(0.0, length, ARC_SAMPLES)
-        return [(0.0, length, math.inf)], min(feed, float(velocity_limit(*frenet(seg, s), budget, not circ).min()))
+        frame = frenet(seg, np.zeros(1) if circ else np.linspace(0.0, length, ARC_SAMPLES))
+        share = budget.share_at(*frame, feed, CURVE_SHARE_MIN)
+        return whole, min(feed, float(velocity_limit(*frame, budget.shared(share), not circ).min())), share
     if kind == "clothoid":
-        cap = _clothoid_cap(seg.peak_curvature, seg.deflection / seg.half ** 2, budget)
-        return [(0.0, length, math.inf)], min(feed, cap)
+        k, dk = seg.peak_curvature, seg.deflection / seg.half ** 2
+        share = budget.share_at(np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, k, 0.0]]),
+                                np.array([[-k * k, dk, 0.0]]), feed, TRANSITION_SHARE_MIN)
+        return whole, min(feed, _clothoid_cap(k, dk, budget.shared(share))), share
     if kind != "nurbs":
-        return [(0.0, length, math.inf)], feed
+        return whole, feed, None
     m = np.asarray(seg.curvature_maxima(), dtype=np.float64)
     m = m[(m > ZERO_LENGTH_MM) & (m < length - ZERO_LENGTH_MM)]
-    if m.size:
-        with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(divide="ignore", invalid="ignore"):
+        share = budget.share_at(*frenet(seg, np.concatenate([np.linspace(0.0, length, NURBS_SAMPLES), m])), feed,
+                                CURVE_SHARE_MIN)
+        budget = budget.shared(share)
+        if m.size:
             lim = velocity_limit(*frenet(seg, m), budget)
-        keep = lim < feed
-        m, lim = m[keep], lim[keep]
-    else:
-        lim = np.empty(0)
+            keep = lim < feed
+            m, lim = m[keep], lim[keep]
+        else:
+            lim = np.empty(0)
     edges = np.concatenate([[0.0], m, [length]])
     limits = np.concatenate([lim, [math.inf]])
-    return [(float(a), float(b), float(v)) for a, b, v in zip(edges[:-1], edges[1:], limits)], feed
+    return [(float(a), float(b), float(v)) for a, b, v in zip(edges[:-1], edges[1:], limits)], feed, share
 
 
-def _ends(seg, budget: Budget) -> tuple[tuple, tuple]:
+BOUNDED = ("arc", "clothoid")   # segment kinds whose v_max (``_pieces``) holds at every point, the ends too
+
+
+def _ends(seg, budget: Budget, v_max: float) -> tuple[tuple, tuple]:
     """((unit tangent, curvature vector kappa N, velocity limit mm/s) at the start, the same at the end) of
-    a segment (``velocity_limit``); nan and a limit of 0 at a singular end."""
+    a segment (``velocity_limit``; ``v_max`` where that bounds the whole segment); nan and a limit of 0
+    at a singular end."""
     s = np.array([0.0, seg.length])
     with np.errstate(invalid="ignore", divide="ignore"):
         t, r2, r3 = frenet(seg, s)
-        v = velocity_limit(t, r2, r3, budget)
+        if getattr(seg, "kind", "line") in BOUNDED and np.isfinite(r2).all():
+            v = (v_max, v_max)
+        else:
+            v = velocity_limit(t, r2, r3, budget)
     return (t[0], r2[0], float(v[0])), (t[1], r2[1], float(v[1]))
 
 
@@ -176,6 +195,19 @@ def _line_junctions(tan: np.ndarray, feeds: np.ndarray, rapid: np.ndarray,
     return stop | ~same, np.where(stop, 0.0, lower)
 
 
+def cruise_velocity(length: float, v_max: float, period: float) -> float:
+    """The largest velocity <= ``v_max`` (mm/s) at which ``length`` mm take a whole number of periods.
+
+    A curved span's velocity cap: where the look-ahead arrives and leaves at the cap (a corner transition
+    between two braking lines, the usual case), the span is crossed at constant velocity, with no
+    acceleration at all; a cap between two period counts would need a dip in the velocity to round the
+    time to a whole period, which the small tangential share of a sharp curve cannot make."""
+    if not (math.isfinite(v_max) and v_max > 0.0 and length > 0.0):
+        return v_max
+    n = math.ceil(length / (v_max * period) * (1.0 - 1e-12))
+    return min(v_max, length / (n * period))
+
+
 class _Cutter:
     """The state of ``_cut``: the span being built and the last segment added.
 
@@ -196,6 +228,7 @@ class _Cutter:
         self.segs, self._blocks = [], []
         self._pending = ([], [], [], [])          # s0, lengths, start points and unit tangents (flat)
         self.lines, self.v_max, self.rapid, self.first = True, math.inf, False, 0
+        self.share = None                         # the open span's tangential share (lower_share of its pieces)
 
     def _seal(self) -> None:
         """Move the pending one-by-one pieces into a block of arrays."""
@@ -220,8 +253,11 @@ class _Cutter:
             lens = np.concatenate([b[1] for b in blocks])
             lines = self.lines and (np.concatenate([b[2][0] for b in blocks]),
                                     np.concatenate([b[2][1] for b in blocks]))
-        span = Span.of_arrays(self.segs, s0, lens, self.v_max, limit, self.rapid, self.first,
-                              lines if self.lines else None)
+        v_max = self.v_max
+        if self.share is not None:
+            v_max = cruise_velocity(float(lens.sum()), v_max, self.budget.motion.period_s)
+        span = Span.of_arrays(self.segs, s0, lens, v_max, limit, self.rapid, self.first,
+                              lines if self.lines else None, self.share)
         self._open()
         return [span]
 
@@ -327,10 +363,10 @@ class _Cutter:
         if is_line:
             tan = _line_tangent(seg, length)
             start_end = end_end = (tan,) + _LINE_END
-            pieces, vseg = [(0.0, length, math.inf)], feed
+            pieces, vseg, share = [(0.0, length, math.inf)], feed, None
         else:
-            start_end, end_end = _ends(seg, self.budget)
-            pieces, vseg = _pieces(seg, feed, self.budget)
+            pieces, vseg, share = _pieces(seg, feed, self.budget)
+            start_end, end_end = _ends(seg, self.budget.shared(share), vseg)
         out = []
         if self.segs:
             if is_line and self.last_line:
@@ -348,6 +384,7 @@ class _Cutter:
             self._pending[0].append(a)
             self._pending[1].append(b - a)
             self.lines = False
+            self.share = lower_share(self.share, share)
             if vseg < self.v_max:
                 self.v_max = vseg
             if end_limit < math.inf:

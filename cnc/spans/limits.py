@@ -6,7 +6,7 @@ stop). Units: mm, s, mm/s, 1/mm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -62,11 +62,16 @@ def junction_velocity(t1: np.ndarray, t2: np.ndarray, motion: Motion | None = No
 # -- per-axis limits --------------------------------------------------------------------------------------
 
 JOINT_SHARE = 1e-3      # share of every axis jerk limit kept for the joints merged inside a span (below)
-CURVE_SHARE_A = 0.5     # share of the axis acceleration limit for s'' on spans with curved pieces
-CURVE_SHARE_J = 0.5     # share of the axis jerk limit for s''' on spans with curved pieces
+CURVE_SHARE_A = 0.5     # share of the axis acceleration limit for s'' on a curved span with no share of its own
+CURVE_SHARE_J = 0.5     # share of the axis jerk limit for s''' on a curved span with no share of its own
+SHARE_SPEED = 0.95      # a curved span's share leaves it this fraction of its curvature-only velocity (below)
+# smallest shares: an arc or NURBS has to speed up and slow down along it; a corner's transition is mostly
+# crossed at a constant velocity, but not always (a sharper point is slowed below SHARE_SPEED instead)
+CURVE_SHARE_MIN = 0.5
+TRANSITION_SHARE_MIN = 0.1
 TURN_MERGE = 1e-9       # |t2 - t1| at most this: a joint of two pieces is tangent (merged into one span) ...
 KAPPA_MERGE = 1e-9      # ... if their curvature vectors kappa N also differ by at most this (1/mm)
-BISECT_STEPS = 48       # bisection steps of ``axis_velocity`` (2^-48 of the bracket: 1e-12 mm/s at 200)
+BISECT_STEPS = 32       # bisection steps of ``axis_velocity`` (2^-32 of the bracket: 5e-8 mm/s at 200)
 
 
 @dataclass(frozen=True)
@@ -89,8 +94,11 @@ class Budget:
 
     - Spans of lines only: r'' = r''' = 0, so a_t = min(A_t, A), j_t = min(J_t, J (1 - JOINT_SHARE)) and
       v <= min V (A, J, V: the smallest axis limits; A_t, J_t: the path's tangential limits).
-    - Spans with curved pieces: a_t = min(A_t, CURVE_SHARE_A A), j_t = min(J_t, CURVE_SHARE_J J); the rest
-      of each axis budget is the curvature's, through the bounds above with J_i (1 - JOINT_SHARE).
+    - Spans with curved pieces: a_t = min(A_t, share_a A), j_t = min(J_t, share_j J); the rest of each axis
+      budget is the curvature's, through the bounds above with J_i (1 - JOINT_SHARE). The share is the
+      span's own (``share_at``): a sharp corner transition, crossed at a nearly constant velocity, leaves
+      almost all of the budget to its curvature, a gentle arc almost all to s'' and s'''. Spans built
+      without one take CURVE_SHARE_A, CURVE_SHARE_J.
     - Joints: a corner (|t2 - t1| > TURN_MERGE) or a jump of the curvature vector (> KAPPA_MERGE) is a stop:
       at v = 0 (and a = 0, every profile ends at rest acceleration) nothing jumps. A merged joint changes the
       velocity by v |t2 - t1| and the acceleration by a |t2 - t1| + v^2 |delta kappa N| within a period: the
@@ -123,9 +131,63 @@ class Budget:
                    min(at, CURVE_SHARE_A * float(a.min())), min(jt, CURVE_SHARE_J * float(j.min())),
                    min(float(v.min()), max(m.max_feed_mm_s, m.rapid_feed_mm_s)))
 
-    def tangential(self, curved: bool) -> tuple[float, float]:
-        """(a_t, j_t): the scheduler's acceleration and jerk bounds on a span with / without curved pieces."""
-        return (self.a_curve, self.j_curve) if curved else (self.a_line, self.j_line)
+    def tangential(self, curved: bool, share: tuple[float, float] | None = None) -> tuple[float, float]:
+        """(a_t, j_t): the scheduler's acceleration and jerk bounds on a span without curved pieces, or with
+        them and the (acceleration, jerk) ``share`` of the smallest axis limits (None: this budget's own)."""
+        if not curved:
+            return self.a_line, self.j_line
+        if share is None:
+            return self.a_curve, self.j_curve
+        m = self.motion
+        return (min(m.tangential_acceleration_mm_s2, share[0] * float(self.a_axis.min())),
+                min(m.tangential_jerk_mm_s3, share[1] * float(self.j_axis.min())))
+
+    def shared(self, share: tuple[float, float] | None) -> "Budget":
+        """This budget with the curved spans' bounds of ``share`` (``tangential``); itself for None."""
+        if share is None:
+            return self
+        a, j = self.tangential(True, share)
+        if a == self.a_curve and j == self.j_curve:
+            return self
+        return replace(self, a_curve=a, j_curve=j)
+
+    def share_at(self, t: np.ndarray, r2: np.ndarray, r3: np.ndarray, v_max: float,
+                 floor: float = TRANSITION_SHARE_MIN) -> tuple[float, float]:
+        """The (acceleration, jerk) share, each in [``floor``, 1], of a curved span with r' = t, r'' = r2,
+        r''' = r3 (each (n, 3)) at its sample points and velocity cap ``v_max`` (mm/s): the largest shares
+        with which the vector-length bounds still hold at v = SHARE_SPEED min(v_0, v_max), v_0 the velocity
+        the curvature alone allows (the bounds with a_t = j_t = 0, and the path's curvature limits).
+
+        Closed form at each point, with A, J the smallest axis limits, c1 = kappa^2 v^3, c2 = |kappa'| v^3,
+        c3 = kappa tau v^3, b = 3 kappa v A: s_a = s_j = s solves (s J + c1)^2 + (s b + c2)^2 = J^2 - c3^2
+        (s_a is also bounded by s_a^2 A^2 + kappa^2 v^4 <= A^2); then s_j is raised to the largest value
+        that s_a leaves, (s_j J + c1)^2 = J^2 - c3^2 - (s_a b + c2)^2. The per-axis bounds only widen the
+        admissible set, and any share is safe (the span's velocity limits are computed with it): the share
+        decides only how fast the span is."""
+        A, J = float(self.a_axis.min()), float(self.j_axis.min())
+        k2 = np.einsum("ij,ij->i", r2, r2)
+        k = np.sqrt(k2)
+        g = np.sqrt(np.einsum("ij,ij->i", r3, r3))          # |r'''|^2 = kappa^4 + kappa'^2 + (kappa tau)^2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dk = np.where(k > 0, np.einsum("ij,ij->i", r3, r2) / k, 0.0)
+            kt2 = np.maximum(g * g - k2 * k2 - dk * dk, 0.0)
+            v0 = np.minimum(np.sqrt(A / k), np.cbrt(J / g))
+            vc = curvature_velocity(k, self.motion)
+        v = SHARE_SPEED * min(float(v_max), float(np.min(np.where(np.isnan(v0), 0.0, v0))), float(np.min(vc)))
+        if not v > 0.0:
+            return floor, floor
+        if not math.isfinite(v):
+            return 1.0, 1.0
+        v3 = v ** 3
+        c1, c2, c3 = k2 * v3, np.abs(dk) * v3, np.sqrt(kt2) * v3
+        b = 3.0 * k * v * A
+        rest = J * J - c3 * c3
+        qa, qb, qc = J * J + b * b, 2.0 * (J * c1 + b * c2), c1 * c1 + c2 * c2 - rest
+        s = (-qb + np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
+        s_acc = np.sqrt(np.maximum(1.0 - (k2 * v3 * v / A) ** 2, 0.0))
+        sa = float(np.clip(np.min(np.minimum(s, s_acc)), floor, 1.0))
+        sj = (np.sqrt(np.maximum(rest - (sa * b + c2) ** 2, 0.0)) - c1) / J
+        return sa, float(np.clip(np.min(sj), floor, 1.0))
 
 
 def _admissible(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, per_axis: bool):
@@ -194,6 +256,26 @@ def velocity_limit(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget
     if rows.size:
         out[rows] = np.minimum(path[rows], axis_velocity(t[rows], r2[rows], r3[rows], budget, per_axis))
     return np.where(bad, 0.0, out)
+
+
+AXIS_MARGIN = 1e-3      # share of each axis limit ``axis_excess`` keeps free (the motion between samples)
+
+
+def axis_excess(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, v: np.ndarray, a: np.ndarray,
+                j: np.ndarray, budget: Budget) -> np.ndarray:
+    """Largest axis figure / limit (n,) of the motion with path velocity v, acceleration a and jerk j
+    (mm/s, mm/s^2, mm/s^3, each (n,)) at points with r' = t, r'' = r2, r''' = r3 (each (n, 3)): the exact
+    axis velocity v r', acceleration a r' + v^2 r'' and jerk j r' + 3 v a r'' + v^3 r''' (see ``Budget``)
+    against V_i, A_i and J_i (1 - JOINT_SHARE), each less AXIS_MARGIN. Above 1: a limit is broken there.
+
+    The check of a planned profile: it sees the motion's own a and j where ``Budget``'s bounds assume the
+    worst the scheduler allows, so a profile is refused only where it really breaks a limit."""
+    v, a, j = v[:, None], a[:, None], j[:, None]
+    keep = 1.0 - AXIS_MARGIN
+    vel = np.abs(v * t) / (budget.v_axis * keep)
+    acc = np.abs(a * t + v * v * r2) / (budget.a_axis * keep)
+    jer = np.abs(j * t + 3.0 * v * a * r2 + v * v * v * r3) / (budget.j_axis * keep)
+    return np.maximum(np.maximum(vel, acc), jer).max(axis=1)
 
 
 def joint_is_tangent(t1, t2, k1, k2) -> bool:

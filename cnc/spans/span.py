@@ -23,6 +23,13 @@ CAP_PERIODS = 48
 CURVED = ("nurbs",)     # piece kinds of varying curvature checked along the span (cnc.lookahead)
 
 
+def lower_share(a: tuple[float, float] | None, b: tuple[float, float] | None) -> tuple[float, float] | None:
+    """The share of a span holding the pieces of spans of shares a and b: the smaller of each (None: none)."""
+    if a is None or b is None:
+        return a if b is None else b
+    return min(a[0], b[0]), min(a[1], b[1])
+
+
 def _line_coords(seg) -> tuple:
     """(start, end) points (mm) of a line segment: ``Line.coords`` (float tuples), else its arrays."""
     return seg.coords if type(seg) is Line else (seg.start, seg.end)
@@ -55,23 +62,28 @@ class Span:
     """
 
     __slots__ = ("segments", "s0", "lens", "cum", "_length", "v_max", "end_limit", "rapid", "line", "curved",
-                 "lines_only", "_line_mask", "_p0", "_dir", "_clothoids")
+                 "lines_only", "_line_mask", "_p0", "_dir", "_clothoids", "share")
 
     def __init__(self, pieces: list[tuple[object, float, float]], v_max: float, end_limit: float,
-                 rapid: bool, line: int) -> None:
+                 rapid: bool, line: int, share: tuple[float, float] | None = None) -> None:
         segs, a, b = zip(*pieces) if pieces else ((), (), ())
         s0 = np.array(a, dtype=np.float64)
         self._setup(list(segs), s0, np.array(b, dtype=np.float64) - s0, v_max, end_limit, rapid, line, None)
+        self.share = share
 
     @classmethod
     def of_arrays(cls, segments: list, s0: np.ndarray, lens: np.ndarray, v_max: float, end_limit: float,
-                  rapid: bool, line: int, lines: tuple[np.ndarray, np.ndarray] | None = None) -> "Span":
+                  rapid: bool, line: int, lines: tuple[np.ndarray, np.ndarray] | None = None,
+                  share: tuple[float, float] | None = None) -> "Span":
         """The span of pieces (segments[i], s0[i], s0[i] + lens[i]) (mm), without the piece tuples.
 
         ``lines``: when every piece lies on a ``Line``, its start points and unit directions (m, 3),
-        exactly ``start`` and ``(end - start) / length`` of each segment (what ``point`` would compute)."""
+        exactly ``start`` and ``(end - start) / length`` of each segment (what ``point`` would compute).
+        ``share``: the (acceleration, jerk) share of the axis limits its tangential motion takes when it has
+        curved pieces (``cnc.spans.limits.Budget.share_at``; None: the budget's default)."""
         self = object.__new__(cls)
         self._setup(segments, s0, lens, v_max, end_limit, rapid, line, lines)
+        self.share = share
         return self
 
     def _setup(self, segments: list, s0: np.ndarray, lens: np.ndarray, v_max: float, end_limit: float,
@@ -229,7 +241,11 @@ class Span:
         """Curvature- and axis-limited velocity (n,) mm/s at span arc lengths ``s`` (cnc.spans.limits; with
         ``at``, only where the velocities ``at`` break it, inf elsewhere)."""
         with np.errstate(divide="ignore", invalid="ignore"):
-            return velocity_limit(*self.frenet(s), budget, at=at)
+            return velocity_limit(*self.frenet(s), budget.shared(self.share), at=at)
+
+    def tangential(self, budget: Budget) -> tuple[float, float]:
+        """(a_t, j_t) (mm/s^2, mm/s^3): the scheduler's bounds on this span (``Budget.tangential``)."""
+        return budget.tangential(not self.lines_only, self.share)
 
     def split(self, s: float, limit: float) -> tuple["Span", "Span"]:
         """Two spans meeting at span arc length ``s`` (mm) with break-point limit ``limit`` (mm/s)."""
@@ -239,13 +255,18 @@ class Span:
         g, a, b = pieces[i]
         left = pieces[:i] + ([(g, a, u)] if u > a else [])
         right = ([(g, u, b)] if b > u else []) + pieces[i + 1:]
-        return (Span(left, self.v_max, limit, self.rapid, self.line),
-                Span(right, self.v_max, self.end_limit, self.rapid, self.line))
+        return (Span(left, self.v_max, limit, self.rapid, self.line, self.share),
+                Span(right, self.v_max, self.end_limit, self.rapid, self.line, self.share))
+
+    def capped(self, v_max: float, end_limit: float) -> "Span":
+        """The same pieces with velocity cap ``v_max`` and end limit ``end_limit`` (mm/s)."""
+        return Span(self.pieces, v_max, end_limit, self.rapid, self.line, self.share)
 
     def merged(self, other: "Span") -> "Span":
         """This span followed by ``other``, the break between them removed (v_max lowered to its limit)."""
         v = min(self.v_max, other.v_max, self.end_limit)
-        return Span(self.pieces + other.pieces, v, other.end_limit, self.rapid and other.rapid, self.line)
+        return Span(self.pieces + other.pieces, v, other.end_limit, self.rapid and other.rapid, self.line,
+                    lower_share(self.share, other.share))
 
     def merged_near(self, other: "Span", keep_self: float, keep_other: float, budget: Budget) -> list["Span"]:
         """This span followed by ``other``, the break between them removed, its limit capping only near it.
