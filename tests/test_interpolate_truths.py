@@ -76,9 +76,10 @@ def test_s_grid_is_the_exact_integral_of_the_jerk(seed):
 def program() -> tuple[list[str], list[tuple]]:
     """G-code lines and the path they describe: ('line', p0, p1) and ('arc', centre, r, phi0, sign, z0, dz,
     sweep) pieces (mm, rad), in order. Single lines with corners, collinear and gently bent runs (spans of
-    many pieces), a long line (more periods than a small chunk), circles both ways, a helix, a dwell."""
+    many pieces), a long line (more periods than a small chunk), circles both ways, a helix, a dwell; under
+    G61.1 (exact path: no corner is blended, so the setpoints lie on the programmed path itself)."""
     rng = np.random.default_rng(5)
-    lines, path = ["G21 G90 G17 G64", "G0 X0 Y0 Z0", "G1 F1500"], []
+    lines, path = ["G21 G90 G17 G61.1", "G0 X0 Y0 Z0", "G1 F1500"], []
     x = y = z = 0.0
 
     def line(nx, ny, nz=None):

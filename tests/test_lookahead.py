@@ -11,7 +11,7 @@ from cnc.config import Machine
 from cnc.gcode import iter_items
 from cnc.lookahead import WINDOW_SPANS, Lookahead, Planned, stop_distance
 from cnc.spans import Hold, iter_spans
-from cnc.spans.limits import Budget
+from cnc.spans.limits import curvature_velocity
 
 M = Machine()
 TS = M.motion.period_s
@@ -122,16 +122,29 @@ def butterfly_lines():
     return butterfly_program()
 
 
-def test_in_span_curvature_limit_held_at_every_period_on_butterfly():
+def test_in_span_axis_limits_held_at_every_period_on_butterfly():
+    # at every period of every curved span: the chain rule on the path's arc-length derivatives
+    # (r', r'', r''' of the geometry) gives the axes' velocity v r', acceleration a r' + v^2 r'' and jerk
+    # j r' + 3 v a r'' + v^3 r''' from the profile's exact (v, a, j); each within every axis's limit, and the
+    # velocity within the path's curvature limits (chord, normal acceleration and jerk)
     planned = planned_of(butterfly_lines())
     check_chain(planned)
-    worst = 0.0
+    vmax, amax, jmax = (np.asarray(x, dtype=float) for x in (M.axes.max_velocity_mm_s,
+                                                               M.axes.max_acceleration_mm_s2,
+                                                               M.axes.max_jerk_mm_s3))
+    worst, checked = 0.0, 0
     for item in planned:
         if isinstance(item, Planned) and item.span.curved:
-            s, v, _, _ = item.profile.sample()
-            vc = item.span.velocity_limit(s, Budget.of(M))
+            s, v, a, j = item.profile.sample()
+            r1, r2, r3 = item.span.frenet(s)
+            v_, a_, j_ = v[:, None], a[:, None], j[:, None]
+            ratios = (np.abs(v_ * r1) / vmax, np.abs(a_ * r1 + v_ ** 2 * r2) / amax,
+                      np.abs(j_ * r1 + 3 * v_ * a_ * r2 + v_ ** 3 * r3) / jmax)
+            worst = max(worst, *(float(r.max()) for r in ratios))
+            vc = curvature_velocity(np.linalg.norm(r2, axis=1), M.motion)
             worst = max(worst, float(np.max(v / vc)))
-    assert worst <= 1 + 1e-9
+            checked += s.size
+    assert checked > 5000 and worst <= 1 + 1e-9, (checked, worst)
 
 
 def test_paper_methods_run_through_same_pipeline():

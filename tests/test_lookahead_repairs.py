@@ -162,8 +162,6 @@ def control_points(lines: list[str]) -> np.ndarray:
     return np.array(pts)
 
 
-@pytest.mark.xfail(reason="with the axis limits' in-span splits the right half takes 6.7 % longer than the "
-                          "left (5.112 vs 4.792 s): the repairs are not yet mirror-symmetric", strict=False)
 def test_butterfly_halves_mirror_each_other_in_time_and_speed():
     lines, s, pos = butterfly_setpoints()
     # premise: the curve is mirror-symmetric about x = xc (control polygon read backwards, mirrored)
@@ -172,7 +170,10 @@ def test_butterfly_halves_mirror_each_other_in_time_and_speed():
     assert np.abs((P[:, 0] + P[::-1, 0]) / 2 - xc).max() < 0.15 and np.abs(P[:, 1] - P[::-1, 1]).max() < 0.15
     v = np.diff(s) / TS
     mid = 0.5 * (pos[1:] + pos[:-1])
-    k0 = int(np.argmin(np.linalg.norm(pos[:, :2] - P[0], axis=1)))   # the end of the G0 approach
+    # the end of the G0 approach: its first pass within the corner blend's tolerance of the curve's start
+    # (the curve is closed, so the last setpoint is there too)
+    near = np.linalg.norm(pos[:, :2] - P[0], axis=1) <= 2 * M.motion.blend_tolerance_mm
+    k0 = int(np.flatnonzero(near)[0])
     mid, v = mid[k0:], v[k0:]
     # the upper wings (y > 45, more than 5 mm from the axis): the same peak feed on both sides
     up = mid[:, 1] > 45
@@ -186,9 +187,10 @@ def test_butterfly_halves_mirror_each_other_in_time_and_speed():
 
 
 def acceleration_lower_bound(lines: list[str], ds: float = 0.01) -> float:
-    """Cycle time (s) no motion can beat: |v| <= feed and the curvature-limited velocity pointwise (chord,
-    A_n, J_n; REFERENCE §2), <= the junction-model limit at the corner, 0 at both ends, and |dv/dt| <= A
-    (jerk ignored, so it is a lower bound): forward/backward v^2 <= v_b^2 + 2 A ds passes on a grid."""
+    """Cycle time (s) no plan within these bounds can beat: |v| <= feed and the curvature-limited velocity
+    pointwise (chord, A_n, J_n; REFERENCE §2, and the axes' with the curves' smallest share,
+    CURVE_SHARE_MIN), <= the junction-model limit at the corner, 0 at both ends, and |dv/dt| <= the
+    tangential bound (jerk ignored): forward/backward v^2 <= v_b^2 + 2 A ds passes on a grid."""
     segs = [x for x in iter_items(lines, M, file="<t>") if hasattr(x, "length") and x.length > 1e-9]
     d, an, jn = MO.chord_tolerance_mm, MO.normal_acceleration_mm_s2, MO.normal_jerk_mm_s3
     vs, hs, acc = [], [], []
@@ -222,9 +224,6 @@ def acceleration_lower_bound(lines: list[str], ds: float = 0.01) -> float:
     return float(np.sum(h / top))
 
 
-@pytest.mark.xfail(reason="the axis budget (tangential 500 mm/s^2, 14985 mm/s^3 on curves) and its in-span "
-                          "splits take 1.40x the jerk-free bound (10.79 vs 7.70 s); 1.12x held with path limits "
-                          "only", strict=False)
 def test_butterfly_cycle_time_close_to_the_acceleration_lower_bound():
     lines, s, _ = butterfly_setpoints()
     t = (s.size - 1) * TS

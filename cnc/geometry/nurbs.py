@@ -26,13 +26,40 @@ _DS_MAX = 2.0               # mm, longest table interval
 _GRID_PER_SPAN = 64         # samples of d kappa / du per knot span when bracketing curvature maxima
 
 
+ROOT_STEPS = 40             # regula falsi steps refining the curvature maxima (all of a curve's at once)
+
+
 @functools.cache
 def _scipy():
-    """(scipy.interpolate.BSpline, scipy.optimize.brentq), imported on the first NURBS: importing them costs
-    ~0.4 s, which a program without NURBS should not pay."""
+    """scipy.interpolate.BSpline, imported on the first NURBS: importing it costs ~0.3 s, which a program
+    without NURBS should not pay."""
     from scipy.interpolate import BSpline
-    from scipy.optimize import brentq
-    return BSpline, brentq
+    return BSpline
+
+
+def falling_roots(f, lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.ndarray,
+                  xtol: float) -> np.ndarray:
+    """Roots of the vectorized ``f`` in the brackets [lo, hi] (f_lo > 0 > f_hi), all refined together:
+    regula falsi with the Illinois rule (an end kept twice in a row has its value halved), until every
+    bracket is narrower than ``xtol`` or after ROOT_STEPS steps; one call of f per step for all brackets."""
+    lo, hi, f_lo, f_hi = (np.array(x, dtype=np.float64) for x in (lo, hi, f_lo, f_hi))
+    moved_lo = np.zeros(lo.size, dtype=bool)           # the last step moved lo (else hi)
+    for step in range(ROOT_STEPS):
+        x = hi - f_hi * (hi - lo) / (f_hi - f_lo)
+        x = np.where((x > lo) & (x < hi), x, 0.5 * (lo + hi))
+        fx = f(x)
+        up, down = fx > 0, fx < 0                      # the root lies above x / below x
+        if step:
+            f_hi = np.where(up & moved_lo, 0.5 * f_hi, f_hi)
+            f_lo = np.where(down & ~moved_lo, 0.5 * f_lo, f_lo)
+        lo, f_lo = np.where(up, x, lo), np.where(up, fx, f_lo)
+        hi, f_hi = np.where(down, x, hi), np.where(down, fx, f_hi)
+        hit = ~(up | down)                             # f(x) = 0: the root itself
+        lo, hi = np.where(hit, x, lo), np.where(hit, x, hi)
+        moved_lo = up
+        if np.all(hi - lo <= xtol):
+            break
+    return 0.5 * (lo + hi)
 
 
 def _validate(degree: int, points: np.ndarray, weights: np.ndarray, knots: np.ndarray) -> None:
@@ -86,7 +113,7 @@ class Nurbs:
         self.degree, self.control_points, self.weights, self.knots = int(degree), points, weights, knots
         self.feed, self.blend, self.line, self.tolerance = float(feed), blend, int(line), float(tolerance)
         self.start, self.end = points[0].copy(), points[-1].copy()     # clamped: the curve ends there
-        bspline, _ = _scipy()
+        bspline = _scipy()
         self._spline = bspline(knots, np.column_stack([points * weights[:, None], weights]), self.degree)
         self.domain = (float(knots[0]), float(knots[-1]))
         self._table = ArcLengthTable.build(self.speed, np.unique(knots), self.tolerance, _DS_MAX)
@@ -199,7 +226,7 @@ class Nurbs:
         """Arc lengths (mm, increasing) of the interior local maxima of curvature.
 
         d kappa / du is sampled on a fine grid per knot span; each change from + to - (values below a
-        noise floor count as zero, so a circle has none) is refined with brentq.
+        noise floor count as zero, so a circle has none) is refined by ``falling_roots``.
         """
         if self._maxima is None:
             self._maxima = self._find_maxima()
@@ -214,15 +241,14 @@ class Nurbs:
         floor = 1e-9 * np.max(kappa[np.isfinite(kappa)], initial=0.0) / (self.domain[1] - self.domain[0])
         sign = np.where(g > floor, 1, np.where(g < -floor, -1, 0))
         nz = np.flatnonzero(sign)
-        _, brentq = _scipy()
-        roots = []
-        for i, j in zip(nz[:-1], nz[1:]):
-            if sign[i] > 0 and sign[j] < 0:
-                f = lambda u: float(self._dcurvature(u)[0])  # noqa: E731
-                roots.append(brentq(f, grid[i], grid[j], xtol=1e-14, rtol=4 * np.finfo(float).eps))
-        if not roots:
+        i, j = nz[:-1], nz[1:]
+        fall = (sign[i] > 0) & (sign[j] < 0)
+        if not fall.any():
             return np.empty(0)
-        return self.arclength(np.array(roots))
+        i, j = i[fall], j[fall]
+        xtol = 1e-10 * (self.domain[1] - self.domain[0])
+        roots = falling_roots(self._dcurvature, grid[i], grid[j], g[i], g[j], xtol)
+        return self.arclength(roots)
 
     def __repr__(self) -> str:
         return (f"Nurbs(degree={self.degree}, {len(self.control_points)} control points, "

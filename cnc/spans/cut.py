@@ -17,7 +17,7 @@ from cnc.errors import InputError
 from cnc.geometry.base import Dwell, Stop
 from cnc.geometry.line import Line, line_arrays
 from cnc.geometry.frenet import frenet
-from cnc.spans.limits import (BISECT_STEPS, CURVE_SHARE_MIN, TRANSITION_SHARE_MIN, TURN_MERGE, Budget, curvature_velocity_at, joint_is_tangent,
+from cnc.spans.limits import (BISECT_STEPS, CURVE_SHARE_MIN, QUINTIC_SHARE_MIN, TRANSITION_SHARE_MIN, TURN_MERGE, Budget, curvature_velocity_at, joint_is_tangent,
                               velocity_limit)
 from cnc.spans.span import CAP_PERIODS, MIN_SPAN_PERIODS, Hold, Span, _line_coords, lower_share
 
@@ -108,6 +108,13 @@ def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, 
         return whole, min(feed, _clothoid_cap(k, dk, budget.shared(share))), share
     if kind != "nurbs":
         return whole, feed, None
+    if getattr(seg, "deviation", 0.0) > 0.0:
+        # a corner's quintic transition: one piece at the lowest limit of ARC_SAMPLES points, crossed like a
+        # clothoid at about one velocity (the look-ahead checks every period of it)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            frame = frenet(seg, np.linspace(0.0, length, ARC_SAMPLES))
+            share = budget.share_at(*frame, feed, QUINTIC_SHARE_MIN)
+            return whole, min(feed, float(velocity_limit(*frame, budget.shared(share)).min())), share
     m = np.asarray(seg.curvature_maxima(), dtype=np.float64)
     m = m[(m > ZERO_LENGTH_MM) & (m < length - ZERO_LENGTH_MM)]
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -126,6 +133,7 @@ def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, 
 
 
 BOUNDED = ("arc", "clothoid")   # segment kinds whose v_max (``_pieces``) holds at every point, the ends too
+#                                 (and corner transitions: their v_max is the lowest of samples with the ends)
 
 
 def _ends(seg, budget: Budget, v_max: float) -> tuple[tuple, tuple]:
@@ -135,7 +143,8 @@ def _ends(seg, budget: Budget, v_max: float) -> tuple[tuple, tuple]:
     s = np.array([0.0, seg.length])
     with np.errstate(invalid="ignore", divide="ignore"):
         t, r2, r3 = frenet(seg, s)
-        if getattr(seg, "kind", "line") in BOUNDED and np.isfinite(r2).all():
+        if (getattr(seg, "kind", "line") in BOUNDED or getattr(seg, "deviation", 0.0) > 0.0) \
+                and np.isfinite(r2).all():
             v = (v_max, v_max)
         else:
             v = velocity_limit(t, r2, r3, budget)
@@ -198,10 +207,10 @@ def _line_junctions(tan: np.ndarray, feeds: np.ndarray, rapid: np.ndarray,
 def cruise_velocity(length: float, v_max: float, period: float) -> float:
     """The largest velocity <= ``v_max`` (mm/s) at which ``length`` mm take a whole number of periods.
 
-    A curved span's velocity cap: where the look-ahead arrives and leaves at the cap (a corner transition
-    between two braking lines, the usual case), the span is crossed at constant velocity, with no
-    acceleration at all; a cap between two period counts would need a dip in the velocity to round the
-    time to a whole period, which the small tangential share of a sharp curve cannot make."""
+    The velocity cap of a span with a small tangential share (a corner's transition): where the look-ahead
+    arrives and leaves at the cap (between two braking lines, the usual case), the span is crossed at
+    constant velocity, with no acceleration at all; a cap between two period counts would need a dip in
+    the velocity to round the time to a whole period, which that share cannot make."""
     if not (math.isfinite(v_max) and v_max > 0.0 and length > 0.0):
         return v_max
     n = math.ceil(length / (v_max * period) * (1.0 - 1e-12))
@@ -254,7 +263,7 @@ class _Cutter:
             lines = self.lines and (np.concatenate([b[2][0] for b in blocks]),
                                     np.concatenate([b[2][1] for b in blocks]))
         v_max = self.v_max
-        if self.share is not None:
+        if self.share is not None and self.share[0] < CURVE_SHARE_MIN:
             v_max = cruise_velocity(float(lens.sum()), v_max, self.budget.motion.period_s)
         span = Span.of_arrays(self.segs, s0, lens, v_max, limit, self.rapid, self.first,
                               lines if self.lines else None, self.share)

@@ -66,8 +66,10 @@ CURVE_SHARE_A = 0.5     # share of the axis acceleration limit for s'' on a curv
 CURVE_SHARE_J = 0.5     # share of the axis jerk limit for s''' on a curved span with no share of its own
 SHARE_SPEED = 0.95      # a curved span's share leaves it this fraction of its curvature-only velocity (below)
 # smallest shares: an arc or NURBS has to speed up and slow down along it; a corner's transition is mostly
-# crossed at a constant velocity, but not always (a sharper point is slowed below SHARE_SPEED instead)
+# crossed at one velocity, a clothoid between two lines more often than a quintic at an arc or NURBS (where
+# the velocities on both sides differ); where a floor binds, the span is slowed below SHARE_SPEED instead
 CURVE_SHARE_MIN = 0.5
+QUINTIC_SHARE_MIN = 0.3
 TRANSITION_SHARE_MIN = 0.1
 TURN_MERGE = 1e-9       # |t2 - t1| at most this: a joint of two pieces is tangent (merged into one span) ...
 KAPPA_MERGE = 1e-9      # ... if their curvature vectors kappa N also differ by at most this (1/mm)
@@ -161,7 +163,8 @@ class Budget:
         Closed form at each point, with A, J the smallest axis limits, c1 = kappa^2 v^3, c2 = |kappa'| v^3,
         c3 = kappa tau v^3, b = 3 kappa v A: s_a = s_j = s solves (s J + c1)^2 + (s b + c2)^2 = J^2 - c3^2
         (s_a is also bounded by s_a^2 A^2 + kappa^2 v^4 <= A^2); then s_j is raised to the largest value
-        that s_a leaves, (s_j J + c1)^2 = J^2 - c3^2 - (s_a b + c2)^2. The per-axis bounds only widen the
+        that s_a leaves, (s_j J + c1)^2 = J^2 - c3^2 - (s_a b + c2)^2. Where s_a falls below ``floor``, v is
+        out of reach with the floor, and both shares are the floor. The per-axis bounds only widen the
         admissible set, and any share is safe (the span's velocity limits are computed with it): the share
         decides only how fast the span is."""
         A, J = float(self.a_axis.min()), float(self.j_axis.min())
@@ -185,7 +188,10 @@ class Budget:
         qa, qb, qc = J * J + b * b, 2.0 * (J * c1 + b * c2), c1 * c1 + c2 * c2 - rest
         s = (-qb + np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
         s_acc = np.sqrt(np.maximum(1.0 - (k2 * v3 * v / A) ** 2, 0.0))
-        sa = float(np.clip(np.min(np.minimum(s, s_acc)), floor, 1.0))
+        sa = float(np.min(np.minimum(s, s_acc)))
+        if not sa > floor:              # the floor binds: v is out of reach, the floor is the share
+            return floor, floor
+        sa = min(sa, 1.0)
         sj = (np.sqrt(np.maximum(rest - (sa * b + c2) ** 2, 0.0)) - c1) / J
         return sa, float(np.clip(np.min(sj), floor, 1.0))
 
@@ -224,17 +230,85 @@ def axis_velocity(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget,
     curved-span tangential bounds), at points with r' = t, r'' = r2, r''' = r3 (each (n, 3));
     inf where no velocity up to twice ``v_cap`` breaks a bound, 0 at a singular point (nan).
     ``per_axis=False``: the vector-length bounds only (the same at every point of a circle or helix)."""
+    top = 2.0 * budget.v_cap
+    v = np.minimum(_bound_roots(t, r2, r3, budget, per_axis), top)
     ok = _admissible(t, r2, r3, budget, per_axis)
-    hi = np.full(t.shape[0], 2.0 * budget.v_cap)
-    top = ok(hi)
-    lo = np.zeros(t.shape[0])
-    if not top.all():
+    good = ok(v)
+    if not good.all():                 # Newton not yet within round-off of a root: bisect below it
+        rows = np.flatnonzero(~good)
+        lo, hi = np.zeros(rows.size), v[rows]
+        sub = _admissible(t[rows], r2[rows], r3[rows], budget, per_axis)
         for _ in range(BISECT_STEPS):
             mid = 0.5 * (lo + hi)
-            good = ok(mid)
-            lo = np.where(good, mid, lo)
-            hi = np.where(good, hi, mid)
-    return np.where(top, np.inf, lo)
+            fine = sub(mid)
+            lo, hi = np.where(fine, mid, lo), np.where(fine, hi, mid)
+        v[rows] = lo
+    return np.where(v >= top, np.inf, v)
+
+
+NEWTON_STEPS = 16      # Newton steps from above on the jerk bounds (convex: the steps fall to the root)
+ROOT_MARGIN = 1e-12    # relative step below a root, so that the bound holds in floats at the result
+
+
+def _bound_roots(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, per_axis: bool) -> np.ndarray:
+    """Each bound of ``Budget`` solved for v (n,) mm/s, the smallest over bounds and axes.
+
+    Each side of each bound rises with v, so the admissible velocities of one bound are [0, root] and the
+    largest admissible v is the smallest root (of a bound's vector-length or per-component form, whichever
+    is larger: either suffices). Velocity and acceleration in closed form:
+
+        v <= V_i / |T_i|,   v <= ((A_i^2 - a_t^2) / kappa^2)^(1/4)   or   v <= sqrt((A_i - a_t |T_i|) / |r''_i|)
+
+    Jerk: polynomials with non-negative coefficients but the constant, hence convex and rising for v > 0:
+    c6 v^6 + c4 v^4 + c3 v^3 + c2 v^2 + (j_t^2 - J_i^2) (the vector form, expanded) and
+    |r'''_i| v^3 + 3 a_t |r''_i| v + (j_t |T_i| - J_i); Newton's steps from an upper bound (where the
+    leading term alone reaches the limit) fall monotonically to the root and stay above it, and the result
+    is ROOT_MARGIN below (``axis_velocity`` checks it and bisects below where it is not yet admissible)."""
+    at, jt = budget.a_curve, budget.j_curve
+    V, A, J = budget.v_axis, budget.a_axis, budget.j_axis
+    ta, a2, a3 = np.abs(t), np.abs(r2), np.abs(r3)
+    k2 = np.einsum("ij,ij->i", r2, r2)
+    k = np.sqrt(k2)
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        dk = np.abs(np.where(k > 0, np.einsum("ij,ij->i", r3, r2) / k, 0.0))
+        r3t = np.einsum("ij,ij->i", r3, t)
+        kt2 = np.maximum(np.einsum("ij,ij->i", r3, r3) - r3t * r3t - dk * dk, 0.0)
+        vel = V / ta if per_axis else np.broadcast_to(V, t.shape)
+        acc = ((A * A - at * at) / k2[:, None]) ** 0.25
+        c6 = (k2 * k2 + dk * dk + kt2)[:, None]
+        c4, c3, c2 = (6.0 * k * at * dk)[:, None], (2.0 * jt * k2)[:, None], (9.0 * k2 * at * at)[:, None]
+        c0 = jt * jt - J * J
+
+        def vec(v):
+            v2 = v * v
+            return (((c6 * v2 + c4) * v + c3) * v + c2) * v2 + c0, ((6.0 * c6 * v2 + 4.0 * c4) * v + 3.0 * c3) * v2 + 2.0 * c2 * v
+
+        jer = _newton_down(vec, np.cbrt(J / np.sqrt(c6)) + np.zeros(t.shape))
+        if per_axis:
+            acc = np.maximum(acc, np.where(a2 > 0, np.sqrt(np.maximum(A - at * ta, 0.0) / a2), np.inf))
+            room = np.maximum(J - jt * ta, 0.0)
+            b = 3.0 * at * a2
+
+            def comp(v):
+                return (a3 * v * v + b) * v - room, 3.0 * a3 * v * v + b
+
+            start = np.where(a3 > 0, np.cbrt(room / a3), np.where(b > 0, room / b, np.inf))
+            jer = np.maximum(jer, _newton_down(comp, start))
+        out = np.minimum(np.minimum(vel, acc), jer).min(axis=1)
+    return np.where(np.isnan(out), 0.0, out) * (1.0 - ROOT_MARGIN)
+
+
+def _newton_down(f, v: np.ndarray) -> np.ndarray:
+    """NEWTON_STEPS Newton steps on a convex rising f (returning (f, f')) from v above its root (inf: none)."""
+    v = np.array(v, dtype=np.float64)
+    live = np.isfinite(v)
+    for _ in range(NEWTON_STEPS):
+        fv, dv = f(np.where(live, v, 0.0))
+        step = np.where(live & (fv > 0) & (dv > 0), fv / dv, 0.0)
+        v = v - step
+        if not np.any(step > 1e-14 * v):
+            break
+    return v
 
 
 def velocity_limit(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget,
