@@ -135,3 +135,71 @@ def test_cnc_audit_command_on_a_post(tmp_path, capsys):
     np.savez(out / "setpoints.npz", **arrays)
     assert main(["audit", str(out)]) == 3
     assert main(["audit", str(tmp_path / "missing")]) == 1
+
+
+def _bisected(t, r2, r3, budget, per_axis, steps=80):
+    """Second method: the largest v of the bounds' predicate by plain bisection on [0, 2 v_cap]."""
+    from cnc.spans.limits import _admissible
+    ok = _admissible(t, r2, r3, budget, per_axis)
+    hi = np.full(t.shape[0], 2.0 * budget.v_cap)
+    top, lo = ok(hi), np.zeros(t.shape[0])
+    for _ in range(steps):
+        mid = 0.5 * (lo + hi)
+        good = ok(mid)
+        lo, hi = np.where(good, mid, lo), np.where(good, hi, mid)
+    return np.where(top, np.inf, lo)
+
+
+@pytest.mark.parametrize("share", [None, (0.1, 0.1), (0.5, 0.9), (0.95, 0.3)])
+def test_axis_velocity_roots_equal_bisection_of_the_bounds(share):
+    from cnc.geometry.frenet import frenet
+    from cnc.geometry.nurbs import Nurbs
+    from cnc.spans.limits import axis_velocity
+    rng = np.random.default_rng(3)
+    pts = np.column_stack([rng.uniform(-5, 5, 12), rng.uniform(-5, 5, 12), rng.uniform(-1, 1, 12)])
+    knots = np.r_[np.zeros(4), np.linspace(0, 1, 10)[1:-1], np.ones(4)]
+    g = Nurbs(3, pts, rng.uniform(0.5, 2.0, 12), knots, feed=100.0)
+    fr = frenet(g, np.linspace(0.0, g.length, 3000))
+    b = Budget.of(M).shared(share)
+    for per_axis in (True, False):
+        got, ref = axis_velocity(*fr, b, per_axis), _bisected(*fr, b, per_axis)
+        assert np.array_equal(np.isinf(got), np.isinf(ref))
+        fin = np.isfinite(ref)
+        assert np.all(got[fin] <= ref[fin] * (1 + 1e-15))            # admissible: never above the root
+        assert np.all(got[fin] >= ref[fin] * (1 - 1e-10))            # and within round-off of it
+
+
+def test_share_keeps_the_velocity_the_curvature_alone_allows():
+    # on a 90 degree corner's clothoid pair at 0.01 mm: kappa = D / L, kappa' = D / L^2 (closed form); the
+    # curvature terms alone allow v0 = min(sqrt(A / kappa), (J / sqrt(kappa^4 + kappa'^2))^(1/3)); with the
+    # span's share the vector bounds still hold at 0.95 v0
+    from cnc.blend.clothoid import shape_ratios
+    from cnc.spans.limits import axis_velocity
+    D = math.pi / 2
+    L = 0.01 / shape_ratios(D)[1]
+    k, dk = D / L, D / L ** 2
+    A, J = 1000.0, 30000.0 * (1 - 1e-3)
+    v0 = min(math.sqrt(A / k), (J / math.hypot(k * k, dk)) ** (1 / 3))
+    t, r2, r3 = np.array([[1.0, 0, 0]]), np.array([[0, k, 0]]), np.array([[-k * k, dk, 0]])
+    b = Budget.of(M)
+    share = b.share_at(t, r2, r3, 100.0, floor=1e-6)
+    assert 0 < share[0] < 0.05 and 0 < share[1] < 1
+    v = float(axis_velocity(t, r2, r3, b.shared(share), per_axis=False)[0])
+    assert v == pytest.approx(0.95 * v0, rel=1e-9)
+    # a gentle arc (R = 500 mm) at 100 mm/s keeps nearly all of the budget for its tangential motion
+    share = b.share_at(t, np.array([[0, 0.002, 0]]), np.array([[-4e-6, 0, 0]]), 100.0)
+    assert share[0] > 0.97 and share[1] > 0.97
+
+
+def test_falling_roots_find_closed_form_roots_together():
+    from cnc.geometry.nurbs import falling_roots
+    f = lambda x: np.cos(x) - x / 10.0                    # noqa: E731  falling through a root in each bracket
+    lo, hi = np.array([0.5, 6.3]), np.array([2.5, 7.5])
+    got = falling_roots(f, lo, hi, f(lo), f(hi), 1e-14)
+    g = lambda x: np.cos(x) - x / 10.0                    # noqa: E731
+    from scipy.optimize import brentq
+    ref = [brentq(g, a, c, xtol=1e-15) for a, c in zip(lo, hi)]
+    assert np.allclose(got, ref, rtol=0, atol=1e-12)
+    cubic = lambda x: -(x - 0.3) * (x * x + 1.0)          # noqa: E731  one real root, 0.3
+    assert falling_roots(cubic, np.zeros(1), np.ones(1), cubic(np.zeros(1)), cubic(np.ones(1)), 1e-15)[0] \
+        == pytest.approx(0.3, abs=1e-14)

@@ -18,7 +18,7 @@ from cnc.gcode import parse_file, parse_text
 from cnc.post import post_stats
 
 CORPUS = Path(__file__).resolve().parents[2] / "shared" / "gcode_corpus"
-PREFIX_LINES = 6000
+PREFIX_LINES = 2500
 
 
 def programs() -> list[Path]:

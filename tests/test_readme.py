@@ -5,6 +5,8 @@
   already) and ``pytest`` itself is not re-run.
 - ```sh-bench blocks: benchmark commands (minutes each); each is run with the small-size arguments below (a
   mirror at a smaller size), and an unknown benchmark fails the test.
+- ```sh-sweep blocks: a command over a whole directory of programs (minutes); it is run on a directory of
+  links to the SWEEP_PROGRAMS smallest programs of that directory (the same command and code path).
 - ```sh-host blocks: commands that need a Linux host with SocketCAN (no AF_CAN in this kernel); each ``cnc``
   command among them is mirrored with ``--interface virtual``; the others (sudo, canplayer) cannot run here.
 - The ```sh-remote block (bridge, drive process, controller: one per terminal) is run the same way: the first
@@ -72,7 +74,26 @@ def _commands() -> list[tuple[str, int]]:
     for line in _lines("sh-host", DOCS):
         if line.startswith("cnc "):
             cmds.append((line.replace("--interface socketcan", "--interface virtual"), 0))
+    for line in _lines("sh-sweep", DOCS):
+        m = re.search(r"#\s*exit\s+(\d+)\s*$", line)
+        cmds.append(("sweep: " + (line[:m.start()].strip() if m else line), int(m.group(1)) if m else 0))
     return cmds
+
+
+SWEEP_PROGRAMS = 4
+
+
+def _sweep(command: str, tmp: Path) -> str:
+    """An sh-sweep command with its directory argument replaced by links to its smallest programs."""
+    words = command.split()
+    (i,) = [k for k, w in enumerate(words) if (ROOT / w).is_dir() and k > 1]
+    src = (ROOT / words[i]).resolve()
+    files = sorted((p for p in src.iterdir() if p.is_file() and p.suffix in (".nc", ".ngc", ".gcode", ".tap")),
+                   key=lambda p: p.stat().st_size)[:SWEEP_PROGRAMS]
+    for p in files:
+        (tmp / p.name).symlink_to(p)
+    words[i] = str(tmp)
+    return " ".join(words)
 
 
 def test_readme_has_the_two_setup_commands():
@@ -141,11 +162,13 @@ NEEDS_SHARED = ("tools/make_butterfly.py", "tools/make_samples.py")   # they (re
 
 
 @pytest.mark.parametrize("command,expected", _commands())
-def test_readme_command_runs(command, expected):
+def test_readme_command_runs(command, expected, tmp_path):
     if any(tool in command for tool in NEEDS_SHARED) and not BUTTERFLY_JSON.is_file():
         pytest.skip("../shared/data/butterfly.json is absent")
     if "../shared" in command and not SHARED.is_dir():
         pytest.skip("../shared is absent")
+    if command.startswith("sweep: "):
+        command = _sweep(command[len("sweep: "):], tmp_path)
     before = _outputs()
     try:
         proc = subprocess.run(["bash", "-c", command], cwd=ROOT, env=_env(), capture_output=True, text=True,

@@ -63,14 +63,16 @@ def test_junction_model_corner_is_a_stop_tangent_is_free():
 
 # -- break points ---------------------------------------------------------------------------------------
 
-def circle_limit(radius: float) -> float:
-    """Independent: the largest v on a circle of ``radius`` (mm) under Table 1 with the budget split
-    (tangential 500 mm/s^2, 14985 mm/s^3 on curves; axes 1000, 29970 = 30000 (1 - 1e-3)): |a| and |j|
-    vectors of the circular motion within the axis limits, and the path limits of REFERENCE §2."""
+def circle_limit(radius: float, share: tuple[float, float]) -> float:
+    """Independent: the largest v on a circle of ``radius`` (mm) under Table 1 with the span's share of the
+    axis limits for its tangential motion (a_t = 1000 s_a, j_t = 29970 s_j; axes 1000, 29970 = 30000
+    (1 - 1e-3)): |a| and |j| vectors of the circular motion within the axis limits, and the path limits of
+    REFERENCE §2."""
     from scipy.optimize import brentq
     k = 1.0 / radius
-    acc = ((1000.0 ** 2 - 500.0 ** 2) / k ** 2) ** 0.25
-    jerk = brentq(lambda v: (14985 + k * k * v ** 3) ** 2 + (3 * k * v * 500) ** 2 - 29970.0 ** 2, 0, 1e3)
+    at, jt = 1000.0 * share[0], 29970.0 * share[1]
+    acc = ((1000.0 ** 2 - at ** 2) / k ** 2) ** 0.25
+    jerk = brentq(lambda v: (jt + k * k * v ** 3) ** 2 + (3 * k * v * at) ** 2 - 29970.0 ** 2, 0, 1e3)
     return min(acc, jerk, curvature_velocity_at(k, Motion()))
 
 
@@ -85,8 +87,11 @@ def test_corners_and_curvature_jumps_are_stops():
     # line X | corner | line Y | tangent, but the curvature jumps 0 -> 0.1 | arc | jumps back | line -X
     assert len(spans) == 4 and [s.end_limit for s in spans] == [0.0, 0.0, 0.0, 0.0]
     assert spans[2].length == pytest.approx(math.pi * 10 / 2)
-    # v_max of the arc of radius 10: its axis and path limits below the feed 100 mm/s
-    assert spans[2].v_max == pytest.approx(circle_limit(10.0), rel=1e-9)
+    # v_max of the arc of radius 10: its axis and path limits below the feed 100 mm/s, with the arc's share
+    # (at least half of each axis limit: an arc has to speed up and slow down along it)
+    share = spans[2].share
+    assert 0.5 <= share[0] <= 1 and 0.5 <= share[1] <= 1
+    assert spans[2].v_max == pytest.approx(circle_limit(10.0, share), rel=1e-9)
     assert isinstance(items[-1], Hold) and items[-1].code == "M2"
 
 

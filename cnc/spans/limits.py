@@ -163,8 +163,8 @@ class Budget:
         Closed form at each point, with A, J the smallest axis limits, c1 = kappa^2 v^3, c2 = |kappa'| v^3,
         c3 = kappa tau v^3, b = 3 kappa v A: s_a = s_j = s solves (s J + c1)^2 + (s b + c2)^2 = J^2 - c3^2
         (s_a is also bounded by s_a^2 A^2 + kappa^2 v^4 <= A^2); then s_j is raised to the largest value
-        that s_a leaves, (s_j J + c1)^2 = J^2 - c3^2 - (s_a b + c2)^2. Where s_a falls below ``floor``, v is
-        out of reach with the floor, and both shares are the floor. The per-axis bounds only widen the
+        that s_a (at least ``floor``) leaves, (s_j J + c1)^2 = J^2 - c3^2 - (s_a b + c2)^2. The per-axis
+        bounds only widen the
         admissible set, and any share is safe (the span's velocity limits are computed with it): the share
         decides only how fast the span is."""
         A, J = float(self.a_axis.min()), float(self.j_axis.min())
@@ -176,7 +176,7 @@ class Budget:
             kt2 = np.maximum(g * g - k2 * k2 - dk * dk, 0.0)
             v0 = np.minimum(np.sqrt(A / k), np.cbrt(J / g))
             vc = curvature_velocity(k, self.motion)
-        v = SHARE_SPEED * min(float(v_max), float(np.min(np.where(np.isnan(v0), 0.0, v0))), float(np.min(vc)))
+        v = min(float(v_max), SHARE_SPEED * min(float(np.min(np.where(np.isnan(v0), 0.0, v0))), float(np.min(vc))))
         if not v > 0.0:
             return floor, floor
         if not math.isfinite(v):
@@ -187,11 +187,8 @@ class Budget:
         rest = J * J - c3 * c3
         qa, qb, qc = J * J + b * b, 2.0 * (J * c1 + b * c2), c1 * c1 + c2 * c2 - rest
         s = (-qb + np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
-        s_acc = np.sqrt(np.maximum(1.0 - (k2 * v3 * v / A) ** 2, 0.0))
-        sa = float(np.min(np.minimum(s, s_acc)))
-        if not sa > floor:              # the floor binds: v is out of reach, the floor is the share
-            return floor, floor
-        sa = min(sa, 1.0)
+        s_acc = np.sqrt(np.maximum(1.0 - k2 * (v * v / A) ** 2, 0.0))
+        sa = min(max(float(np.min(np.minimum(s, s_acc))), floor), 1.0)
         sj = (np.sqrt(np.maximum(rest - (sa * b + c2) ** 2, 0.0)) - c1) / J
         return sa, float(np.clip(np.min(sj), floor, 1.0))
 
