@@ -23,14 +23,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def canon_lines(program: str | Path, machine=None, tool_table: str | Path | None = None) -> list[str]:
-    """The output lines of ``cnc canon`` for ``program`` (InputError if the program is refused)."""
+    """The output lines of ``cnc canon`` for ``program`` (InputError if the program is refused).
+
+    Without ``machine`` this is LinuxCNC's stand-alone ``rs274`` without an INI file: no travel
+    limits and an inch machine (the tool table and the offset parameters #5211.., #5221.. are in
+    inches, whatever G20/G21 the program uses)."""
     name = str(program)
     if Path(program).is_dir():
         raise InputError("cannot read the program: it is a directory", file=name, rule="readable file")
     out: list[str] = []
     table = load_tool_table(tool_table) if tool_table is not None else None
     interp = Interpreter(machine if machine is not None else unlimited(), file=name, canon=Canon(out.append),
-                         tool_table=table)
+                         tool_table=table, user_unit_mm=25.4 if machine is None else 1.0)
     _collect(interp, read_lines(program))
     return out
 
@@ -42,6 +46,6 @@ def unlimited() -> Machine:
 
 
 def run(args: argparse.Namespace) -> int:
-    machine = load_machine(args.machine) if args.machine else unlimited()
+    machine = load_machine(args.machine) if args.machine else None
     print("\n".join(canon_lines(args.program, machine, args.tool_table)))
     return 0

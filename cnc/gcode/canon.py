@@ -100,6 +100,12 @@ class Canon:
     def offsets(self) -> None:
         self._g5x()
 
+    def system(self) -> None:
+        """A change of coordinate system (G54..G59.3)."""
+        self._g5x(rotation=False)
+        self._g92()
+        self.call(f"SET_XY_ROTATION({_f(self.interp.rot)})")
+
     def g92(self) -> None:
         self._g92()
 
@@ -111,9 +117,6 @@ class Canon:
 
     def speed(self, rpm: float) -> None:
         self.queued(f"SET_SPINDLE_SPEED(0, {_f(rpm)})")
-
-    def tool_change(self, tool: int) -> None:
-        self.call(f"CHANGE_TOOL({tool})")
 
     def stop(self, code: str) -> None:
         self.call("PROGRAM_STOP()" if code == "M0" else "OPTIONAL_PROGRAM_STOP()")

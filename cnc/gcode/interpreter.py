@@ -31,12 +31,14 @@ from cnc.gcode.motion_arcs import ArcMoves
 from cnc.gcode.motion_comp import CompMoves
 from cnc.gcode.motion_cycles import CYCLES, CycleMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
+from cnc.gcode.motion_tools import ToolMoves
 from cnc.gcode.ngc import OWord, ParamError, Reader, split_comments, substitute
 from cnc.gcode.nurbs_blocks import FanucCurve, LinuxCurve
 from cnc.gcode.owords import OWordMoves
 from cnc.gcode.params import Parameters
 from cnc.gcode.words import AXES, IDX, column_of_nth, first_axis, whole
 from cnc.geometry import Blend, Dwell, Line, Stop
+from cnc.gcode.tooltable import Tool
 
 _INCH = 25.4
 _WORK = ("G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3")
@@ -65,7 +67,7 @@ def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str
     return {a: v for a, v in zip(AXES, (vx, vy, vz)) if v is not None}
 
 
-class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
+class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolMoves):
     """RS274/NGC modal state machine for one program; feed it lines with :meth:`feed_line`.
 
     Arc and NURBS moves live in the :class:`ArcMoves` and :class:`NurbsMoves` mixins (same state).
@@ -76,7 +78,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
 
     def __init__(self, machine: Machine | None = None, *, file: str = "<input>", lenient: bool = False,
                  diagnostics: Diagnostics | None = None, block_delete: bool = True, canon=None,
-                 sub_path: tuple[str, ...] = (), tool_table=None) -> None:
+                 sub_path: tuple[str, ...] = (), tool_table=None, user_unit_mm: float = 1.0) -> None:
         self.machine = m = machine or Machine()
         self.file = file
         self.lenient = lenient
@@ -96,9 +98,13 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         self.blend = Blend()
         self.work = "G54"
         self.g92 = [0.0, 0.0, 0.0]
-        self.tool_length = 0.0
+        self.user = float(user_unit_mm)     # mm per user unit (tool table, offset parameters)
+        self.tool_offset = (0.0, 0.0, 0.0)  # mm, machine frame: G43 / G43.1
         self.tool = 0
         self.selected_tool: int | None = None
+        self.selected_pocket: int | None = None
+        self.pocket = 1                     # LinuxCNC's loaded-tool index (the sai starts at 1)
+        self.spindle_tool = Tool(number=0)  # index 0 of the tool table: the loaded tool's entry
         self.spindle, self.speed, self.coolant = "M5", 0.0, "M9"
         self.feeds: set[float] = set()
         self.ended = False
@@ -262,14 +268,14 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             if 5221 <= key <= 5400 and (key - 5221) % 20 < 9:
                 n, axis = divmod(key - 5221, 20)
                 if n < len(_WORK):
-                    return self.work_offsets[_WORK[n]][axis] if axis < 3 else 0.0
+                    return self.work_offsets[_WORK[n]][axis] / self.user if axis < 3 else 0.0
                 return 0.0
             if 5211 <= key <= 5219:
-                return self.g92[key - 5211] / self.units if key < 5214 else 0.0
+                return self.g92[key - 5211] / self.user if key < 5214 else 0.0
             if key == 5400:
                 return float(self.tool)
-            if 5401 <= key <= 5409:
-                return self.tool_length / self.units if key == 5403 else 0.0
+            if 5401 <= key <= 5413:
+                return self._tool_parameter(key)
             return None
         axis = "xyzabcuvw".find(key[1:]) if key.startswith("_") and len(key) == 2 else -1
         if axis >= 0:
@@ -284,6 +290,13 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             "_plane": {2: 170.0, 1: 180.0, 0: 190.0}[self.plane],
             "_motion_mode": float(self.motion.replace(".", "")) * 10 if self.motion else 800.0,
         }.get(key)
+
+    def _tool_parameter(self, key: int) -> float:
+        """#5401-#5413: the loaded tool's entry (user units); without a table the offset in force."""
+        if self.tool_table is None:
+            return self.tool_offset[key - 5401] / self.user if key <= 5403 else 0.0
+        t = self.spindle_tool
+        return float((*t.offsets, t.diameter, t.i, t.j, t.q)[key - 5401])
 
     def _input_error(self, f: Fault, raw: str, lineno: int) -> InputError:
         col = column_of_nth(raw, f.letter, f.nth) if f.letter else 1
@@ -312,7 +325,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
     def _offset(self) -> None:
         w = self.work_offsets[self.work]
         g = self.g92
-        self.off = [w[0] + g[0], w[1] + g[1], w[2] + g[2] + self.tool_length]
+        t = self.tool_offset
+        self.off = [w[0] + g[0] + t[0], w[1] + g[1] + t[1], w[2] + g[2] + t[2]]
         self.rot = self.rotations[self.work]
         self._cs = _cos_sin(self.rot)
 
@@ -528,7 +542,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             if self.canon is not None:
                 self.canon.speed(s)
         if "T" in vals:
-            self.selected_tool = whole(vals["T"], "T", "tool number")
+            self._select_tool(vals)
         if mk:
             items = self._mcodes_before(mk)
         if gk and (len(gk) > 1 or motion_code is None):
@@ -582,11 +596,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         items = None
         for k in mk:
             if k == "6":
-                if self.selected_tool is not None:
-                    self.tool = self.selected_tool
+                self._change_tool()
                 items = [Stop("M6", self.lineno, f"tool change to T{self.tool}")]
-                if self.canon is not None:
-                    self.canon.tool_change(self.tool)
             elif k in ("3", "4", "5"):
                 self.spindle = "M" + k
                 if self.canon is not None:
@@ -609,6 +620,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 self.pending_message = ""
                 if k in ("2", "30"):
                     self.program_ended = True
+                    self.work = "G54"                  # LinuxCNC's program end selects G54
+                    self._offset()
                     if self.comp is not None:
                         more = self._comp_emit(self.comp.flush())
                         if more:
@@ -662,27 +675,11 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if "10" in ks:
             used |= self._g10(vals)
         if "43.1" in ks:
-            if "Z" not in vals:
-                raise Fault("G43.1 needs Z (the tool length offset)", "G43.1 needs Z", "G")
-            self.tool_length = float(vals["Z"]) * self.units
-            self._offset()
-            used.add("Z")
-            if self.canon is not None:
-                self.canon.call(f"USE_TOOL_LENGTH_OFFSET(0.0000, 0.0000, {self.tool_length / self.units:.4f}, "
-                                "0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000)")
+            used |= self._g43_1(vals)
         if "43" in ks:
-            if "H" in vals:
-                h = whole(vals["H"], "H", "tool length offset number")
-                used.add("H")
-            else:
-                h = self.tool
-            self.tool_length = float(self.machine.tools.get(h, 0.0))
-            self._offset()
+            used |= self._g43(vals)
         if "49" in ks:
-            self.tool_length = 0.0
-            self._offset()
-            if c is not None:
-                c.call("USE_TOOL_LENGTH_OFFSET(0.0000 0.0000 0.0000, 0.0000 0.0000 0.0000, 0.0000 0.0000 0.0000)")
+            self._apply_tool_offset((0.0, 0.0, 0.0))
         for k in _WORK:
             if k[1:] in ks:
                 same = k == self.work
@@ -692,7 +689,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                     if same:
                         c.comment("interpreter: continuing to use same coordinate system")
                     else:
-                        c.offsets()
+                        c.system()
         if "61" in ks:
             self.blend = Blend("G61")
             if c is not None:
@@ -773,9 +770,11 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if "L" not in vals or "P" not in vals:
             raise Fault("G10 needs L and P words", "G10 words", "G")
         lv, pv = float(vals["L"]), float(vals["P"])
+        if lv in (1.0, 10.0, 11.0):
+            return self._g10_tool(lv, vals)
         if lv not in (2.0, 20.0):
-            raise Fault(f"G10 L{vals['L']} (tool table from the program) is not supported yet; G10 L2 and "
-                        "L20 are", "G10 L not supported", "L")
+            raise Fault(f"G10 L{vals['L']} is not supported; G10 L1, L2, L10, L11 and L20 are",
+                        "G10 L not supported", "L")
         if pv != int(pv) or not 0 <= pv <= 9:
             raise Fault(f"G10 P{vals['P']}: coordinate system must be 0 (in force) or 1..9 (G54..G59.3)",
                         "G10 P range", "P")
@@ -785,7 +784,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 raise Fault("G10 R rotation needs the G17 (XY) plane", "G10 R in XY", "R")
             self.rotations[name] = float(vals["R"])
         w = list(self.work_offsets[name])
-        u, m, g = self.units, self.pos, self.g92
+        u, g, t = self.units, self.g92, self.tool_offset
+        m = [self.pos[i] - t[i] for i in range(3)]      # the point without the tool offset
         if lv == 2.0:
             for a, i in IDX.items():
                 if a in vals:
@@ -798,12 +798,14 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             x, y = qx + g[0], qy + g[1]
             w[0], w[1] = m[0] - (c * x - s * y), m[1] - (s * x + c * y)
             if "Z" in vals:
-                w[2] = m[2] - float(vals["Z"]) * u - g[2] - self.tool_length
+                w[2] = m[2] - float(vals["Z"]) * u - g[2]
         self.work_offsets[name] = tuple(w)
         if name == self.work:
             self._offset()
             if self.canon is not None:
                 self.canon.offsets()
+        elif self.canon is not None:
+            self.canon.comment("interpreter: setting coordinate system origin")
         return {"L", "P", "R", "X", "Y", "Z"} & vals.keys()
 
     def _tolerance(self, vals, letter: str) -> float:
@@ -923,8 +925,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 raise Fault("G92 needs at least one axis word", "G92 needs axes", "G")
             u, w = self.units, self.work_offsets[self.work]
             c, s = self._cs
-            dx, dy = self.pos[0] - w[0], self.pos[1] - w[1]
-            unrotated = [c * dx + s * dy, c * dy - s * dx, self.pos[2] - w[2] - self.tool_length]
+            t = self.tool_offset
+            dx, dy = self.pos[0] - w[0] - t[0], self.pos[1] - w[1] - t[1]
+            unrotated = [c * dx + s * dy, c * dy - s * dx, self.pos[2] - w[2] - t[2]]
             for a, i in IDX.items():
                 if a in vals:
                     self.g92[i] = unrotated[i] - float(vals[a]) * u
@@ -952,8 +955,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if self.rot == 0.0:
             return [(v - o) / self.units for v, o in zip(p, self.off)]
         c, s = self._cs
-        w, g, u = self.work_offsets[self.work], self.g92, self.units
-        dx, dy = p[0] - w[0], p[1] - w[1]
+        w, g, u, t = self.work_offsets[self.work], self.g92, self.units, self.tool_offset
+        dx, dy = p[0] - w[0] - t[0], p[1] - w[1] - t[1]
         return [(c * dx + s * dy - g[0]) / u, (c * dy - s * dx - g[1]) / u, (p[2] - self.off[2]) / u]
 
     def _machine(self, q) -> list[float]:
@@ -964,8 +967,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             o = self.off
             return [q[0] * u + o[0], q[1] * u + o[1], q[2] * u + o[2]]
         c, s = self._cs
-        w, g = self.work_offsets[self.work], self.g92
+        w, g, t = self.work_offsets[self.work], self.g92, self.tool_offset
         x, y = q[0] * u + g[0], q[1] * u + g[1]
-        return [w[0] + c * x - s * y, w[1] + s * x + c * y, q[2] * u + self.off[2]]
+        return [w[0] + c * x - s * y + t[0], w[1] + s * x + c * y + t[1], q[2] * u + self.off[2]]
 
 
