@@ -23,7 +23,6 @@ _spec.loader.exec_module(report)
 KNOWN_GAPS = {
     "exists": "rotary axis words (A) are not supported yet",
     "unit-conversion": "rotary axis words (A/B/C) are not supported yet",
-    "g76": "the G76 threading cycle (and its E word) not wired into the interpreter yet",
 }
 
 

@@ -899,6 +899,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             return ([seg] if seg is not None else None), None
         if mode == "33" or mode == "33.1":
             return self._spindle_sync(mode, vals)
+        if mode == "76":
+            return self._threading(vals)
         if mode in CYCLES:
             if self.comp is not None and self.comp.active:
                 raise Fault("Cannot use canned cycles with cutter compensation on", "cycles without comp", "G")

@@ -204,9 +204,9 @@ def scan(raw: str):
                 yield col, "error", f"number with more than {MAX_DIGITS} digits after {letter}", "number syntax"
                 return
             k = skip_ws(j)
-            if k < n and raw[k] in "eE":
+            if k < n and raw[k] in "eE" and raw[k - 1] not in " \t":    # 'X1 E2' is an E word
                 yield k + 1, "error", (f"'E' after {letter}{number}: exponent notation (like 1e-3) is not "
-                                       "allowed in G-code, and E words are not supported"), "number syntax"
+                                       "allowed in G-code"), "number syntax"
                 return
             yield col, "word", letter, number
             i = j

@@ -20,6 +20,7 @@ CYCLES = {"73", "81", "82", "83", "84", "85", "86", "87", "88", "89"}
 CYCLE_WORDS = frozenset("RQPLIJKD")
 """Letters a canned cycle consumes besides the axes."""
 
+_G76_WORDS = frozenset("PIJKRQHEL")
 _PLANE = {2: "G17", 1: "G18", 0: "G19"}
 _SPINDLE = {"M3": "cw", "M4": "ccw", "M5": "off"}
 
@@ -75,6 +76,24 @@ class CycleMoves:
         """Any other motion ends a series of cycles (LinuxCNC's initial level is forgotten)."""
         self.cycle_modal = self.cycle_modal.end_series()
         self.cycle_previous = None
+
+    def _threading(self, vals) -> tuple[list | None, set[str]]:
+        """G76 (the XZ plane): LinuxCNC's threading passes, canonical calls only; refused for motion."""
+        if self.canon is None:
+            raise Fault(spindle_sync.REFUSAL.format(code="G76"), "G76 not supported", "G")
+        if self.plane != 1:
+            raise Fault("G76 only allowed in XZ plane", "G76 in XZ", "G")
+        words = {k: float(v) for k, v in vals.items() if k in _G76_WORDS}
+        end = self._target(vals)
+        events = spindle_sync.expand_g76(words, self._program(self.pos), self._program(end),
+                                         spindle_direction=_SPINDLE.get(self.spindle, "off"),
+                                         cutter_comp=self.comp is not None and self.comp.active)
+        for ev in events:
+            if isinstance(ev, cycles.Move):
+                self._line(self._machine(ev.end[:3]), ev.kind == "traverse", first_axis(vals))
+            else:
+                self.canon.call(ev.text)
+        return None, set(vals.keys() & _G76_WORDS)
 
     def _spindle_sync(self, mode: str, vals) -> tuple[list | None, set[str]]:
         """G33 X.. Z.. K<pitch> / G33.1 (rigid tap): canonical calls only; refused for motion."""
