@@ -21,8 +21,6 @@ report = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(report)
 
 KNOWN_GAPS = {
-    "exists": "rotary axis words (A) are not supported yet",
-    "unit-conversion": "rotary axis words (A/B/C) are not supported yet",
 }
 
 

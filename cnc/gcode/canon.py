@@ -5,7 +5,7 @@ place the path segments are made), so the canonical output and the posted path c
 interpretation. Numbers are in the program's units in force (``USE_LENGTH_UNITS``) and program
 coordinates (work and G92 offsets are the canon's business, announced by ``SET_G5X_OFFSET`` /
 ``SET_G92_OFFSET``), printed ``%.4f``; feeds are units per minute. Each call is one line
-``%5d N..... CALL(args)``; ``(PRINT, ...)`` text is a bare line. Rotary axes A, B, C print 0.
+``%5d N..... CALL(args)``; ``(PRINT, ...)`` text is a bare line. Rotary axes A, B, C are degrees.
 """
 
 from __future__ import annotations
@@ -57,14 +57,14 @@ class Canon:
     def _g5x(self, rotation: bool = True) -> None:
         i = self.interp
         n = ("G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3").index(i.work) + 1
-        w = [v / i.units for v in i.work_offsets[i.work]]
-        self.call(f"SET_G5X_OFFSET({n}, {', '.join(_f(v) for v in w + [0.0, 0.0, 0.0])})")
+        w = [v / i.units for v in i.work_offsets[i.work]] + list(i.work_abc[i.work])
+        self.call(f"SET_G5X_OFFSET({n}, {', '.join(_f(v) for v in w)})")
         if rotation:
             self.call(f"SET_XY_ROTATION({_f(i.rot)})")
 
     def _g92(self) -> None:
-        g = [v / self.interp.units for v in self.interp.g92]
-        self.call(f"SET_G92_OFFSET({', '.join(_f(v) for v in g + [0.0, 0.0, 0.0])})")
+        g = [v / self.interp.units for v in self.interp.g92] + list(self.interp.g92_abc)
+        self.call(f"SET_G92_OFFSET({', '.join(_f(v) for v in g)})")
 
     def end(self, code: str) -> None:
         """M2 or M30: LinuxCNC's program-end sequence (it resets the plane to XY)."""
@@ -133,16 +133,16 @@ class Canon:
 
     # -- motion ----------------------------------------------------------------------------------
     def straight(self, rapid: bool, end) -> None:
-        p = self._xyz(end)
+        p = self._xyz(end) + self.interp._program_abc()
         name = "STRAIGHT_TRAVERSE" if rapid else "STRAIGHT_FEED"
-        self.call(f"{name}({_f(p[0])}, {_f(p[1])}, {_f(p[2])}, 0.0000, 0.0000, 0.0000)")
+        self.call(f"{name}({', '.join(_f(v) for v in p)})")
 
     def arc(self, end, centre, plane: int, clockwise: bool, turns: int) -> None:
         a, b, n = _ARC_AXES[plane]
         e, c = self._xyz(end), self._xyz(centre)
         rotation = -turns if clockwise else turns
-        self.call(f"ARC_FEED({_f(e[a])}, {_f(e[b])}, {_f(c[a])}, {_f(c[b])}, {rotation}, {_f(e[n])}, "
-                  "0.0000, 0.0000, 0.0000)")
+        abc = ", ".join(_f(v) for v in self.interp._program_abc())
+        self.call(f"ARC_FEED({_f(e[a])}, {_f(e[b])}, {_f(c[a])}, {_f(c[b])}, {rotation}, {_f(e[n])}, {abc})")
 
     def dwell(self, seconds: float) -> None:
         self.queued(f"DWELL({_f(seconds)})")

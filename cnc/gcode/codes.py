@@ -69,13 +69,10 @@ M_REFUSED: dict[str, str] = {
 STOPS = {"0": "M0", "1": "M1", "2": "M2", "30": "M30"}
 
 # --- letters ----------------------------------------------------------------------------------------
-LETTERS = set("DEFGHIJKLMNPQRSTXYZ")
+LETTERS = set("ABCDEFGHIJKLMNPQRSTXYZ")
 """Word letters the interpreter understands."""
 
 LETTER_REFUSED: dict[str, str] = {
-    "A": "rotary axis words A/B/C are not supported yet (3 linear axes X, Y, Z)",
-    "B": "rotary axis words A/B/C are not supported yet (3 linear axes X, Y, Z)",
-    "C": "rotary axis words A/B/C are not supported yet (3 linear axes X, Y, Z)",
     "U": "axis words U/V/W are not supported yet (3 linear axes X, Y, Z)",
     "V": "axis words U/V/W are not supported yet (3 linear axes X, Y, Z)",
     "W": "axis words U/V/W are not supported yet (3 linear axes X, Y, Z)",

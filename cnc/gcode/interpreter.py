@@ -31,6 +31,7 @@ from cnc.gcode.motion_arcs import ArcMoves
 from cnc.gcode.motion_comp import CompMoves
 from cnc.gcode.motion_cycles import CYCLES, CycleMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
+from cnc.gcode.motion_rotary import RotaryMoves
 from cnc.gcode.motion_tools import ToolMoves
 from cnc.gcode.ngc import OWord, ParamError, Reader, split_comments, substitute
 from cnc.gcode.nurbs_blocks import FanucCurve, LinuxCurve
@@ -43,7 +44,7 @@ from cnc.gcode.tooltable import Tool
 _INCH = 25.4
 _WORK = ("G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3")
 """The coordinate systems, P1..P9 of G10; G59.1-G59.3 start at zero (the machine config has G54..G59)."""
-_ALWAYS_USED = {"F", "S", "T", "X", "Y", "Z"}
+_ALWAYS_USED = {"F", "S", "T", "X", "Y", "Z", "A", "B", "C"}
 _FAST_WORDS = {"X", "Y", "Z", "F"}
 _FAST_G = {"0": "0", "00": "0", "1": "1", "01": "1"}
 _PLAIN = PLAIN_RE.fullmatch
@@ -67,7 +68,8 @@ def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str
     return {a: v for a, v in zip(AXES, (vx, vy, vz)) if v is not None}
 
 
-class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolMoves):
+class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolMoves,
+                  RotaryMoves):
     """RS274/NGC modal state machine for one program; feed it lines with :meth:`feed_line`.
 
     Arc and NURBS moves live in the :class:`ArcMoves` and :class:`NurbsMoves` mixins (same state).
@@ -133,6 +135,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self.comp = None                    # the cutter compensation transformer, from the first G41/G42
         self._comp_items: list | None = None    # moves G40 flushed, for the block's items
         self.work_offsets = {k: tuple(m.offsets.get(k, (0.0, 0.0, 0.0))) for k in _WORK}   # mm; G10 sets them
+        self.abc = [0.0, 0.0, 0.0]                   # rotary axes A, B, C: machine degrees
+        self.work_abc = {k: (0.0, 0.0, 0.0) for k in _WORK}
+        self.g92_abc = [0.0, 0.0, 0.0]
         self.rotations = {k: 0.0 for k in _WORK}     # G10 R: XY rotation of each system, degrees
         self.rot = 0.0                               # the rotation in force, and its cos/sin
         self._cs = (1.0, 0.0)
@@ -262,16 +267,19 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         """Read-only parameters LinuxCNC's programs read: position, offsets, tool, modes."""
         if isinstance(key, int):
             if 5420 <= key <= 5428:
-                return self._program(self.pos)[key - 5420] if key < 5423 else 0.0
+                return (self._program(self.pos) + self._program_abc() + [0.0] * 3)[key - 5420]
             if key == 5220:
                 return float(_WORK.index(self.work) + 1)
             if 5221 <= key <= 5400 and (key - 5221) % 20 < 9:
                 n, axis = divmod(key - 5221, 20)
                 if n < len(_WORK):
-                    return self.work_offsets[_WORK[n]][axis] / self.user if axis < 3 else 0.0
+                    if axis < 3:
+                        return self.work_offsets[_WORK[n]][axis] / self.user
+                    return self.work_abc[_WORK[n]][axis - 3] if axis < 6 else 0.0
                 return 0.0
             if 5211 <= key <= 5219:
-                return self.g92[key - 5211] / self.user if key < 5214 else 0.0
+                return self.g92[key - 5211] / self.user if key < 5214 else \
+                    self.g92_abc[key - 5214] if key < 5217 else 0.0
             if key == 5400:
                 return float(self.tool)
             if 5401 <= key <= 5413:
@@ -279,7 +287,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             return None
         axis = "xyzabcuvw".find(key[1:]) if key.startswith("_") and len(key) == 2 else -1
         if axis >= 0:
-            return self._program(self.pos)[axis] if axis < 3 else 0.0
+            return self._program(self.pos)[axis] if axis < 3 else \
+                self._program_abc()[axis - 3] if axis < 6 else 0.0
         return {
             "_line": float(self.lineno), "_metric": float(self.units == 1.0),
             "_imperial": float(self.units != 1.0), "_absolute": float(self.absolute),
@@ -552,7 +561,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 self._comp_items = None
             if group0 == "4":
                 items = (items or []) + [self._dwell(vals)]
-        axes = ("X" in vals or "Y" in vals or "Z" in vals) and "43.1" not in gk   # G43.1 Z is an offset
+        axes = ("X" in vals or "Y" in vals or "Z" in vals or "A" in vals or "B" in vals or "C" in vals) \
+            and "43.1" not in gk                                                    # G43.1 Z is an offset
         if group0 in AXIS_USERS:
             if motion_code is not None and axes:
                 raise Fault(f"G{group0} and G{motion_code} both use the axis words: put them in separate "
@@ -740,6 +750,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             self.arc_absolute = False
         if "92.1" in ks:
             self.g92 = [0.0, 0.0, 0.0]
+            self.g92_abc = [0.0, 0.0, 0.0]
             self._offset()
             if self.canon is not None:
                 self.canon.g92()
@@ -800,13 +811,14 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             if "Z" in vals:
                 w[2] = m[2] - float(vals["Z"]) * u - g[2]
         self.work_offsets[name] = tuple(w)
+        self._rotary_g10(name, lv == 20.0, vals)
         if name == self.work:
             self._offset()
             if self.canon is not None:
                 self.canon.offsets()
         elif self.canon is not None:
             self.canon.comment("interpreter: setting coordinate system origin")
-        return {"L", "P", "R", "X", "Y", "Z"} & vals.keys()
+        return {"L", "P", "R", "X", "Y", "Z", "A", "B", "C"} & vals.keys()
 
     def _tolerance(self, vals, letter: str) -> float:
         v = float(vals[letter])
@@ -894,9 +906,17 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 return None, None
             if mode == "1" and self.feed <= 0.0:
                 self._no_feed("G1", vals)
+            if "A" in vals or "B" in vals or "C" in vals:
+                self._rotary_move(vals, g53)
             seg = self._line(self._target(vals, g53), mode == "0", first_axis(vals))
             self._comp_sync()
             return ([seg] if seg is not None else None), None
+        rotary = "A" in vals or "B" in vals or "C" in vals
+        if rotary and mode not in ("2", "3"):
+            if mode in CYCLES:
+                letter = next(a for a in "ABC" if a in vals)
+                raise Fault(f"Cannot put an {letter} in canned cycle", "no rotary words in cycles", letter)
+            self._rotary_move(vals, allowed=False)
         if mode == "33" or mode == "33.1":
             return self._spindle_sync(mode, vals)
         if mode == "76":
@@ -912,6 +932,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             raise Fault("NURBS curves in a rotated coordinate system (G10 R) are not supported yet",
                         "NURBS without rotation", "G")
         if mode == "2" or mode == "3":
+            if rotary:
+                self._rotary_move(vals)
             return self._arc(mode == "2", vals)
         if mode == "6.2":
             return self._fanuc_start(vals)
@@ -921,9 +943,11 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
     def _group0_move(self, code: str, vals) -> list | None:
         if code == "10":
             return None                       # G10 set its offsets with the modal codes
+        rotary = "A" in vals or "B" in vals or "C" in vals
         axes = "X" in vals or "Y" in vals or "Z" in vals
         if code == "92":
-            if not axes:
+            self._rotary_g92(vals)
+            if not axes and not rotary:
                 raise Fault("G92 needs at least one axis word", "G92 needs axes", "G")
             u, w = self.units, self.work_offsets[self.work]
             c, s = self._cs
@@ -939,7 +963,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             return None
         home = [float(v) for v in self.machine.offsets["G" + code]]
         items = []
-        if axes:
+        if rotary:                      # the rotary axes go to the given angles, then to their home 0
+            self._rotary_move(vals)
+        if axes or rotary:
             mid = self._target(vals)
             seg = self._line(mid, True, first_axis(vals))
             if seg is not None:
@@ -947,6 +973,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             end = [home[i] if a in vals else mid[i] for a, i in IDX.items()]
         else:
             end = home
+        if rotary:
+            self._rotary_move({a: "0" for a in "ABC" if a in vals}, machine=True)
         seg = self._line(end, True, first_axis(vals) or "G")
         if seg is not None:
             items.append(seg)
