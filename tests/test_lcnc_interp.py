@@ -2,7 +2,7 @@
 
 The truth is LinuxCNC's ``rs274 -g`` output (``expected``): for every good case the motion calls
 (STRAIGHT_TRAVERSE, STRAIGHT_FEED, ARC_FEED, DWELL), MESSAGE calls and printed lines must be equal to the
-4 printed decimals; every bad case must be refused naming a line. Cases needing a feature not built yet
+4 printed decimals, and so must the whole canonical output; every bad case must be refused naming a line. Cases needing a feature not built yet
 are listed in KNOWN_GAPS with the reason (``tools/lcnc_interp_report.py`` prints the figures).
 """
 
@@ -20,8 +20,7 @@ _spec = importlib.util.spec_from_file_location("lcnc_interp_report", ROOT / "too
 report = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(report)
 
-KNOWN_GAPS = {
-}
+KNOWN_GAPS: dict[str, str] = {}
 
 
 def _cases() -> list[dict]:
@@ -42,7 +41,7 @@ def test_case(case):
     if case.get("expect") == "error":
         assert outcome == "refused", detail
     else:
-        assert outcome in ("motion", "motion+full"), detail
+        assert outcome == "motion+full", detail       # the whole canonical output, not only the motion
 
 
 def test_known_gaps_are_cases():

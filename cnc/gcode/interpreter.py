@@ -722,12 +722,12 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             if c is not None:
                 pp = (p or 0.0) / self.units
                 qq = pp if q is None else q / self.units
-                c.call(f"SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, {pp:.6f})")
-                c.call(f"SET_NAIVECAM_TOLERANCE({qq:.4f})")
                 if "R" in vals:                 # LinuxCNC keeps the peak scale within 0.1 .. 1
                     r = float(vals["R"])
                     scale = min(max(r, 0.1), 1.0) if r > 0 else -1.0
                     c.call(f"SET_PLANNER_MODE(type={1 if r > 0 else 0}, peak_scale={scale:.6f})")
+                c.call(f"SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, {pp:.6f})")
+                c.call(f"SET_NAIVECAM_TOLERANCE({qq:.4f})")
         if "90" in ks or "91" in ks:
             absolute = "90" in ks
             if c is not None and absolute != self.absolute:
