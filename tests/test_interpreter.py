@@ -199,7 +199,7 @@ def test_n_word_must_come_first():
     ("M3 M4", 4, "same modal group"),
     ("G13 X1", 1, "unknown G code G13"),
     ("M123", 1, "unknown M code M123"),
-    ("G93 G1 X1 F1", 1, "inverse-time feed G93 is not supported yet"),
+    ("G93 G1 X1", 8, "F word missing with inverse time g1 move"),
     ("G81 X1 Y1 Z-1 R1", 5, "Cannot feed with zero feed rate"),
     ("G74 X1 Z-1 R1", 1, "G74 is not supported yet"),
     ("G41 D1", 5, "tool 1 is not in the tool table"),

@@ -14,7 +14,7 @@ G_GROUPS: dict[str, int] = {
     "17": 2, "18": 2, "19": 2,
     "90": 3, "91": 3,
     "90.1": 4, "91.1": 4,
-    "94": 5,
+    "93": 5, "94": 5,
     "20": 6, "21": 6,
     "40": 7, "41": 7, "42": 7, "41.1": 7, "42.1": 7,
     "43": 8, "43.1": 8, "49": 8,
@@ -46,7 +46,6 @@ G_REFUSED: dict[str, str] = {
     **_refuse("52", "local coordinate systems G52 are not supported yet"),
     **_refuse("74", "the left-hand tapping cycle G74 is not supported yet"),
     **_refuse("92.2 92.3", "G92.2/G92.3 (suspending/restoring G92 offsets) are not supported yet"),
-    **_refuse("93", "inverse-time feed G93 is not supported yet (use G94 units per minute)"),
     **_refuse("95", "feed per revolution G95 is not supported yet (use G94 units per minute)"),
     **_refuse("96", "constant surface speed G96 is not supported yet"),
     **_refuse("70 71", "G70/G71 (MillMaster inch/metric, or Fanuc lathe cycles) are not supported yet; "

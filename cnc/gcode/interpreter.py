@@ -97,6 +97,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self.absolute = True
         self.arc_absolute = False           # G91.1 (incremental I/J/K) is the default
         self.feed = 0.0                     # mm/s
+        self.inverse = False                # G93: F is 1/min of each move, read by the move
+        self._inverse_f: float | None = None
         self.blend = Blend()
         self.work = "G54"
         self.g92 = [0.0, 0.0, 0.0]
@@ -165,7 +167,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             return None
         m = _PLAIN(raw)
         if m is not None and m.lastindex is not None and self.curve is None and self.comp is None \
-                and self.rot == 0.0:
+                and self.rot == 0.0 and not self.inverse:
             g, vx, vy, vz, vf = m.groups()          # a plain G0/G1 X Y Z F line, lexed by one regex
             mode = self.motion if g is None else g
             if mode == "1" or mode == "0":
@@ -359,7 +361,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         if "@" in vals or "^" in vals:
             self._polar(vals)
         if mw is None and self.curve is None and self.comp is None and self.rot == 0.0 \
-                and vals.keys() <= _FAST_WORDS:
+                and not self.inverse and vals.keys() <= _FAST_WORDS:
             mode = self.motion if g is None else _FAST_G.get(g[0]) if len(g) == 1 else None
             if mode is not None and (mode == "1" or mode == "0"):
                 if g is not None:
@@ -536,13 +538,20 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 motion_code = k
             elif grp == 0:
                 group0 = k
+        if "93" in gk or "94" in gk:                      # the feed mode comes before F (LinuxCNC)
+            self._feed_mode("93" in gk)
         if "F" in vals:                                   # F in the units before this block's G20/G21
             f = float(vals["F"])
             if f < 0:
                 raise Fault(f"negative feed F{vals['F']}", "feed >= 0", "F")
-            self.feed = f * self.units / 60.0
-            if self.canon is not None:
-                self.canon.feed(f)
+            if self.inverse:
+                self._inverse_f = f
+            else:
+                self.feed = f * self.units / 60.0
+                if self.canon is not None:
+                    self.canon.feed(f)
+        elif self.inverse:
+            self._inverse_f = None
         if "S" in vals:
             s = float(vals["S"])
             if s < 0:
@@ -660,10 +669,6 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         c = self.canon
         if "4" in ks:
             used.add("P")
-        if "94" in ks and c is not None:
-            c.comment("interpreter: feed mode set to units per minute")
-            c.call("SET_FEED_MODE(0, 0)")
-            c.call("SET_FEED_RATE(0.0000)")
         for k in ("17", "18", "19"):
             if k in ks:
                 self.plane = {"17": 2, "18": 1, "19": 0}[k]
@@ -881,8 +886,38 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         return seg
 
     def _need_feed(self, mode: str, vals) -> None:
+        if self.inverse:
+            if self._inverse_f is None:
+                raise Fault("F word missing with inverse time arc move", "G93 needs F", first_axis(vals) or "G")
+            return
         if self.feed <= 0.0:
             self._no_feed({"6.2": "G06.2", "5.2": "G5.2"}.get(mode, "G" + mode), vals)
+
+    def _feed_mode(self, inverse: bool) -> None:
+        """G93 (inverse time) or G94 (units per minute, which forgets the feed as LinuxCNC does)."""
+        self.inverse = inverse
+        if not inverse:
+            self.feed = 0.0
+        c = self.canon
+        if c is not None:
+            c.comment(f"interpreter: feed mode set to {'inverse time' if inverse else 'units per minute'}")
+            c.call("SET_FEED_MODE(0, 0)")
+            if not inverse:
+                c.call("SET_FEED_RATE(0.0000)")
+
+    def _inverse_rate(self, name: str, vals, length_mm: float) -> None:
+        """G93: the feed of a move of ``length_mm`` that takes 1/F minutes (LinuxCNC uses 0.1 units/min for
+        a move of length 0); F must be in the block."""
+        f = self._inverse_f
+        if f is None:
+            raise Fault(f"F word missing with inverse time {name.lower()} move", "G93 needs F",
+                        first_axis(vals) or "G")
+        if f == 0.0:
+            raise Fault(f"F0 with inverse time {name} move: the move would never end", "G93 F > 0", "F")
+        rate = length_mm / self.units * f if length_mm > 0.0 else 0.1
+        self.feed = rate * self.units / 60.0
+        if self.canon is not None:
+            self.canon.feed(rate)
 
     def _no_feed(self, name: str, vals) -> None:
         """A feed move before any F word: an error (as in LinuxCNC and grbl); --lenient warns and uses the
@@ -904,11 +939,15 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         if mode == "0" or mode == "1":
             if not axes:
                 return None, None
-            if mode == "1" and self.feed <= 0.0:
-                self._no_feed("G1", vals)
             if "A" in vals or "B" in vals or "C" in vals:
                 self._rotary_move(vals, g53)
-            seg = self._line(self._target(vals, g53), mode == "0", first_axis(vals))
+            end = self._target(vals, g53)
+            if mode == "1":
+                if self.inverse:
+                    self._inverse_rate("G1", vals, math.dist(self.pos, end))
+                elif self.feed <= 0.0:
+                    self._no_feed("G1", vals)
+            seg = self._line(end, mode == "0", first_axis(vals))
             self._comp_sync()
             return ([seg] if seg is not None else None), None
         rotary = "A" in vals or "B" in vals or "C" in vals
@@ -921,6 +960,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             return self._spindle_sync(mode, vals)
         if mode == "76":
             return self._threading(vals)
+        if self.inverse and mode not in ("2", "3"):
+            what = "canned cycles" if mode in CYCLES else "G" + mode
+            raise Fault(f"Cannot use inverse time feed with {what}", "G93 moves", "G")
         if mode in CYCLES:
             if self.comp is not None and self.comp.active:
                 raise Fault("Cannot use canned cycles with cutter compensation on", "cycles without comp", "G")

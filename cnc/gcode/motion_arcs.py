@@ -16,6 +16,13 @@ from cnc.gcode.words import AXES, first_axis
 from cnc.geometry import Arc
 
 
+def helix_length(start, end, centre, plane: int, sweep: float) -> float:
+    """Length (mm) of the arc or helix from ``start`` to ``end`` about ``centre`` sweeping ``sweep`` rad."""
+    i, j = PLANE_AXES[plane]
+    r = math.hypot(start[i] - centre[i], start[j] - centre[j])
+    return math.hypot(r * sweep, end[plane] - start[plane])
+
+
 class ArcMoves:
     """G2/G3 for the interpreter (mm; angles rad)."""
 
@@ -27,6 +34,8 @@ class ArcMoves:
         sweep = sweep_angle(start[i], start[j], end[i], end[j], centre[i], centre[j], clockwise, turns)
         lo, hi = arc_extremes(start, end, centre, plane, sweep)
         self._check_limits(lo, hi, first_axis(vals))
+        if self.inverse:
+            self._inverse_rate("arc", vals, helix_length(start, end, centre, plane, sweep))
         try:
             seg = self._make_arc(start, end, centre, plane, clockwise, turns)
         except ValueError as exc:

@@ -15,6 +15,7 @@ from cnc.gcode.arcs import PLANE_AXES, arc_extremes, sweep_angle
 from cnc.gcode.cutter_comp import Arc as CompArc
 from cnc.gcode.cutter_comp import CutterComp
 from cnc.gcode.fault import Fault
+from cnc.gcode.motion_arcs import helix_length
 from cnc.gcode.words import whole
 
 _SIDE = {"41": "left", "41.1": "left", "42": "right", "42.1": "right"}
@@ -62,14 +63,19 @@ class CompMoves:
             raise Fault("G53 is not allowed with cutter radius compensation", "G53 with comp", "G")
         start = self._machine(self.comp.programmed[:3])
         if mode in ("0", "1"):
-            if mode == "1" and self.feed <= 0.0:
-                self._no_feed("G1", vals)
             end = self._target(vals, base=start)
+            if mode == "1" and self.inverse:            # G93: the programmed (uncompensated) length
+                self._inverse_rate("G1", vals, math.dist(start, end))
+            elif mode == "1" and self.feed <= 0.0:
+                self._no_feed("G1", vals)
             recs = self.comp.line(tuple(self._program(end)) + tuple(self.comp.programmed[3:]), mode == "0")
             return self._comp_emit(recs), None
         self._need_feed(mode, vals)
         end, centre, turns, used = self._arc_geometry(mode == "2", vals, start)
         i, j = PLANE_AXES[self.plane]
+        if self.inverse:
+            sweep = sweep_angle(start[i], start[j], end[i], end[j], centre[i], centre[j], mode == "2", turns)
+            self._inverse_rate("arc", vals, helix_length(start, end, centre, self.plane, sweep))
         pc = self._program(centre)
         turn = -turns if mode == "2" else turns
         recs = self.comp.arc(tuple(self._program(end)) + tuple(self.comp.programmed[3:]), (pc[i], pc[j]), turn)
