@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import re
 import tomllib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -51,6 +51,10 @@ G30 = [0.0, 0.0, 0.0]                 # G30 home position
 
 [tools]                               # tool length offsets for G43 H<n>, mm; missing tools are 0
 # 1 = 25.0
+
+[program]                             # files programs read; paths relative to this file
+# tool_table = "tool.tbl"             # LinuxCNC tool table (T1 P1 D6.35 Z10), mm; default: none
+subroutine_path = []                  # directories searched for O<name> call files, after the program's
 """
 
 
@@ -83,6 +87,15 @@ class Axes:
     start_mm: tuple[float, ...] = (0.0, 0.0, 0.0)
 
 
+@dataclass(frozen=True)
+class ProgramFiles:
+    """Files a program reads besides itself: the LinuxCNC tool table (G41/G42 D, G43, G10 L1/L10/L11;
+    lengths in mm) and the directories searched for ``O<name> call`` files after the program's own."""
+
+    tool_table: str | None = None
+    subroutine_path: tuple[str, ...] = ()
+
+
 def _zero3() -> tuple[float, float, float]:
     return (0.0, 0.0, 0.0)
 
@@ -96,6 +109,7 @@ class Machine:
     offsets: dict[str, tuple[float, float, float]] = field(
         default_factory=lambda: {k: _zero3() for k in WORK_OFFSETS + ("G28", "G30")})
     tools: dict[int, float] = field(default_factory=dict)
+    program: ProgramFiles = field(default_factory=ProgramFiles)
     source: str = "built-in machine defaults"
     extra: dict[str, Any] = field(default_factory=dict)
 
@@ -241,6 +255,27 @@ def _axes(source: str, table: dict[str, Any]) -> Axes:
     return axes
 
 
+def _program_files(source: str, table: Any) -> ProgramFiles:
+    """[program]: the paths made relative to the directory of the machine file ``source``."""
+    check_table(source, "program", table, set(ProgramFiles.__dataclass_fields__))
+    base = Path(source).parent if Path(source).is_file() else Path()
+    tool_table = table.get("tool_table")
+    if tool_table is not None and (not isinstance(tool_table, str) or not tool_table):
+        raise config_error(source, f"[program] tool_table must be a file name, got {tool_table!r}")
+    dirs = table.get("subroutine_path", [])
+    if not isinstance(dirs, list) or not all(isinstance(d, str) and d for d in dirs):
+        raise config_error(source, f"[program] subroutine_path must be a list of directories, got {dirs!r}")
+    return ProgramFiles(tool_table=str(base / tool_table) if tool_table else None,
+                        subroutine_path=tuple(str(base / d) for d in dirs))
+
+
+def with_tool_table(machine: Machine, path: str | Path | None) -> Machine:
+    """``machine`` with the tool table ``path`` (``--tool-table``) instead of its own; None: unchanged."""
+    if path is None:
+        return machine
+    return replace(machine, program=replace(machine.program, tool_table=str(path)))
+
+
 def load_machine(path: str | Path | None = None) -> Machine:
     """Read a machine TOML file (``None``: the defaults). Raises InputError naming the file."""
     if path is None:
@@ -293,9 +328,11 @@ def machine_from_dict(data: dict[str, Any], source: str = "<dict>") -> Machine:
             raise config_error(source, f"[tools] entries are <tool number> = <length mm>, got {key} = {value!r}")
         check_range(source, "tools", key, value, FREE_RANGES)
         tools[int(key)] = float(value)
-    extra = {k: v for k, v in data.items() if k not in ("motion", "axes", "offsets", "tools")}
+    program = _program_files(source, data.get("program", {}))
+    extra = {k: v for k, v in data.items() if k not in ("motion", "axes", "offsets", "tools", "program")}
     unknown = sorted(set(extra) - {"bus", "servo"})
     if unknown:
         raise config_error(source, f"unknown table(s): {', '.join(unknown)} "
-                           "(allowed: motion, axes, offsets, tools, bus, servo)")
-    return Machine(motion=motion, axes=axes, offsets=offsets, tools=tools, source=source, extra=extra)
+                           "(allowed: motion, axes, offsets, tools, program, bus, servo)")
+    return Machine(motion=motion, axes=axes, offsets=offsets, tools=tools, program=program, source=source,
+                   extra=extra)

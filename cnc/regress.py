@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Iterable
 
-from .config import Machine, load_machine
+from .config import Machine, load_machine, with_tool_table
 from .errors import InputError
 
 PROGRAM_SUFFIXES = (".nc", ".ngc", ".gcode", ".tap")
@@ -91,13 +91,15 @@ class Part:
     program: Path
     golden: Path
     machine_file: Path | None
+    tool_table: Path | None = None
 
 
-def find_parts(dirs: list[Path], machine_file: Path | None = None) -> list[Part]:
+def find_parts(dirs: list[Path], machine_file: Path | None = None, tool_table: Path | None = None) -> list[Part]:
     """Programs (*.nc, *.ngc, *.gcode, *.tap) in ``dirs``, sorted by part name.
 
     The machine config is ``machine_file`` if given, else ``<program stem>.machine.toml`` beside
-    the program if present, else the defaults. With several directories a part is named
+    the program if present, else the defaults; ``tool_table`` replaces the config's. With several
+    directories a part is named
     ``<dir name>/<file>``.
     """
     parts = []
@@ -112,7 +114,7 @@ def find_parts(dirs: list[Path], machine_file: Path | None = None) -> list[Part]
             name = prog.name if len(dirs) == 1 else f"{d.name}/{prog.name}"
             own = prog.with_name(prog.stem + MACHINE_SUFFIX)
             cfg = machine_file if machine_file is not None else (own if own.is_file() else None)
-            parts.append(Part(name, prog, prog.with_name(prog.name + GOLDEN_SUFFIX), cfg))
+            parts.append(Part(name, prog, prog.with_name(prog.name + GOLDEN_SUFFIX), cfg, tool_table))
     return sorted(parts, key=lambda p: p.name)
 
 
@@ -251,7 +253,7 @@ class StreamMismatch(RuntimeError):
 
 def post_record(part: Part, method: str) -> tuple[dict[str, Any], dict[str, Any], Machine]:
     """Post ``part`` in memory: (its golden record, the report, the machine). InputError if refused."""
-    machine = load_machine(part.machine_file)
+    machine = with_tool_table(load_machine(part.machine_file), part.tool_table)
     report, digest, rows = post_in_memory(part.program, machine, method)
     figures = flatten_figures(report)
     record = {
@@ -473,7 +475,7 @@ def format_table(results: list[PartResult], updated: Iterable[str] = ()) -> str:
 
 def regress(dirs: list[Path], *, update: bool = False, method: str = "exact", jobs: int = 1,
             stream: bool = False, allow_refused: bool = False, machine_file: Path | None = None,
-            cluster: str | None = None) -> Outcome:
+            cluster: str | None = None, tool_table: Path | None = None) -> Outcome:
     """Run the regression over ``dirs`` (see the module docstring); nothing is written unless ``update``."""
     if update:
         for d in dirs:
@@ -481,7 +483,7 @@ def regress(dirs: list[Path], *, update: bool = False, method: str = "exact", jo
                 raise InputError("directory is read-only: --update refused (goldens can only be "
                                  "written beside programs in a writable directory)",
                                  file=str(d), rule="cnc regress --update")
-    parts = find_parts(dirs, machine_file)
+    parts = find_parts(dirs, machine_file, tool_table)
     results = run_parts(parts, method, jobs, stream, cluster)
     updated = []
     if update:

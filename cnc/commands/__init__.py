@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from cnc.config import Machine, config_warnings, load_machine
+from cnc.config import Machine, config_warnings, load_machine, with_tool_table
 
 MACHINE_HELP = ("machine configuration TOML (default: built-in: 1 ms period, 100 mm/s, 1000 mm/s², "
                 "30000 mm/s³, 1 um chord tolerance, 10000 counts/mm)")
@@ -23,9 +23,20 @@ def add_machine_argument(parser: argparse.ArgumentParser, help: str = MACHINE_HE
     parser.add_argument("--machine", metavar="FILE", default=None, help=help)
 
 
-def machine(path: str | None) -> Machine:
-    """The machine of ``--machine`` (InputError naming the file); its warnings printed to stderr."""
-    m = load_machine(path)
+def add_tool_table_argument(parser: argparse.ArgumentParser) -> None:
+    """``--tool-table FILE``, the same in every command that reads programs."""
+    parser.add_argument("--tool-table", metavar="FILE", default=None,
+                        help="LinuxCNC tool table (T1 P1 D6.35 Z10 ;comment), lengths in mm, for G41/G42 D, "
+                             "G43 and G10 L1/L10/L11 (default: [program] tool_table of the machine config)")
+
+
+def machine(path: str | None, tool_table: str | None = None) -> Machine:
+    """The machine of ``--machine`` with the ``--tool-table`` file if given (InputError naming a bad
+    file; the table is read once here so that a bad one is one error); warnings printed to stderr."""
+    m = with_tool_table(load_machine(path), tool_table)
+    if m.program.tool_table is not None:
+        from cnc.gcode.tooltable import load_tool_table
+        load_tool_table(m.program.tool_table)
     for text in config_warnings(m):
         print(f"cnc: {m.source}: warning: {text}", file=sys.stderr)
     return m

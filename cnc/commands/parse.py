@@ -8,7 +8,7 @@ from collections import Counter
 
 from typing import TYPE_CHECKING
 
-from cnc.commands import NO_MOTION, add_machine_argument, machine as load_machine
+from cnc.commands import NO_MOTION, add_machine_argument, add_tool_table_argument, machine as load_machine
 
 if TYPE_CHECKING:                     # the parser is imported when the command runs (start-up time)
     from cnc.gcode import Program
@@ -22,6 +22,7 @@ DESCRIPTION = ("Read a G-code program and print what it describes: the moves by 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("program", metavar="PROGRAM", help="G-code file (UTF-8)")
     add_machine_argument(parser)
+    add_tool_table_argument(parser)
     parser.add_argument("--lenient", action="store_true",
                         help="unknown M codes and feed moves before any F word become warnings")
 
@@ -74,7 +75,7 @@ def summary(program: Program) -> list[str]:
 def run(args: argparse.Namespace) -> int:
     from cnc.gcode import parse_file
     from cnc.geometry import Stop
-    machine = load_machine(args.machine)
+    machine = load_machine(args.machine, args.tool_table)
     program = parse_file(args.program, machine, lenient=args.lenient)
     print("\n".join(summary(program)))
     if all(isinstance(it, Stop) for it in program.items):

@@ -13,7 +13,8 @@ import os
 import sys
 from pathlib import Path
 
-from cnc.commands import METHODS, NO_MOTION, add_machine_argument, machine as load_machine, positive_int
+from cnc.commands import (METHODS, NO_MOTION, add_machine_argument, add_tool_table_argument, machine as load_machine,
+                          positive_int)
 from cnc.errors import EXIT_INPUT, InputError, one_line
 
 HELP = "plan and interpolate programs: setpoints.npz, report.json (+ csv, plots) in OUTDIR"
@@ -37,6 +38,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--force", action="store_true",
                         help="replace OUTDIR even if it is not a previous cnc post output")
     add_machine_argument(parser)
+    add_tool_table_argument(parser)
     parser.add_argument("--method", default="exact", choices=METHODS, metavar="METHOD",
                         help="scheduler: exact (default), he2023, du2015, naive")
     parser.add_argument("--plot", action="store_true", help="also write profile.png and path.png (matplotlib)")
@@ -106,7 +108,7 @@ def post_job(*args) -> tuple[int, str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    machine = load_machine(args.machine)
+    machine = load_machine(args.machine, args.tool_table)
     if args.plot:
         from cnc import plots
         try:

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from cnc.commands import METHODS, machine as load_machine, positive_int
+from cnc.commands import METHODS, add_tool_table_argument, machine as load_machine, positive_int
 from cnc.errors import EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE
 
 HELP = "post every program in DIR(s) and compare with the committed <program>.golden.json"
@@ -34,6 +34,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="also stream each part to the simulated drives; require exact final positions")
     parser.add_argument("--allow-refused", action="store_true",
                         help="programs refused as unsupported are not failures")
+    add_tool_table_argument(parser)
     parser.add_argument("--machine", metavar="FILE",
                         help="machine TOML for every part (default: <stem>.machine.toml beside it, "
                              "else the built-in defaults)")
@@ -41,12 +42,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from ..regress import regress
-    if args.machine is not None:
-        load_machine(args.machine)            # a bad --machine is one error, not a failure of every part
+    if args.machine is not None or args.tool_table is not None:
+        load_machine(args.machine, args.tool_table)     # a bad file is one error, not a failure of every part
     dirs = args.dirs or [Path("gcode_samples")]
     outcome = regress(dirs, update=args.update, method=args.method, jobs=args.jobs, stream=args.stream,
                       allow_refused=args.allow_refused,
                       machine_file=Path(args.machine) if args.machine is not None else None,
+                      tool_table=Path(args.tool_table) if args.tool_table is not None else None,
                       cluster=args.cluster)
     print(outcome.table)
     if outcome.exit_code:

@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:
     import can
 
-from cnc.commands import METHODS, NO_MOTION, add_machine_argument, machine as load_machine
+from cnc.commands import METHODS, NO_MOTION, add_machine_argument, add_tool_table_argument, machine as load_machine
 from cnc.config import Machine
 from cnc.errors import (EXIT_BUS, EXIT_FAILED, EXIT_FAULT, EXIT_INPUT, EXIT_INTERRUPTED, EXIT_OK, EXIT_USAGE,
                         BusUnavailable, InputError)
@@ -50,6 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--log", default=None, metavar="FILE",
                         help="record the traffic (python-can logger by suffix: .log candump, .asc, .blf)")
     add_machine_argument(parser)
+    add_tool_table_argument(parser)
     parser.add_argument("--method", default="exact", choices=METHODS, metavar="METHOD",
                         help="scheduler of cnc post: exact (default), he2023, du2015, naive")
     parser.add_argument("--lenient", action="store_true", help="unknown M codes become warnings")
@@ -75,7 +76,7 @@ def _usage(parser_prog: str, msg: str) -> int:
 
 
 def _machine(args: argparse.Namespace) -> Machine:
-    machine = load_machine(args.machine)
+    machine = load_machine(args.machine, args.tool_table)
     bus = dict(machine.extra.get("bus", {}))
     if args.bitrate is not None:
         bus["bitrate"] = args.bitrate

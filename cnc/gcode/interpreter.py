@@ -39,7 +39,7 @@ from cnc.gcode.owords import OWordMoves
 from cnc.gcode.params import Parameters
 from cnc.gcode.words import AXES, IDX, column_of_nth, first_axis, whole
 from cnc.geometry import Blend, Dwell, Line, Stop
-from cnc.gcode.tooltable import Tool
+from cnc.gcode.tooltable import Tool, load_tool_table
 
 _INCH = 25.4
 _WORK = ("G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3")
@@ -82,6 +82,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                  diagnostics: Diagnostics | None = None, block_delete: bool = True, canon=None,
                  sub_path: tuple[str, ...] = (), tool_table=None, user_unit_mm: float = 1.0) -> None:
         self.machine = m = machine or Machine()
+        if tool_table is None and m.program.tool_table:
+            tool_table = load_tool_table(m.program.tool_table)
         self.file = file
         self.lenient = lenient
         self.diagnostics = diagnostics if diagnostics is not None else Diagnostics()
@@ -122,7 +124,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         #                                     tuple, which the next Line shares as its start
         self._pos_tuple = tuple(self.pos)
         self.canon = canon                  # a cnc.gcode.canon.Canon told every canonical call, or None
-        self.sub_path = sub_path
+        self.sub_path = tuple(sub_path) + m.program.subroutine_path
         self.source = LineSource((), file)   # replaced by lines(); feed_line alone has no jump targets
         self.source.now = lambda: (self.lineno, self.raw)
         self.params = Parameters(self._predefined)
