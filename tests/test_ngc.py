@@ -119,3 +119,19 @@ def test_o_word_without_a_number_is_an_input_error_naming_its_line():
     with pytest.raises(InputError, match="O without a number") as e:
         parse_text("O1 sub\nG0 X1\nO1 endsub\nO call []\nM2\n")
     assert (e.value.line, e.value.col) == (4, 1)
+
+
+def test_lines_sharing_a_shape_keep_their_own_numbers():
+    # the same shape with other constants, parameter numbers, names with digits and N numbers: each line
+    # reads its own (hand-evaluated) values
+    got = ends("G21\n#1 = 1\n#2 = 2\n#<a1> = 10\n#<a2> = 20\n"
+               "G0 X[1 + 2] Y[#1 * 3]\nG0 X[3 + 4] Y[#2 * 5]\nG0 X#<a1> Y-1.5\nG0 X#<a2> Y-.25\n"
+               "N10 G0 X[2 ** 3]\nN20 G0 X[3 ** 2]\nM2")
+    assert got == [(3, 3, 0), (7, 10, 0), (10, -1.5, 0), (20, -0.25, 0), (8, -0.25, 0), (9, -0.25, 0)]
+
+
+def test_error_in_a_shared_shape_names_its_own_column():
+    # line 4 shares the shape of line 2, whose '/' is at column 8; line 4's is at column 11
+    with pytest.raises(InputError) as e:
+        parse_text("#1 = 2\nG1 X[1 / #1] F100\n#1 = 0\nG1 X[1000 / #1] F100\n")
+    assert (e.value.line, e.value.col, e.value.message) == (4, 11, "division by zero")

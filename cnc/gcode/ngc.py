@@ -66,6 +66,7 @@ class Compiled:
     assigns: list[tuple[int | str | Callable[[], float], Value, int]]
     oword: OWord | None
     block_delete: bool
+    text: str = ""                                 # the squeezed text it was compiled from
 
 
 @dataclass
@@ -81,33 +82,69 @@ class NgcLine:
 
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)")
 _CACHE_SIZE = 4096
+_LITERAL_AFTER = frozenset("#no<.0123456789")
+_CONSTANT = re.compile(r"(?<![#no<.\d])(\d+\.?\d*|\.\d+)(?![^<>]*>)")
+"""The numbers of a squeezed line that are constants of its shape: not a parameter number (``#12``),
+the N or O number, nor inside a ``<name>``; :meth:`Reader._compile` makes the same choice."""
+_O_LINE = re.compile(r"/?(?:n[\d.]*)?o")
 
 
 class Reader:
     """Compiles a line's text (comments blanked) once and evaluates it against a parameter store.
 
     ``get(key) -> float`` reads a parameter (raises ParamError), ``exists(key) -> bool`` tests one.
-    Compiled lines are kept by their text (up to 4096; a loop body is compiled once), so evaluation is
-    the per-run cost.
+    A line is compiled by its shape: its text with the constants (:data:`_CONSTANT`) taken out, which
+    the compiled line reads from ``self.consts`` when it runs. Lines that differ only in their numbers
+    (a loop body, or a CAM program's moves written with expressions) share one compiled form (up to
+    4096 shapes are kept), so evaluation is the per-line cost. O-word lines are compiled by their text.
+    An error of a shared form is located by compiling that line's own text again.
     """
 
     def __init__(self, get: Callable[[int | str], float], exists: Callable[[int | str], bool]) -> None:
         self.get = get
         self.exists = exists
-        self.cache: dict[str, Compiled] = {}
+        self.cache: dict[str, Compiled] = {}      # shape -> compiled form
+        self.lines: dict[str, tuple] = {}          # line text -> (form, its constants, squeezed text, shared)
         self.code = self.raw = self.file = ""
         self.lineno = 0
+        self.consts: list[float] = []
+        self.shared = False                 # the line being compiled is a shape (constants as slots)
+        self.slots = 0
 
     # -- entry points ----------------------------------------------------------------------------
     def line(self, code: str, raw: str, file: str, lineno: int) -> NgcLine:
         """Compile (or reuse) and evaluate the comment-free line ``code`` (same columns as ``raw``)."""
         self.code, self.raw, self.file, self.lineno = code, raw, file, lineno
-        c = self.cache.get(code)
-        if c is None:
-            c = self._compile(code)
-            if len(self.cache) >= _CACHE_SIZE:
-                self.cache.clear()
-            self.cache[code] = c
+        seen = self.lines.get(code)
+        if seen is not None:                               # this very text again (a loop body)
+            c, self.consts, s, shared = seen
+        else:
+            s = "".join(code.split()).lower()
+            if _O_LINE.match(s) is None:
+                parts = _CONSTANT.split(s)
+                key = "\x00".join(parts[0::2])
+                self.consts = [float(v) for v in parts[1::2]]
+                shared = True
+            else:
+                key, shared = s, False
+            c = self.cache.get(key)
+            if c is None:
+                c = self._compile(code, shared)
+                if len(self.cache) >= _CACHE_SIZE:
+                    self.cache.clear()
+                self.cache[key] = c
+            if len(self.lines) >= _CACHE_SIZE:
+                self.lines.clear()
+            self.lines[code] = (c, self.consts, s, shared)
+        try:
+            return self._evaluate(c)
+        except InputError:
+            if c.text == s:
+                raise
+            return self._evaluate(self._compile(code, shared))   # locate it in this line's own text
+
+    def _evaluate(self, c: Compiled) -> NgcLine:
+        """Run a compiled line against the parameters and ``self.consts``."""
         words = []
         for letter, v, at in c.words:
             if v.__class__ is str:                         # the N word's text
@@ -146,8 +183,10 @@ class Reader:
                           rule=rule)
 
     # -- compiler --------------------------------------------------------------------------------
-    def _compile(self, code: str) -> Compiled:
+    def _compile(self, code: str, shared: bool = False) -> Compiled:
+        """Compile the line; ``shared``: its constants (:data:`_CONSTANT`) become slots of ``consts``."""
         s = self.s = "".join(code.split()).lower()
+        self.shared, self.slots = shared, 0
         self.n = len(s)
         self.i = 0
         block_delete = False
@@ -163,7 +202,7 @@ class Reader:
             words.append(("N", s[self.i + 1:j].split(".")[0] or "x", self.i))
             self.i = j
         if self.i < self.n and s[self.i] == "o":
-            return Compiled([], [], self._oword(), block_delete)
+            return Compiled([], [], self._oword(), block_delete, s)
         while self.i < self.n:
             c = s[self.i]
             if c == "#":
@@ -181,7 +220,7 @@ class Reader:
                 words.append((c.upper(), v, at))
             else:
                 raise self.fail(f"unexpected character {self.raw_char(self.i)!r}", self.i, "syntax")
-        return Compiled(words, assigns, None, block_delete)
+        return Compiled(words, assigns, None, block_delete, s)
 
     def raw_char(self, at: int) -> str:
         k = -1
@@ -294,7 +333,7 @@ class Reader:
         if c == "#":
             key = self._param_key()
             return self._reader(key, i)
-        if c in "+-" and i + 1 < self.n and not (s[i + 1].isdigit() or s[i + 1] == "."):
+        if c in "+-" and i + 1 < self.n and (self.shared or not (s[i + 1].isdigit() or s[i + 1] == ".")):
             self.i += 1
             v = self.value()
             if c == "+":
@@ -306,6 +345,10 @@ class Reader:
         if m is None:
             raise self.fail(f"number expected, found {self.raw_char(i)!r}", i, "number syntax")
         self.i = m.end()
+        if self.shared and (i == 0 or s[i - 1] not in _LITERAL_AFTER):
+            slot, reader = self.slots, self
+            self.slots += 1
+            return lambda: reader.consts[slot]
         return float(m.group())
 
     def _bracket(self) -> Value:
