@@ -135,3 +135,52 @@ def test_error_in_a_shared_shape_names_its_own_column():
     with pytest.raises(InputError) as e:
         parse_text("#1 = 2\nG1 X[1 / #1] F100\n#1 = 0\nG1 X[1000 / #1] F100\n")
     assert (e.value.line, e.value.col, e.value.message) == (4, 11, "division by zero")
+
+
+def _evaluated(reader, code: str, shared: bool):
+    from cnc.gcode.ngc import NgcLine
+    if shared:
+        line = reader.line(code, code, "<t>", 1)
+    else:
+        reader.code = reader.raw = code
+        line = reader._evaluate(reader._compile(code, False))
+    assert isinstance(line, NgcLine)
+    return line.words, line.assigns
+
+
+def test_shared_shapes_evaluate_as_each_line_compiled_alone():
+    """Second method: every line compiled on its own text (constants folded) gives the same words and
+    assignments as the shared shape, over lines that differ only in their numbers."""
+    from hypothesis import given, settings, strategies as st
+
+    from cnc.gcode.ngc import Reader
+
+    params = {1: 3.0, 2: -0.5, "r": 2.25}
+    number = st.one_of(st.integers(0, 999).map(str), st.floats(0.001, 999, allow_nan=False).map(lambda v: f"{v:.4f}"))
+    atom = st.one_of(number, st.sampled_from(["#1", "#2", "#<r>", "-#1"]))
+    op = st.sampled_from(["+", "-", "*", "/", "**", "MOD", "GT", "LE", "AND"])
+
+    @st.composite
+    def expr(draw, depth=2):
+        if depth == 0 or draw(st.booleans()):
+            return draw(atom)
+        fn = draw(st.sampled_from(["", "SIN", "ABS", "ROUND"]))
+        inner = f"{draw(expr(depth - 1))} {draw(op)} {draw(expr(depth - 1))}"
+        return f"{fn}[{inner}]"
+
+    @settings(max_examples=150, deadline=None)
+    @given(st.lists(st.tuples(expr(), expr()), min_size=1, max_size=4), st.lists(number, min_size=1, max_size=4))
+    def check(pairs, nums):
+        shared = Reader(lambda k: params[k], lambda k: k in params)
+        alone = Reader(lambda k: params[k], lambda k: k in params)
+        for (a, b), n in zip(pairs * 2, nums * 8):
+            code = f"N7 G1 X{a} Y{n} #3 = {b}"
+            try:
+                want = _evaluated(alone, code, False)
+            except InputError as exc:
+                with pytest.raises(InputError) as got:
+                    _evaluated(shared, code, True)
+                assert (got.value.message, got.value.col) == (exc.message, exc.col)
+                continue
+            assert _evaluated(shared, code, True) == want
+    check()
