@@ -462,3 +462,10 @@ def test_sweep_and_extremes_agree_with_the_arc_geometry():
 
 def test_block_deleted_message_is_skipped():
     assert parse_text("/(MSG, skipped)\n(MSG, kept)").messages == ["kept"]
+
+
+def test_lathe_diameter_mode_halves_x_words():
+    # G7: every X word is a diameter (LinuxCNC halves it as it reads it, in G90 and G91, on plain lines and
+    # expression lines alike); G8 (the default) reads radii again
+    got = ends("G18 G21 G0 X10 Z0\nG7\nG1 X10 Z-5 F100\nG0 X[2 * 10]\nG91 G1 X-4\nG90 G8 G0 X10\nG7 G0 X30 Z1\n")
+    assert got == [(10, 0, 0), (5, 0, -5), (10, 0, -5), (8, 0, -5), (10, 0, -5), (15, 0, 1)]

@@ -19,6 +19,7 @@ G_GROUPS: dict[str, int] = {
     "40": 7, "41": 7, "42": 7, "41.1": 7, "42.1": 7,
     "43": 8, "43.1": 8, "49": 8,
     "97": 14,
+    "7": 15, "8": 15,
     "98": 10, "99": 10,
     "54": 12, "55": 12, "56": 12, "57": 12, "58": 12, "59": 12, "59.1": 12, "59.2": 12, "59.3": 12,
     "61": 13, "61.1": 13, "64": 13,
@@ -37,7 +38,6 @@ def _refuse(keys: str, reason: str) -> dict[str, str]:
 
 G_REFUSED: dict[str, str] = {
     **_refuse("5 5.1", "cubic/quadratic spline G5/G5.1 is not supported yet"),
-    **_refuse("7 8", "lathe diameter/radius mode G7/G8 is not supported yet"),
     **_refuse("15 16", "Fanuc polar coordinates G15/G16 are not supported yet"),
     **_refuse("17.1 18.1 19.1", "UVW planes G17.1/G18.1/G19.1 are not supported yet"),
     **_refuse("28.1 30.1", "G28.1/G30.1 (storing home positions) are not supported yet"),

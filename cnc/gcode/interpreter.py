@@ -99,6 +99,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self.absolute = True
         self.arc_absolute = False           # G91.1 (incremental I/J/K) is the default
         self.feed = 0.0                     # mm/s
+        self.diameter = False               # G7: X words are diameters (halved), G8 radius (default)
         self.inverse = False                # G93: F is 1/min of each move, read by the move
         self._inverse_f: float | None = None
         self.blend = Blend()
@@ -171,6 +172,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         if m is not None and m.lastindex is not None and self.curve is None and self.comp is None \
                 and self.rot == 0.0 and not self.inverse:
             g, vx, vy, vz, vf = m.groups()          # a plain G0/G1 X Y Z F line, lexed by one regex
+            if self.diameter and vx is not None:
+                vx = repr(float(vx) / 2.0)
             mode = self.motion if g is None else g
             if mode == "1" or mode == "0":
                 self.lineno, self.raw = lineno, raw
@@ -366,6 +369,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 and not self.inverse and vals.keys() <= _FAST_WORDS:
             mode = self.motion if g is None else _FAST_G.get(g[0]) if len(g) == 1 else None
             if mode is not None and (mode == "1" or mode == "0"):
+                if self.diameter and "X" in vals:
+                    vals["X"] = repr(float(vals["X"]) / 2.0)
                 if g is not None:
                     self.motion = mode
                     if self.cycle_previous is not None:
@@ -373,6 +378,10 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 return self._fast_line(mode, vals)
         gk = self._gcodes(g) if g else ()
         mk = self._mcodes(mw) if mw else ()
+        if "7" in gk or "8" in gk:
+            self._diameter_mode("7" in gk)
+        if self.diameter and "X" in vals:        # LinuxCNC halves X as it reads it (after this block's G7/G8)
+            vals["X"] = repr(float(vals["X"]) / 2.0)
         if not vals.keys() <= LETTERS:        # after the codes: 'G41 D1' is refused for G41
             self._letter_fault(words, vals)
         if self.curve is not None:
@@ -894,6 +903,12 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             return
         if self.feed <= 0.0:
             self._no_feed({"6.2": "G06.2", "5.2": "G5.2"}.get(mode, "G" + mode), vals)
+
+    def _diameter_mode(self, diameter: bool) -> None:
+        """G7 (lathe diameter mode: X words and G76's I J K are diameters) or G8 (radius mode)."""
+        if diameter != self.diameter and self.canon is not None:
+            self.canon.comment(f"interpreter: Lathe diameter mode changed to {'diameter' if diameter else 'radius'}")
+        self.diameter = diameter
 
     def _feed_mode(self, inverse: bool) -> None:
         """G93 (inverse time) or G94 (units per minute, which forgets the feed as LinuxCNC does)."""

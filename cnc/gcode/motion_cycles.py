@@ -87,7 +87,8 @@ class CycleMoves:
         end = self._target(vals)
         events = spindle_sync.expand_g76(words, self._program(self.pos), self._program(end),
                                          spindle_direction=_SPINDLE.get(self.spindle, "off"),
-                                         cutter_comp=self.comp is not None and self.comp.active)
+                                         cutter_comp=self.comp is not None and self.comp.active,
+                                         lathe_diameter_mode=self.diameter)
         for ev in events:
             if isinstance(ev, cycles.Move):
                 self._line(self._machine(ev.end[:3]), ev.kind == "traverse", first_axis(vals))
