@@ -2,13 +2,15 @@
 
 This is the one stateful class of the front end. Positions are machine coordinates in mm::
 
-    machine = program * units + work offset (G54..G59) + G92 offset + (0, 0, tool length G43)
+    machine = rotate(program * units + G92 offset) + work offset (G54..G59.3) + tool offset (G43)
 
-``units`` is 25.4 under G20. G53 takes the block's axis words as machine coordinates. Feeds are stored in
-mm/s (F is per minute, inch/min under G20); rapids carry ``machine.motion.rapid_feed_mm_s``. The
-programmed feed is stored unclamped (the look-ahead clamps it to the machine limit).
+``units`` is 25.4 under G20; the rotation is G10 R's, about the work origin. G53 takes the block's axis
+words as machine coordinates. Rotary axes A, B, C are degrees (:mod:`cnc.gcode.motion_rotary`). Feeds are
+stored in mm/s (F is per minute, inch/min under G20; under G93 each move's length over 1/F minutes);
+rapids carry ``machine.motion.rapid_feed_mm_s``. The programmed feed is stored unclamped (the look-ahead
+clamps it to the machine limit).
 
-Within a block the execution order is LinuxCNC's: F, S, T, M6, M3-M5, M7-M9, G4, G17-G19, G20/G21,
+Within a block the execution order is LinuxCNC's: G93/G94, F, S, T, M6, M3-M5, M7-M9, G4, G17-G19, G20/G21,
 G40, G43/G49, G54-G59, G61/G64, G90/G91, G90.1/G91.1, G28/G30/G92, motion (with G53), M0/M1/M2/M30.
 So ``F`` is read in the units in force before the block's G20/G21, exactly as LinuxCNC does.
 """
@@ -37,9 +39,9 @@ from cnc.gcode.ngc import OWord, ParamError, Reader, split_comments, substitute
 from cnc.gcode.nurbs_blocks import FanucCurve, LinuxCurve
 from cnc.gcode.owords import OWordMoves
 from cnc.gcode.params import Parameters
-from cnc.gcode.words import AXES, IDX, column_of_nth, first_axis, whole
-from cnc.geometry import Blend, Dwell, Line, Stop
 from cnc.gcode.tooltable import Tool, load_tool_table
+from cnc.gcode.words import AXES, IDX, column_of_nth, first_axis
+from cnc.geometry import Blend, Dwell, Line, Stop
 
 _INCH = 25.4
 _WORK = ("G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3")
