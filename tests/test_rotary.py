@@ -81,3 +81,11 @@ def test_cli_refuses_rotary_motion_in_one_line(tmp_path, capsys, command):
     assert err.startswith(f"cnc: {p}:3:4: rotary axis motion (B) is not supported by the planner yet")
     assert len(err.splitlines()) == 1
     assert sorted(q.name for q in tmp_path.iterdir()) == ["rot.nc"]
+
+
+def test_regress_reports_the_rotary_refusal(tmp_path, capsys):
+    (tmp_path / "rot.nc").write_text("G21\nG0 X1\nG0 C-90\nM2\n")
+    assert main(["regress", str(tmp_path)]) == 1
+    out = capsys.readouterr().out
+    assert "refused: rotary axis motion (C) is not supported by the planner yet (line 3)" in out
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["rot.nc"]           # no golden written
