@@ -89,3 +89,14 @@ def test_regress_reports_the_rotary_refusal(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "refused: rotary axis motion (C) is not supported by the planner yet (line 3)" in out
     assert sorted(q.name for q in tmp_path.iterdir()) == ["rot.nc"]           # no golden written
+
+
+def test_stream_refuses_before_anything_is_sent(tmp_path, capsys):
+    import uuid
+    p = tmp_path / "rot.nc"
+    p.write_text("G21\nG1 X1 F600\nG1 A5\nM2\n")
+    rc = main(["stream", str(p), "--channel", f"test-{uuid.uuid4().hex}", "--json", str(tmp_path / "s.json")])
+    err = capsys.readouterr().err.strip()
+    assert rc == 1 and len(err.splitlines()) == 1
+    assert err.startswith(f"cnc: {p}:3:4: rotary axis motion (A) is not supported by the planner yet")
+    assert sorted(q.name for q in tmp_path.iterdir()) == ["rot.nc"]
