@@ -199,17 +199,17 @@ def test_n_word_must_come_first():
     ("M3 M4", 4, "same modal group"),
     ("G13 X1", 1, "unknown G code G13"),
     ("M123", 1, "unknown M code M123"),
-    ("G93 G1 X1 F1", 1, "inverse-time feed G93 is not supported yet"),
+    ("G93 G1 X1", 8, "F word missing with inverse time g1 move"),
     ("G81 X1 Y1 Z-1 R1", 5, "Cannot feed with zero feed rate"),
     ("G74 X1 Z-1 R1", 1, "G74 is not supported yet"),
     ("G41 D1", 5, "tool 1 is not in the tool table"),
     ("G41.1", 1, "G41.1 needs D"),
     ("M98 P100", 5, "no O100 subprogram"),
-    ("G0 X1 A90", 7, "rotary axis words A/B/C are not supported yet"),
-    ("G0 B1", 4, "not supported yet"),
-    ("G0 C1", 4, "not supported yet"),
-    ("G1 X1 e3 F1", 7, "exponent notation"),
-    ("E5 G1 X1", 1, "E words are not supported yet"),
+    ("G0 X1 A90", 7, "rotary axis motion (A) is not supported by the planner yet"),
+    ("G0 B1", 4, "not supported by the planner yet"),
+    ("G0 C1", 4, "not supported by the planner yet"),
+    ("G1 X1 e3 F1", 7, "E word not used"),
+    ("E5 G1 X1 F1", 1, "E word not used"),
     ("G0 G13 X1", 4, "unknown G code G13"),
     ("G1 X1e3 F1", 6, "exponent notation"),
     ("O100 sub", 1, "O100 sub without O100 endsub"),
@@ -462,3 +462,10 @@ def test_sweep_and_extremes_agree_with_the_arc_geometry():
 
 def test_block_deleted_message_is_skipped():
     assert parse_text("/(MSG, skipped)\n(MSG, kept)").messages == ["kept"]
+
+
+def test_lathe_diameter_mode_halves_x_words():
+    # G7: every X word is a diameter (LinuxCNC halves it as it reads it, in G90 and G91, on plain lines and
+    # expression lines alike); G8 (the default) reads radii again
+    got = ends("G18 G21 G0 X10 Z0\nG7\nG1 X10 Z-5 F100\nG0 X[2 * 10]\nG91 G1 X-4\nG90 G8 G0 X10\nG7 G0 X30 Z1\n")
+    assert got == [(10, 0, 0), (5, 0, -5), (10, 0, -5), (8, 0, -5), (10, 0, -5), (15, 0, 1)]

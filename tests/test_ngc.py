@@ -119,3 +119,68 @@ def test_o_word_without_a_number_is_an_input_error_naming_its_line():
     with pytest.raises(InputError, match="O without a number") as e:
         parse_text("O1 sub\nG0 X1\nO1 endsub\nO call []\nM2\n")
     assert (e.value.line, e.value.col) == (4, 1)
+
+
+def test_lines_sharing_a_shape_keep_their_own_numbers():
+    # the same shape with other constants, parameter numbers, names with digits and N numbers: each line
+    # reads its own (hand-evaluated) values
+    got = ends("G21\n#1 = 1\n#2 = 2\n#<a1> = 10\n#<a2> = 20\n"
+               "G0 X[1 + 2] Y[#1 * 3]\nG0 X[3 + 4] Y[#2 * 5]\nG0 X#<a1> Y-1.5\nG0 X#<a2> Y-.25\n"
+               "N10 G0 X[2 ** 3]\nN20 G0 X[3 ** 2]\nM2")
+    assert got == [(3, 3, 0), (7, 10, 0), (10, -1.5, 0), (20, -0.25, 0), (8, -0.25, 0), (9, -0.25, 0)]
+
+
+def test_error_in_a_shared_shape_names_its_own_column():
+    # line 4 shares the shape of line 2, whose '/' is at column 8; line 4's is at column 11
+    with pytest.raises(InputError) as e:
+        parse_text("#1 = 2\nG1 X[1 / #1] F100\n#1 = 0\nG1 X[1000 / #1] F100\n")
+    assert (e.value.line, e.value.col, e.value.message) == (4, 11, "division by zero")
+
+
+def _evaluated(reader, code: str, shared: bool):
+    from cnc.gcode.ngc import NgcLine
+    if shared:
+        line = reader.line(code, code, "<t>", 1)
+    else:
+        reader.code = reader.raw = code
+        line = reader._evaluate(reader._compile(code, False))
+    assert isinstance(line, NgcLine)
+    return line.words, line.assigns
+
+
+def test_shared_shapes_evaluate_as_each_line_compiled_alone():
+    """Second method: every line compiled on its own text (constants folded) gives the same words and
+    assignments as the shared shape, over lines that differ only in their numbers."""
+    from hypothesis import given, settings, strategies as st
+
+    from cnc.gcode.ngc import Reader
+
+    params = {1: 3.0, 2: -0.5, "r": 2.25}
+    number = st.one_of(st.integers(0, 999).map(str), st.floats(0.001, 999, allow_nan=False).map(lambda v: f"{v:.4f}"))
+    atom = st.one_of(number, st.sampled_from(["#1", "#2", "#<r>", "-#1"]))
+    op = st.sampled_from(["+", "-", "*", "/", "**", "MOD", "GT", "LE", "AND"])
+
+    @st.composite
+    def expr(draw, depth=2):
+        if depth == 0 or draw(st.booleans()):
+            return draw(atom)
+        fn = draw(st.sampled_from(["", "SIN", "ABS", "ROUND"]))
+        inner = f"{draw(expr(depth - 1))} {draw(op)} {draw(expr(depth - 1))}"
+        return f"{fn}[{inner}]"
+
+    @settings(max_examples=150, deadline=None)
+    @given(st.lists(st.tuples(expr(), expr()), min_size=1, max_size=4), st.lists(number, min_size=1, max_size=4))
+    def check(pairs, nums):
+        shared = Reader(lambda k: params[k], lambda k: k in params)
+        alone = Reader(lambda k: params[k], lambda k: k in params)
+        for (a, b), n in zip(pairs * 2, nums * 8):
+            code = f"N7 G1 X{a} Y{n} #3 = {b}"
+            try:
+                want = _evaluated(alone, code, False)
+            except InputError as exc:
+                with pytest.raises(InputError) as got:
+                    _evaluated(shared, code, True)
+                assert (got.value.message, got.value.col) == (exc.message, exc.col)
+                continue
+            assert _evaluated(shared, code, True) == want
+    check()

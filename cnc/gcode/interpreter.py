@@ -2,13 +2,15 @@
 
 This is the one stateful class of the front end. Positions are machine coordinates in mm::
 
-    machine = program * units + work offset (G54..G59) + G92 offset + (0, 0, tool length G43)
+    machine = rotate(program * units + G92 offset) + work offset (G54..G59.3) + tool offset (G43)
 
-``units`` is 25.4 under G20. G53 takes the block's axis words as machine coordinates. Feeds are stored in
-mm/s (F is per minute, inch/min under G20); rapids carry ``machine.motion.rapid_feed_mm_s``. The
-programmed feed is stored unclamped (the look-ahead clamps it to the machine limit).
+``units`` is 25.4 under G20; the rotation is G10 R's, about the work origin. G53 takes the block's axis
+words as machine coordinates. Rotary axes A, B, C are degrees (:mod:`cnc.gcode.motion_rotary`). Feeds are
+stored in mm/s (F is per minute, inch/min under G20; under G93 each move's length over 1/F minutes);
+rapids carry ``machine.motion.rapid_feed_mm_s``. The programmed feed is stored unclamped (the look-ahead
+clamps it to the machine limit).
 
-Within a block the execution order is LinuxCNC's: F, S, T, M6, M3-M5, M7-M9, G4, G17-G19, G20/G21,
+Within a block the execution order is LinuxCNC's: G93/G94, F, S, T, M6, M3-M5, M7-M9, G4, G17-G19, G20/G21,
 G40, G43/G49, G54-G59, G61/G64, G90/G91, G90.1/G91.1, G28/G30/G92, motion (with G53), M0/M1/M2/M30.
 So ``F`` is read in the units in force before the block's G20/G21, exactly as LinuxCNC does.
 """
@@ -31,17 +33,20 @@ from cnc.gcode.motion_arcs import ArcMoves
 from cnc.gcode.motion_comp import CompMoves
 from cnc.gcode.motion_cycles import CYCLES, CycleMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
+from cnc.gcode.motion_rotary import RotaryMoves
+from cnc.gcode.motion_tools import ToolMoves
 from cnc.gcode.ngc import OWord, ParamError, Reader, split_comments, substitute
 from cnc.gcode.nurbs_blocks import FanucCurve, LinuxCurve
 from cnc.gcode.owords import OWordMoves
 from cnc.gcode.params import Parameters
-from cnc.gcode.words import AXES, IDX, column_of_nth, first_axis, whole
+from cnc.gcode.tooltable import Tool, load_tool_table
+from cnc.gcode.words import AXES, IDX, column_of_nth, first_axis
 from cnc.geometry import Blend, Dwell, Line, Stop
 
 _INCH = 25.4
 _WORK = ("G54", "G55", "G56", "G57", "G58", "G59", "G59.1", "G59.2", "G59.3")
 """The coordinate systems, P1..P9 of G10; G59.1-G59.3 start at zero (the machine config has G54..G59)."""
-_ALWAYS_USED = {"F", "S", "T", "X", "Y", "Z"}
+_ALWAYS_USED = {"F", "S", "T", "X", "Y", "Z", "A", "B", "C"}
 _FAST_WORDS = {"X", "Y", "Z", "F"}
 _FAST_G = {"0": "0", "00": "0", "1": "1", "01": "1"}
 _PLAIN = PLAIN_RE.fullmatch
@@ -65,7 +70,8 @@ def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str
     return {a: v for a, v in zip(AXES, (vx, vy, vz)) if v is not None}
 
 
-class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
+class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolMoves,
+                  RotaryMoves):
     """RS274/NGC modal state machine for one program; feed it lines with :meth:`feed_line`.
 
     Arc and NURBS moves live in the :class:`ArcMoves` and :class:`NurbsMoves` mixins (same state).
@@ -76,8 +82,10 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
 
     def __init__(self, machine: Machine | None = None, *, file: str = "<input>", lenient: bool = False,
                  diagnostics: Diagnostics | None = None, block_delete: bool = True, canon=None,
-                 sub_path: tuple[str, ...] = (), tool_table=None) -> None:
+                 sub_path: tuple[str, ...] = (), tool_table=None, user_unit_mm: float = 1.0) -> None:
         self.machine = m = machine or Machine()
+        if tool_table is None and m.program.tool_table:
+            tool_table = load_tool_table(m.program.tool_table)
         self.file = file
         self.lenient = lenient
         self.diagnostics = diagnostics if diagnostics is not None else Diagnostics()
@@ -93,12 +101,19 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         self.absolute = True
         self.arc_absolute = False           # G91.1 (incremental I/J/K) is the default
         self.feed = 0.0                     # mm/s
+        self.diameter = False               # G7: X words are diameters (halved), G8 radius (default)
+        self.inverse = False                # G93: F is 1/min of each move, read by the move
+        self._inverse_f: float | None = None
         self.blend = Blend()
         self.work = "G54"
         self.g92 = [0.0, 0.0, 0.0]
-        self.tool_length = 0.0
+        self.user = float(user_unit_mm)     # mm per user unit (tool table, offset parameters)
+        self.tool_offset = (0.0, 0.0, 0.0)  # mm, machine frame: G43 / G43.1
         self.tool = 0
         self.selected_tool: int | None = None
+        self.selected_pocket: int | None = None
+        self.pocket = 1                     # LinuxCNC's loaded-tool index (the sai starts at 1)
+        self.spindle_tool = Tool(number=0)  # index 0 of the tool table: the loaded tool's entry
         self.spindle, self.speed, self.coolant = "M5", 0.0, "M9"
         self.feeds: set[float] = set()
         self.ended = False
@@ -112,7 +127,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         #                                     tuple, which the next Line shares as its start
         self._pos_tuple = tuple(self.pos)
         self.canon = canon                  # a cnc.gcode.canon.Canon told every canonical call, or None
-        self.sub_path = sub_path
+        self.sub_path = tuple(sub_path) + m.program.subroutine_path
         self.source = LineSource((), file)   # replaced by lines(); feed_line alone has no jump targets
         self.source.now = lambda: (self.lineno, self.raw)
         self.params = Parameters(self._predefined)
@@ -127,6 +142,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         self.comp = None                    # the cutter compensation transformer, from the first G41/G42
         self._comp_items: list | None = None    # moves G40 flushed, for the block's items
         self.work_offsets = {k: tuple(m.offsets.get(k, (0.0, 0.0, 0.0))) for k in _WORK}   # mm; G10 sets them
+        self.abc = [0.0, 0.0, 0.0]                   # rotary axes A, B, C: machine degrees
+        self.work_abc = {k: (0.0, 0.0, 0.0) for k in _WORK}
+        self.g92_abc = [0.0, 0.0, 0.0]
         self.rotations = {k: 0.0 for k in _WORK}     # G10 R: XY rotation of each system, degrees
         self.rot = 0.0                               # the rotation in force, and its cos/sin
         self._cs = (1.0, 0.0)
@@ -154,8 +172,10 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             return None
         m = _PLAIN(raw)
         if m is not None and m.lastindex is not None and self.curve is None and self.comp is None \
-                and self.rot == 0.0:
+                and self.rot == 0.0 and not self.inverse:
             g, vx, vy, vz, vf = m.groups()          # a plain G0/G1 X Y Z F line, lexed by one regex
+            if self.diameter and vx is not None:
+                vx = repr(float(vx) / 2.0)
             mode = self.motion if g is None else g
             if mode == "1" or mode == "0":
                 self.lineno, self.raw = lineno, raw
@@ -256,24 +276,28 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         """Read-only parameters LinuxCNC's programs read: position, offsets, tool, modes."""
         if isinstance(key, int):
             if 5420 <= key <= 5428:
-                return self._program(self.pos)[key - 5420] if key < 5423 else 0.0
+                return (self._program(self.pos) + self._program_abc() + [0.0] * 3)[key - 5420]
             if key == 5220:
                 return float(_WORK.index(self.work) + 1)
             if 5221 <= key <= 5400 and (key - 5221) % 20 < 9:
                 n, axis = divmod(key - 5221, 20)
                 if n < len(_WORK):
-                    return self.work_offsets[_WORK[n]][axis] if axis < 3 else 0.0
+                    if axis < 3:
+                        return self.work_offsets[_WORK[n]][axis] / self.user
+                    return self.work_abc[_WORK[n]][axis - 3] if axis < 6 else 0.0
                 return 0.0
             if 5211 <= key <= 5219:
-                return self.g92[key - 5211] / self.units if key < 5214 else 0.0
+                return self.g92[key - 5211] / self.user if key < 5214 else \
+                    self.g92_abc[key - 5214] if key < 5217 else 0.0
             if key == 5400:
                 return float(self.tool)
-            if 5401 <= key <= 5409:
-                return self.tool_length / self.units if key == 5403 else 0.0
+            if 5401 <= key <= 5413:
+                return self._tool_parameter(key)
             return None
         axis = "xyzabcuvw".find(key[1:]) if key.startswith("_") and len(key) == 2 else -1
         if axis >= 0:
-            return self._program(self.pos)[axis] if axis < 3 else 0.0
+            return self._program(self.pos)[axis] if axis < 3 else \
+                self._program_abc()[axis - 3] if axis < 6 else 0.0
         return {
             "_line": float(self.lineno), "_metric": float(self.units == 1.0),
             "_imperial": float(self.units != 1.0), "_absolute": float(self.absolute),
@@ -284,6 +308,13 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             "_plane": {2: 170.0, 1: 180.0, 0: 190.0}[self.plane],
             "_motion_mode": float(self.motion.replace(".", "")) * 10 if self.motion else 800.0,
         }.get(key)
+
+    def _tool_parameter(self, key: int) -> float:
+        """#5401-#5413: the loaded tool's entry (user units); without a table the offset in force."""
+        if self.tool_table is None:
+            return self.tool_offset[key - 5401] / self.user if key <= 5403 else 0.0
+        t = self.spindle_tool
+        return float((*t.offsets, t.diameter, t.i, t.j, t.q)[key - 5401])
 
     def _input_error(self, f: Fault, raw: str, lineno: int) -> InputError:
         col = column_of_nth(raw, f.letter, f.nth) if f.letter else 1
@@ -312,7 +343,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
     def _offset(self) -> None:
         w = self.work_offsets[self.work]
         g = self.g92
-        self.off = [w[0] + g[0], w[1] + g[1], w[2] + g[2] + self.tool_length]
+        t = self.tool_offset
+        self.off = [w[0] + g[0] + t[0], w[1] + g[1] + t[1], w[2] + g[2] + t[2]]
         self.rot = self.rotations[self.work]
         self._cs = _cos_sin(self.rot)
 
@@ -336,9 +368,11 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if "@" in vals or "^" in vals:
             self._polar(vals)
         if mw is None and self.curve is None and self.comp is None and self.rot == 0.0 \
-                and vals.keys() <= _FAST_WORDS:
+                and not self.inverse and vals.keys() <= _FAST_WORDS:
             mode = self.motion if g is None else _FAST_G.get(g[0]) if len(g) == 1 else None
             if mode is not None and (mode == "1" or mode == "0"):
+                if self.diameter and "X" in vals:
+                    vals["X"] = repr(float(vals["X"]) / 2.0)
                 if g is not None:
                     self.motion = mode
                     if self.cycle_previous is not None:
@@ -346,6 +380,10 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 return self._fast_line(mode, vals)
         gk = self._gcodes(g) if g else ()
         mk = self._mcodes(mw) if mw else ()
+        if "7" in gk or "8" in gk:
+            self._diameter_mode("7" in gk)
+        if self.diameter and "X" in vals:        # LinuxCNC halves X as it reads it (after this block's G7/G8)
+            vals["X"] = repr(float(vals["X"]) / 2.0)
         if not vals.keys() <= LETTERS:        # after the codes: 'G41 D1' is refused for G41
             self._letter_fault(words, vals)
         if self.curve is not None:
@@ -513,13 +551,20 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 motion_code = k
             elif grp == 0:
                 group0 = k
+        if "93" in gk or "94" in gk:                      # the feed mode comes before F (LinuxCNC)
+            self._feed_mode("93" in gk)
         if "F" in vals:                                   # F in the units before this block's G20/G21
             f = float(vals["F"])
             if f < 0:
                 raise Fault(f"negative feed F{vals['F']}", "feed >= 0", "F")
-            self.feed = f * self.units / 60.0
-            if self.canon is not None:
-                self.canon.feed(f)
+            if self.inverse:
+                self._inverse_f = f
+            else:
+                self.feed = f * self.units / 60.0
+                if self.canon is not None:
+                    self.canon.feed(f)
+        elif self.inverse:
+            self._inverse_f = None
         if "S" in vals:
             s = float(vals["S"])
             if s < 0:
@@ -528,7 +573,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             if self.canon is not None:
                 self.canon.speed(s)
         if "T" in vals:
-            self.selected_tool = whole(vals["T"], "T", "tool number")
+            self._select_tool(vals)
         if mk:
             items = self._mcodes_before(mk)
         if gk and (len(gk) > 1 or motion_code is None):
@@ -538,7 +583,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 self._comp_items = None
             if group0 == "4":
                 items = (items or []) + [self._dwell(vals)]
-        axes = ("X" in vals or "Y" in vals or "Z" in vals) and "43.1" not in gk   # G43.1 Z is an offset
+        axes = ("X" in vals or "Y" in vals or "Z" in vals or "A" in vals or "B" in vals or "C" in vals) \
+            and "43.1" not in gk                                                    # G43.1 Z is an offset
         if group0 in AXIS_USERS:
             if motion_code is not None and axes:
                 raise Fault(f"G{group0} and G{motion_code} both use the axis words: put them in separate "
@@ -582,11 +628,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         items = None
         for k in mk:
             if k == "6":
-                if self.selected_tool is not None:
-                    self.tool = self.selected_tool
+                self._change_tool()
                 items = [Stop("M6", self.lineno, f"tool change to T{self.tool}")]
-                if self.canon is not None:
-                    self.canon.tool_change(self.tool)
             elif k in ("3", "4", "5"):
                 self.spindle = "M" + k
                 if self.canon is not None:
@@ -609,6 +652,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 self.pending_message = ""
                 if k in ("2", "30"):
                     self.program_ended = True
+                    self.work = "G54"                  # LinuxCNC's program end selects G54
+                    self._offset()
                     if self.comp is not None:
                         more = self._comp_emit(self.comp.flush())
                         if more:
@@ -637,10 +682,6 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         c = self.canon
         if "4" in ks:
             used.add("P")
-        if "94" in ks and c is not None:
-            c.comment("interpreter: feed mode set to units per minute")
-            c.call("SET_FEED_MODE(0, 0)")
-            c.call("SET_FEED_RATE(0.0000)")
         for k in ("17", "18", "19"):
             if k in ks:
                 self.plane = {"17": 2, "18": 1, "19": 0}[k]
@@ -662,27 +703,11 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if "10" in ks:
             used |= self._g10(vals)
         if "43.1" in ks:
-            if "Z" not in vals:
-                raise Fault("G43.1 needs Z (the tool length offset)", "G43.1 needs Z", "G")
-            self.tool_length = float(vals["Z"]) * self.units
-            self._offset()
-            used.add("Z")
-            if self.canon is not None:
-                self.canon.call(f"USE_TOOL_LENGTH_OFFSET(0.0000, 0.0000, {self.tool_length / self.units:.4f}, "
-                                "0.0000, 0.0000, 0.0000, 0.0000, 0.0000, 0.0000)")
+            used |= self._g43_1(vals)
         if "43" in ks:
-            if "H" in vals:
-                h = whole(vals["H"], "H", "tool length offset number")
-                used.add("H")
-            else:
-                h = self.tool
-            self.tool_length = float(self.machine.tools.get(h, 0.0))
-            self._offset()
+            used |= self._g43(vals)
         if "49" in ks:
-            self.tool_length = 0.0
-            self._offset()
-            if c is not None:
-                c.call("USE_TOOL_LENGTH_OFFSET(0.0000 0.0000 0.0000, 0.0000 0.0000 0.0000, 0.0000 0.0000 0.0000)")
+            self._apply_tool_offset((0.0, 0.0, 0.0))
         for k in _WORK:
             if k[1:] in ks:
                 same = k == self.work
@@ -692,7 +717,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                     if same:
                         c.comment("interpreter: continuing to use same coordinate system")
                     else:
-                        c.offsets()
+                        c.system()
         if "61" in ks:
             self.blend = Blend("G61")
             if c is not None:
@@ -715,12 +740,12 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             if c is not None:
                 pp = (p or 0.0) / self.units
                 qq = pp if q is None else q / self.units
-                c.call(f"SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, {pp:.6f})")
-                c.call(f"SET_NAIVECAM_TOLERANCE({qq:.4f})")
                 if "R" in vals:                 # LinuxCNC keeps the peak scale within 0.1 .. 1
                     r = float(vals["R"])
                     scale = min(max(r, 0.1), 1.0) if r > 0 else -1.0
                     c.call(f"SET_PLANNER_MODE(type={1 if r > 0 else 0}, peak_scale={scale:.6f})")
+                c.call(f"SET_MOTION_CONTROL_MODE(CANON_CONTINUOUS, {pp:.6f})")
+                c.call(f"SET_NAIVECAM_TOLERANCE({qq:.4f})")
         if "90" in ks or "91" in ks:
             absolute = "90" in ks
             if c is not None and absolute != self.absolute:
@@ -743,6 +768,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             self.arc_absolute = False
         if "92.1" in ks:
             self.g92 = [0.0, 0.0, 0.0]
+            self.g92_abc = [0.0, 0.0, 0.0]
             self._offset()
             if self.canon is not None:
                 self.canon.g92()
@@ -773,9 +799,11 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if "L" not in vals or "P" not in vals:
             raise Fault("G10 needs L and P words", "G10 words", "G")
         lv, pv = float(vals["L"]), float(vals["P"])
+        if lv in (1.0, 10.0, 11.0):
+            return self._g10_tool(lv, vals)
         if lv not in (2.0, 20.0):
-            raise Fault(f"G10 L{vals['L']} (tool table from the program) is not supported yet; G10 L2 and "
-                        "L20 are", "G10 L not supported", "L")
+            raise Fault(f"G10 L{vals['L']} is not supported; G10 L1, L2, L10, L11 and L20 are",
+                        "G10 L not supported", "L")
         if pv != int(pv) or not 0 <= pv <= 9:
             raise Fault(f"G10 P{vals['P']}: coordinate system must be 0 (in force) or 1..9 (G54..G59.3)",
                         "G10 P range", "P")
@@ -785,7 +813,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
                 raise Fault("G10 R rotation needs the G17 (XY) plane", "G10 R in XY", "R")
             self.rotations[name] = float(vals["R"])
         w = list(self.work_offsets[name])
-        u, m, g = self.units, self.pos, self.g92
+        u, g, t = self.units, self.g92, self.tool_offset
+        m = [self.pos[i] - t[i] for i in range(3)]      # the point without the tool offset
         if lv == 2.0:
             for a, i in IDX.items():
                 if a in vals:
@@ -798,13 +827,16 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             x, y = qx + g[0], qy + g[1]
             w[0], w[1] = m[0] - (c * x - s * y), m[1] - (s * x + c * y)
             if "Z" in vals:
-                w[2] = m[2] - float(vals["Z"]) * u - g[2] - self.tool_length
+                w[2] = m[2] - float(vals["Z"]) * u - g[2]
         self.work_offsets[name] = tuple(w)
+        self._rotary_g10(name, lv == 20.0, vals)
         if name == self.work:
             self._offset()
             if self.canon is not None:
                 self.canon.offsets()
-        return {"L", "P", "R", "X", "Y", "Z"} & vals.keys()
+        elif self.canon is not None:
+            self.canon.comment("interpreter: setting coordinate system origin")
+        return {"L", "P", "R", "X", "Y", "Z", "A", "B", "C"} & vals.keys()
 
     def _tolerance(self, vals, letter: str) -> float:
         v = float(vals[letter])
@@ -867,8 +899,44 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         return seg
 
     def _need_feed(self, mode: str, vals) -> None:
+        if self.inverse:
+            if self._inverse_f is None:
+                raise Fault("F word missing with inverse time arc move", "G93 needs F", first_axis(vals) or "G")
+            return
         if self.feed <= 0.0:
             self._no_feed({"6.2": "G06.2", "5.2": "G5.2"}.get(mode, "G" + mode), vals)
+
+    def _diameter_mode(self, diameter: bool) -> None:
+        """G7 (lathe diameter mode: X words and G76's I J K are diameters) or G8 (radius mode)."""
+        if diameter != self.diameter and self.canon is not None:
+            self.canon.comment(f"interpreter: Lathe diameter mode changed to {'diameter' if diameter else 'radius'}")
+        self.diameter = diameter
+
+    def _feed_mode(self, inverse: bool) -> None:
+        """G93 (inverse time) or G94 (units per minute, which forgets the feed as LinuxCNC does)."""
+        self.inverse = inverse
+        if not inverse:
+            self.feed = 0.0
+        c = self.canon
+        if c is not None:
+            c.comment(f"interpreter: feed mode set to {'inverse time' if inverse else 'units per minute'}")
+            c.call("SET_FEED_MODE(0, 0)")
+            if not inverse:
+                c.call("SET_FEED_RATE(0.0000)")
+
+    def _inverse_rate(self, name: str, vals, length_mm: float) -> None:
+        """G93: the feed of a move of ``length_mm`` that takes 1/F minutes (LinuxCNC uses 0.1 units/min for
+        a move of length 0); F must be in the block."""
+        f = self._inverse_f
+        if f is None:
+            raise Fault(f"F word missing with inverse time {name.lower()} move", "G93 needs F",
+                        first_axis(vals) or "G")
+        if f == 0.0:
+            raise Fault(f"F0 with inverse time {name} move: the move would never end", "G93 F > 0", "F")
+        rate = length_mm / self.units * f if length_mm > 0.0 else 0.1
+        self.feed = rate * self.units / 60.0
+        if self.canon is not None:
+            self.canon.feed(rate)
 
     def _no_feed(self, name: str, vals) -> None:
         """A feed move before any F word: an error (as in LinuxCNC and grbl); --lenient warns and uses the
@@ -890,13 +958,30 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if mode == "0" or mode == "1":
             if not axes:
                 return None, None
-            if mode == "1" and self.feed <= 0.0:
-                self._no_feed("G1", vals)
-            seg = self._line(self._target(vals, g53), mode == "0", first_axis(vals))
+            if "A" in vals or "B" in vals or "C" in vals:
+                self._rotary_move(vals, g53)
+            end = self._target(vals, g53)
+            if mode == "1":
+                if self.inverse:
+                    self._inverse_rate("G1", vals, math.dist(self.pos, end))
+                elif self.feed <= 0.0:
+                    self._no_feed("G1", vals)
+            seg = self._line(end, mode == "0", first_axis(vals))
             self._comp_sync()
             return ([seg] if seg is not None else None), None
+        rotary = "A" in vals or "B" in vals or "C" in vals
+        if rotary and mode not in ("2", "3"):
+            if mode in CYCLES:
+                letter = next(a for a in "ABC" if a in vals)
+                raise Fault(f"Cannot put an {letter} in canned cycle", "no rotary words in cycles", letter)
+            self._rotary_move(vals, allowed=False)
         if mode == "33" or mode == "33.1":
             return self._spindle_sync(mode, vals)
+        if mode == "76":
+            return self._threading(vals)
+        if self.inverse and mode not in ("2", "3"):
+            what = "canned cycles" if mode in CYCLES else "G" + mode
+            raise Fault(f"Cannot use inverse time feed with {what}", "G93 moves", "G")
         if mode in CYCLES:
             if self.comp is not None and self.comp.active:
                 raise Fault("Cannot use canned cycles with cutter compensation on", "cycles without comp", "G")
@@ -908,6 +993,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             raise Fault("NURBS curves in a rotated coordinate system (G10 R) are not supported yet",
                         "NURBS without rotation", "G")
         if mode == "2" or mode == "3":
+            if rotary:
+                self._rotary_move(vals)
             return self._arc(mode == "2", vals)
         if mode == "6.2":
             return self._fanuc_start(vals)
@@ -917,14 +1004,17 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
     def _group0_move(self, code: str, vals) -> list | None:
         if code == "10":
             return None                       # G10 set its offsets with the modal codes
+        rotary = "A" in vals or "B" in vals or "C" in vals
         axes = "X" in vals or "Y" in vals or "Z" in vals
         if code == "92":
-            if not axes:
+            self._rotary_g92(vals)
+            if not axes and not rotary:
                 raise Fault("G92 needs at least one axis word", "G92 needs axes", "G")
             u, w = self.units, self.work_offsets[self.work]
             c, s = self._cs
-            dx, dy = self.pos[0] - w[0], self.pos[1] - w[1]
-            unrotated = [c * dx + s * dy, c * dy - s * dx, self.pos[2] - w[2] - self.tool_length]
+            t = self.tool_offset
+            dx, dy = self.pos[0] - w[0] - t[0], self.pos[1] - w[1] - t[1]
+            unrotated = [c * dx + s * dy, c * dy - s * dx, self.pos[2] - w[2] - t[2]]
             for a, i in IDX.items():
                 if a in vals:
                     self.g92[i] = unrotated[i] - float(vals[a]) * u
@@ -934,7 +1024,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             return None
         home = [float(v) for v in self.machine.offsets["G" + code]]
         items = []
-        if axes:
+        if rotary:                      # the rotary axes go to the given angles, then to their home 0
+            self._rotary_move(vals)
+        if axes or rotary:
             mid = self._target(vals)
             seg = self._line(mid, True, first_axis(vals))
             if seg is not None:
@@ -942,6 +1034,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             end = [home[i] if a in vals else mid[i] for a, i in IDX.items()]
         else:
             end = home
+        if rotary:
+            self._rotary_move({a: "0" for a in "ABC" if a in vals}, machine=True)
         seg = self._line(end, True, first_axis(vals) or "G")
         if seg is not None:
             items.append(seg)
@@ -952,8 +1046,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
         if self.rot == 0.0:
             return [(v - o) / self.units for v, o in zip(p, self.off)]
         c, s = self._cs
-        w, g, u = self.work_offsets[self.work], self.g92, self.units
-        dx, dy = p[0] - w[0], p[1] - w[1]
+        w, g, u, t = self.work_offsets[self.work], self.g92, self.units, self.tool_offset
+        dx, dy = p[0] - w[0] - t[0], p[1] - w[1] - t[1]
         return [(c * dx + s * dy - g[0]) / u, (c * dy - s * dx - g[1]) / u, (p[2] - self.off[2]) / u]
 
     def _machine(self, q) -> list[float]:
@@ -964,8 +1058,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves):
             o = self.off
             return [q[0] * u + o[0], q[1] * u + o[1], q[2] * u + o[2]]
         c, s = self._cs
-        w, g = self.work_offsets[self.work], self.g92
+        w, g, t = self.work_offsets[self.work], self.g92, self.tool_offset
         x, y = q[0] * u + g[0], q[1] * u + g[1]
-        return [w[0] + c * x - s * y, w[1] + s * x + c * y, q[2] * u + self.off[2]]
+        return [w[0] + c * x - s * y + t[0], w[1] + s * x + c * y + t[1], q[2] * u + self.off[2]]
 
 
