@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import functools
 import math
+import warnings
 from typing import Iterable, Iterator
 
 import numpy as np
@@ -87,7 +88,9 @@ def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] 
     seg_of = np.clip(np.searchsorted(u, uq, side="right") - 1, 0, m - 2)
     for _ in range(FIT_TRIES):
         try:
-            (t, c, k), _ = _splprep()(pts.T, w=w, u=u, k=DEGREE, s=s)
+            with warnings.catch_warnings():      # FITPACK's "s too small" notice: the fit is measured below
+                warnings.simplefilter("ignore", RuntimeWarning)
+                (t, c, k), _ = _splprep()(pts.T, w=w, u=u, k=DEGREE, s=s)
         except Exception:           # FITPACK refuses (too few points for the degree, ...): no fit
             return None
         ctrl = np.column_stack([np.asarray(ci, dtype=np.float64)[:len(t) - k - 1] for ci in c])
