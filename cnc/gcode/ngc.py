@@ -245,11 +245,7 @@ class Reader:
         self.i += 1
         s = self.s
         if self.i < self.n and s[self.i] == "<":
-            end = s.find(">", self.i)
-            if end < 0:
-                raise self.fail("named O-word not terminated: '<' without '>'", self.i, "O-word syntax")
-            name = s[self.i:end + 1]
-            self.i = end + 1
+            name = "<" + self._bracketed_name("named O-word", "O-word syntax") + ">"
         else:
             j = self.i
             while j < self.n and s[j].isdigit():
@@ -270,6 +266,15 @@ class Reader:
         if self.i < self.n:
             raise self.fail(f"unknown O-word keyword after O{name}", self.i, "O-word syntax")
         return OWord(name, "", [])
+
+    def _bracketed_name(self, what: str, rule: str) -> str:
+        """At '<': the text up to the next '>' (the position moves past it); ``what`` names it in the error."""
+        end = self.s.find(">", self.i)
+        if end < 0:
+            raise self.fail(f"{what} not terminated: '<' without '>'", self.i, rule)
+        name = self.s[self.i + 1:end]
+        self.i = end + 1
+        return name
 
     def _assignment(self):
         at = self.i
@@ -295,13 +300,9 @@ class Reader:
         self.i += 1
         s = self.s
         if self.i < self.n and s[self.i] == "<":
-            end = s.find(">", self.i)
-            if end < 0:
-                raise self.fail("named parameter not terminated: '<' without '>'", self.i, "named parameter")
-            name = s[self.i + 1:end]
+            name = self._bracketed_name("named parameter", "named parameter")
             if not name:
-                raise self.fail("empty parameter name '#<>'", self.i, "named parameter")
-            self.i = end + 1
+                raise self.fail("empty parameter name '#<>'", self.i - 2, "named parameter")
             return name
         if self.i >= self.n:
             raise self.fail("'#' without a parameter number", at, "parameter syntax")
