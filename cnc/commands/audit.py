@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from cnc.audit import AuditError, audit_npz
 from cnc.errors import InputError
 
 HELP = ("check a post: per-axis velocity, acceleration, jerk and the path limits at every period, "
@@ -18,6 +17,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from cnc.audit import AuditError, audit_npz         # numpy: imported when run, not for --help
     path = Path(args.outdir)
     if not path.exists():
         raise InputError("no such output directory or file", file=str(path), rule="audit input")

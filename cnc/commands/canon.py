@@ -8,10 +8,6 @@ from pathlib import Path
 from cnc.commands import add_machine_argument
 from cnc.config import Axes, Machine, load_machine
 from cnc.errors import InputError
-from cnc.gcode.canon import Canon
-from cnc.gcode.interpreter import Interpreter
-from cnc.gcode.program import _collect, read_lines
-from cnc.gcode.tooltable import load_tool_table
 
 HELP = "print the canonical machining calls of a program as LinuxCNC's rs274 -g does (program units)"
 
@@ -28,6 +24,10 @@ def canon_lines(program: str | Path, machine=None, tool_table: str | Path | None
     Without ``machine`` this is LinuxCNC's stand-alone ``rs274`` without an INI file: no travel
     limits and an inch machine (the tool table and the offset parameters #5211.., #5221.. are in
     inches, whatever G20/G21 the program uses)."""
+    from cnc.gcode.canon import Canon                   # the interpreter: imported when run, not for --help
+    from cnc.gcode.interpreter import Interpreter
+    from cnc.gcode.program import _collect, read_lines
+    from cnc.gcode.tooltable import load_tool_table
     name = str(program)
     if Path(program).is_dir():
         raise InputError("cannot read the program: it is a directory", file=name, rule="readable file")
