@@ -17,8 +17,8 @@ from cnc.errors import InputError
 from cnc.geometry.base import Dwell, Stop
 from cnc.geometry.line import Line, line_arrays
 from cnc.geometry.frenet import frenet
-from cnc.spans.limits import (BISECT_STEPS, CURVE_SHARE_MIN, QUINTIC_SHARE_MIN, TRANSITION_SHARE_MIN, TURN_MERGE, Budget, curvature_velocity_at, joint_is_tangent,
-                              velocity_limit)
+from cnc.spans.limits import (BISECT_STEPS, CURVE_SHARE_MIN, QUINTIC_SHARE_MIN, TRANSITION_SHARE_MIN, TURN_MERGE,
+                              Budget, curvature_velocity_at, joint_is_tangent, velocity_limit)
 from cnc.spans.span import CAP_PERIODS, MIN_SPAN_PERIODS, Hold, Span, _line_coords, lower_share
 
 ZERO_LENGTH_MM = 1e-9        # segments shorter than this are dropped (no motion)

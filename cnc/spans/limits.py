@@ -278,7 +278,8 @@ def _bound_roots(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, 
 
         def vec(v):
             v2 = v * v
-            return (((c6 * v2 + c4) * v + c3) * v + c2) * v2 + c0, ((6.0 * c6 * v2 + 4.0 * c4) * v + 3.0 * c3) * v2 + 2.0 * c2 * v
+            f = (((c6 * v2 + c4) * v + c3) * v + c2) * v2 + c0
+            return f, ((6.0 * c6 * v2 + 4.0 * c4) * v + 3.0 * c3) * v2 + 2.0 * c2 * v
 
         jer = _newton_down(vec, np.cbrt(J / np.sqrt(c6)) + np.zeros(t.shape))
         if per_axis:
