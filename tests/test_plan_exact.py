@@ -464,3 +464,17 @@ def test_readme_examples():
         1.0, 0.0, 100.0, TABLE1).v_end
     with pytest.raises(InfeasibleSpan):
         schedule(0.05, 80.0, 70.0, TABLE1, 0.001)
+
+
+def test_a_candidate_over_a_limit_by_round_off_is_no_profile_not_a_crash():
+    # jerk low against acceleration, Ts = 0.25 ms: the only candidate found ends with a 4-period bump whose
+    # jerk lands 2e-9 above j_max after the divisions that give it; no profile may break a limit, so this
+    # span has none (InfeasibleSpan, which the look-ahead repairs) -- and a profile, when one is returned,
+    # holds every limit exactly as _verify states them
+    lim = Limits(748.7677741025925, 8903.906886204968, 2205.531793514366)
+    try:
+        p = schedule(12.058518702508652, 294.50441950310307, 719.2531429744331, lim, 0.00025)
+    except InfeasibleSpan as e:
+        assert "round-off" in str(e)
+    else:
+        assert max(abs(j) for j in p.phase_jerks) <= lim.j_max * (1 + 1e-9)

@@ -468,6 +468,9 @@ def _builder(S, vs, ve, lim, ts):
     return build
 
 
+ROUNDOFF_EXCESS = 1e-6   # relative excess of a limit that float round-off of a boundary candidate explains
+
+
 def search(S: float, vs: float, ve: float, lim: Limits, ts: float, cruise: int | None = None) -> Profile:
     """The candidate search alone (no quick rejection): two-sided first, then the best reduced v_end.
 
@@ -528,4 +531,13 @@ def _verify(prof: Profile) -> None:
           and max(prof.v_start, prof.v_peak, prof.v_end) <= lim.v_max * tol
           and min(prof.v_peak, prof.v_end) >= -LIMIT_RTOL * lim.v_max)
     if not ok:
+        # a candidate on a limit (its jerk or acceleration exactly at the bound) can land a few 1e-9 over it
+        # after the float divisions that give its jerks: no profile, like any span with no admissible one
+        # (the look-ahead repairs it); a larger excess is a bug
+        excess = max(abs(j1) / lim.j_max, abs(j2) / lim.j_max, abs(j1) * c[0] * prof.period / lim.a_max,
+                     abs(j2) * c[6] * prof.period / lim.a_max,
+                     max(prof.v_start, prof.v_peak, prof.v_end) / lim.v_max) - 1.0
+        if excess <= ROUNDOFF_EXCESS and min(prof.v_peak, prof.v_end) >= -LIMIT_RTOL * lim.v_max:
+            raise InfeasibleSpan(f"S={prof.length!r} mm from {prof.v_start!r} mm/s: the only integer-period "
+                                 f"profile found is {excess:.1e} over a limit by float round-off")
         raise AssertionError(f"exact scheduler produced a profile outside the limits: {prof}")
