@@ -203,3 +203,21 @@ def test_falling_roots_find_closed_form_roots_together():
     cubic = lambda x: -(x - 0.3) * (x * x + 1.0)          # noqa: E731  one real root, 0.3
     assert falling_roots(cubic, np.zeros(1), np.ones(1), cubic(np.zeros(1)), cubic(np.ones(1)), 1e-15)[0] \
         == pytest.approx(0.3, abs=1e-14)
+
+
+def test_straight_transition_with_the_whole_acceleration_share_has_no_limit_from_curvature():
+    # a straight piece (kappa = 0) whose tangential share is the whole axis acceleration: the acceleration
+    # bound sqrt(a_t^2 + kappa^2 v^4) <= A holds at every v (it was 0 / 0 in the closed form), so only the
+    # X axis's velocity limit V / |T_x| = 100 mm/s bounds it; the vector form has no velocity term
+    from cnc.spans.limits import axis_velocity
+    t, zero = np.array([[1.0, 0.0, 0.0]]), np.zeros((1, 3))
+    b = Budget.of(M).shared((1.0, 1.0))
+    assert b.a_curve == 1000.0
+    assert axis_velocity(t, zero, zero, b, True)[0] == pytest.approx(100.0, rel=1e-9)
+    assert axis_velocity(t, zero, zero, b, False)[0] == pytest.approx(100.0, rel=1e-9)
+    # and the program that found it: a line into a NURBS leaving in the same direction
+    lines = ["G21 G90 G17 G64", "G0 X0 Y0 Z0", "G1 X0.5 Y0 Z0 F600", "G5.2 X-0.5 Y0 P1 L4 F600",
+             "X4.5 Y0 P1", "X6.5 Y0 P1", "G5.3", "M2"]
+    s, pos = setpoints(lines)
+    a = audit_arrays(s, pos, TS, axis_limits(M), path_limits(M))
+    assert a.axes_held and a.path_held and np.allclose(pos[-1], (6.5, 0, 0), atol=1e-9)

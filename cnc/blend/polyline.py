@@ -32,7 +32,10 @@ RUN_MAX_LINE_MM = 2.0
 RUN_MAX_TURN_RAD = math.radians(15.0)
 SMOOTHING = 0.25             # RMS residual of the fit at the vertices, in tolerances (then / 4 per retry)
 FIT_TRIES = 4
-SAMPLE_STEP = 0.1            # spacing of the deviation samples, in tolerances
+SAMPLE_STEP = 1.0            # first spacing of the deviation samples, in tolerances (then refined, ``_within``)
+REFINE = 8                   # an interval whose bound exceeds the tolerance is split this many ways ...
+REFINE_LEVELS = 4            # ... this many times at most
+ARC_SLACK = 1.001            # curve length / chord between samples (radius >= 10 tolerances: < 1 + 1e-3)
 WINDOW = 4                   # polyline segments either side of a sample's own that its distance is taken to
 DEGREE = 5
 FIT_SHARE = 0.5              # share of the tolerance for the fit; the transitions at a run's ends get the rest
@@ -83,9 +86,7 @@ def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] 
     w[0] = w[-1] = 1e4                                   # the ends: (nearly) interpolated, then exact
     s = m * (SMOOTHING * tolerance) ** 2
     total = float(chord.sum())
-    n_samples = int(min(2_000_000, max(4 * m, math.ceil(total / (SAMPLE_STEP * tolerance)))))
-    uq = np.linspace(0.0, 1.0, n_samples)
-    seg_of = np.clip(np.searchsorted(u, uq, side="right") - 1, 0, m - 2)
+    coarse = np.linspace(0.0, 1.0, int(min(200_000, max(4 * m, math.ceil(total / (SAMPLE_STEP * tolerance))))))
     for _ in range(FIT_TRIES):
         try:
             with warnings.catch_warnings():      # FITPACK's "s too small" notice: the fit is measured below
@@ -95,12 +96,37 @@ def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] 
             return None
         ctrl = np.column_stack([np.asarray(ci, dtype=np.float64)[:len(t) - k - 1] for ci in c])
         ctrl[0], ctrl[-1] = pts[0], pts[-1]
-        q = _evaluate(t, ctrl, uq)
-        gap = float(np.linalg.norm(np.diff(q, axis=0), axis=1).max())
-        if float(_distance(q, seg_of, pts).max()) + 0.5 * gap <= tolerance:
+        if _within(np.asarray(t, dtype=np.float64), ctrl, pts, u, coarse, tolerance):
             return np.asarray(t, dtype=np.float64), ctrl
         s /= 4.0
     return None
+
+
+def _within(t: np.ndarray, ctrl: np.ndarray, pts: np.ndarray, u: np.ndarray, grid: np.ndarray,
+            tolerance: float) -> bool:
+    """True when the spline (knots t, control points ctrl) stays within ``tolerance`` mm of the polyline pts
+    (vertex parameters u), checked on samples at the parameters ``grid`` and refined where needed.
+
+    The distance to the polyline is 1-Lipschitz, so between two samples q_i, q_j at distances d_i, d_j it
+    is at most (d_i + d_j + l) / 2, l the curve's length between them: bounded by the chord times
+    ARC_SLACK (samples closer than a tolerance, on a curve whose radius is many tolerances). Intervals
+    whose bound exceeds the tolerance are split REFINE ways, up to REFINE_LEVELS times; a sample outside
+    the tolerance, or an interval still over it after the last level, fails the fit."""
+    m = len(pts)
+    for _ in range(REFINE_LEVELS):
+        q = _evaluate(t, ctrl, grid)
+        d = _distance(q, np.clip(np.searchsorted(u, grid, side="right") - 1, 0, m - 2), pts)
+        if not float(d.max()) <= tolerance:
+            return False
+        step = q[1:] - q[:-1]
+        bound = 0.5 * (d[:-1] + d[1:] + ARC_SLACK * np.sqrt(np.einsum("ij,ij->i", step, step)))
+        over = np.flatnonzero(bound > tolerance)
+        if over.size == 0:
+            return True
+        lo, hi = grid[over], grid[over + 1]
+        frac = np.linspace(0.0, 1.0, REFINE + 1)
+        grid = (lo[:, None] + (hi - lo)[:, None] * frac).reshape(-1)
+    return False
 
 
 def _evaluate(t: np.ndarray, ctrl: np.ndarray, u: np.ndarray) -> np.ndarray:

@@ -71,6 +71,8 @@ SHARE_SPEED = 0.95      # a curved span's share leaves it this fraction of its c
 CURVE_SHARE_MIN = 0.5
 QUINTIC_SHARE_MIN = 0.3
 TRANSITION_SHARE_MIN = 0.1
+SHARE_MAX = 0.99        # largest share: the rest of each axis limit is always the curvature's (a curve straight at
+#                         its samples still bends between them, and a share of 1 would leave it no jerk at all)
 TURN_MERGE = 1e-9       # |t2 - t1| at most this: a joint of two pieces is tangent (merged into one span) ...
 KAPPA_MERGE = 1e-9      # ... if their curvature vectors kappa N also differ by at most this (1/mm)
 BISECT_STEPS = 32       # bisection steps of ``axis_velocity`` (2^-32 of the bracket: 5e-8 mm/s at 200)
@@ -155,7 +157,7 @@ class Budget:
 
     def share_at(self, t: np.ndarray, r2: np.ndarray, r3: np.ndarray, v_max: float,
                  floor: float = TRANSITION_SHARE_MIN) -> tuple[float, float]:
-        """The (acceleration, jerk) share, each in [``floor``, 1], of a curved span with r' = t, r'' = r2,
+        """The (acceleration, jerk) share, each in [``floor``, SHARE_MAX], of a curved span with r' = t, r'' = r2,
         r''' = r3 (each (n, 3)) at its sample points and velocity cap ``v_max`` (mm/s): the largest shares
         with which the vector-length bounds still hold at v = SHARE_SPEED min(v_0, v_max), v_0 the velocity
         the curvature alone allows (the bounds with a_t = j_t = 0, and the path's curvature limits).
@@ -180,7 +182,7 @@ class Budget:
         if not v > 0.0:
             return floor, floor
         if not math.isfinite(v):
-            return 1.0, 1.0
+            return SHARE_MAX, SHARE_MAX
         v3 = v ** 3
         c1, c2, c3 = k2 * v3, np.abs(dk) * v3, np.sqrt(kt2) * v3
         b = 3.0 * k * v * A
@@ -188,9 +190,9 @@ class Budget:
         qa, qb, qc = J * J + b * b, 2.0 * (J * c1 + b * c2), c1 * c1 + c2 * c2 - rest
         s = (-qb + np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
         s_acc = np.sqrt(np.maximum(1.0 - k2 * (v * v / A) ** 2, 0.0))
-        sa = min(max(float(np.min(np.minimum(s, s_acc))), floor), 1.0)
+        sa = min(max(float(np.min(np.minimum(s, s_acc))), floor), SHARE_MAX)
         sj = (np.sqrt(np.maximum(rest - (sa * b + c2) ** 2, 0.0)) - c1) / J
-        return sa, float(np.clip(np.min(sj), floor, 1.0))
+        return sa, float(np.clip(np.min(sj), floor, SHARE_MAX))
 
 
 def _admissible(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, per_axis: bool):
@@ -271,7 +273,7 @@ def _bound_roots(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, 
         r3t = np.einsum("ij,ij->i", r3, t)
         kt2 = np.maximum(np.einsum("ij,ij->i", r3, r3) - r3t * r3t - dk * dk, 0.0)
         vel = V / ta if per_axis else np.broadcast_to(V, t.shape)
-        acc = ((A * A - at * at) / k2[:, None]) ** 0.25
+        acc = np.where(k2[:, None] > 0, ((A * A - at * at) / k2[:, None]) ** 0.25, np.inf)   # kappa = 0: none
         c6 = (k2 * k2 + dk * dk + kt2)[:, None]
         c4, c3, c2 = (6.0 * k * at * dk)[:, None], (2.0 * jt * k2)[:, None], (9.0 * k2 * at * at)[:, None]
         c0 = jt * jt - J * J
