@@ -29,12 +29,16 @@ import numpy as np
 from cnc.geometry.arc import Arc
 from cnc.geometry.frenet import frenet
 from cnc.geometry.line import Line
-from cnc.geometry.nurbs import Nurbs
+from cnc.geometry.arclength import ArcLengthTable, clip_lengths
+from cnc.geometry.base import Blend
+from cnc.geometry.frenet import from_parametric
+from cnc.geometry.nurbs import Nurbs, curvature_of, dcurvature_of, find_curvature_maxima
 
 SAMPLES = 384                # quintic samples for the deviation
 PATH_SAMPLES = 128           # samples of each removed programmed part
 MIN_CUT_MM = 1e-5            # shortest cut: below it the junction is kept
 ATTEMPTS = 24                # cuts tried per junction
+DS_MAX_MM = 2.0              # longest arc-length table interval, mm (as a NURBS's)
 MIN_SPEED = 0.25             # the quintic's parametric speed must stay above this share of lambda (no cusp)
 _U = np.linspace(0.0, 1.0, SAMPLES)
 _BINOM = np.array([1.0, 5.0, 10.0, 10.0, 5.0, 1.0])
@@ -127,12 +131,142 @@ def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, t
     return None
 
 
-def transition(ctrl: np.ndarray, *, feed: float, rapid: bool, blend, line: int, tolerance: float) -> Nurbs:
-    """The quintic as a ``Nurbs`` (its arc-length accuracy ``tolerance`` mm); the G2 ends are its own."""
-    q = Nurbs(5, ctrl, np.ones(6), np.r_[np.zeros(6), np.ones(6)], feed=feed, blend=blend, line=line,
-              tolerance=tolerance)
-    q.rapid = bool(rapid)
-    return q
+class Quintic:
+    """The G2 quintic Bezier transition with (6, 3) control points ``ctrl`` (mm), as a segment.
+
+    A single-span polynomial curve: C(u) = P0 + sum_k a_k u^k (0 <= u <= 1), the power-basis coefficients
+    a_k (mm) taken from the control points relative to P0 (so they are of the curve's size, not of its
+    coordinates), and its derivatives the same polynomials differentiated. Arc length and the map s -> u are
+    the adaptive Gauss-Legendre table of ``cnc.geometry.arclength`` on its speed |C'(u)| (accuracy
+    ``tolerance`` mm), as for every NURBS; the Frenet derivatives come from C', C'', C'''
+    (``cnc.geometry.frenet.from_parametric``). It has the NURBS kind: a piece of varying curvature that the
+    look-ahead checks along the span. ``deviation`` (mm) is its distance bound from the programmed path.
+    """
+
+    kind = "nurbs"
+    degree = 5
+    domain = (0.0, 1.0)
+
+    def __init__(self, ctrl, *, feed: float, rapid: bool = False, blend: Blend = Blend(), line: int = 0,
+                 tolerance: float = 1e-6, deviation: float = 0.0) -> None:
+        ctrl = np.array(ctrl, dtype=np.float64)
+        if ctrl.shape != (6, 3) or not np.all(np.isfinite(ctrl)):
+            raise ValueError(f"a quintic transition needs 6 finite control points (X, Y, Z mm), got {ctrl.shape}")
+        self.control_points, self.tolerance = ctrl, float(tolerance)
+        self.start, self.end = ctrl[0].copy(), ctrl[-1].copy()
+        self.feed, self.rapid, self.blend, self.line = float(feed), bool(rapid), blend, int(line)
+        self.deviation = float(deviation)
+        a = _TO_POWER @ (ctrl - ctrl[0])                      # a_0 .. a_5 (a_0 = 0)
+        self._coef = (a, _DIFF[1][:, None] * a[1:], _DIFF[2][:, None] * a[2:], _DIFF[3][:, None] * a[3:])
+        self._table = ArcLengthTable.build(self.speed, np.array(self.domain), self.tolerance, DS_MAX_MM)
+        if not self._table.length > 0:
+            raise ValueError("a quintic transition has zero length (all control points coincide)")
+        self._maxima: np.ndarray | None = None
+
+    # -- parameter space ---------------------------------------------------------------------------
+
+    def derivatives(self, u: np.ndarray | float, order: int = 2) -> tuple[np.ndarray, ...]:
+        """(C, C', ..., C^(order)) at parameters ``u`` (clipped to [0, 1]), each (n, 3): mm, mm/u, ... (order
+        <= 3)."""
+        u = np.clip(np.asarray(u, dtype=np.float64).reshape(-1), 0.0, 1.0)
+        return (self.start + _horner(self._coef[0], u),) + tuple(_horner(self._coef[k], u)
+                                                               for k in range(1, order + 1))
+
+    def evaluate(self, u: np.ndarray | float) -> np.ndarray:
+        """Curve points C(u) (n, 3) mm."""
+        return self.derivatives(u, order=0)[0]
+
+    def speed(self, u: np.ndarray) -> np.ndarray:
+        """|C'(u)| (n,), mm per unit parameter."""
+        d = _horner(self._coef[1], np.asarray(u, dtype=np.float64).reshape(-1))
+        return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+    def curvature_at(self, u: np.ndarray | float) -> np.ndarray:
+        """Curvature (n,) 1/mm at parameters ``u``."""
+        return curvature_of(*self.derivatives(u)[1:])
+
+    def arclength(self, u: np.ndarray | float) -> np.ndarray:
+        """Arc length S(u) (n,) mm from the start to parameter ``u``."""
+        return self._table.length_at(np.clip(np.asarray(u, dtype=np.float64).reshape(-1), 0.0, 1.0), self.speed)
+
+    def param(self, s: np.ndarray | float) -> np.ndarray:
+        """Parameter u (n,) at arc lengths ``s`` (mm, clipped to [0, length]); the ends map to 0 and 1 exactly."""
+        s = clip_lengths(s, self.length)
+        u = self._table.param(s, self.speed, newton_steps=1)
+        u[s <= 0.0] = 0.0
+        u[s >= self.length] = 1.0
+        return u
+
+    # -- the Segment contract ----------------------------------------------------------------------
+
+    @property
+    def length(self) -> float:
+        """Arc length, mm."""
+        return self._table.length
+
+    def point(self, s: np.ndarray | float) -> np.ndarray:
+        """Positions (n, 3) mm at arc lengths ``s``; point(0) is start and point(length) is end exactly."""
+        s = clip_lengths(s, self.length)
+        p = self.evaluate(self.param(s))
+        p[s <= 0.0] = self.start
+        p[s >= self.length] = self.end
+        return p
+
+    def tangent(self, s: np.ndarray | float) -> np.ndarray:
+        """Unit tangents C'/|C'| (n, 3) at arc lengths ``s``."""
+        _, d1 = self.derivatives(self.param(s), order=1)
+        return d1 / np.linalg.norm(d1, axis=1)[:, None]
+
+    def curvature(self, s: np.ndarray | float) -> np.ndarray:
+        """Curvature (n,) 1/mm at arc lengths ``s``."""
+        return self.curvature_at(self.param(s))
+
+    def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r', r'', r''') (n, 3) at arc lengths ``s`` (cnc.geometry.frenet), from C', C'', C'''."""
+        _, d1, d2, d3 = self.derivatives(self.param(s), order=3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return from_parametric(d1, d2, d3)
+
+    def curvature_maxima(self) -> np.ndarray:
+        """Arc lengths (mm, increasing) of the interior local maxima of curvature (``find_curvature_maxima``)."""
+        if self._maxima is None:
+            dk = lambda u: dcurvature_of(*self.derivatives(u, order=3)[1:])      # noqa: E731
+            self._maxima = find_curvature_maxima(dk, self.curvature_at, self.arclength, np.array(self.domain))
+        return self._maxima.copy()
+
+    def __repr__(self) -> str:
+        return (f"Quintic({self.start.tolist()} -> {self.end.tolist()}, length={self.length:.6g} mm, "
+                f"deviation={self.deviation:.3g} mm, feed={self.feed:g} mm/s, line={self.line})")
+
+
+def _horner(coef: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """sum_k coef[k] u^k (n, 3) for the (m, 3) power-basis coefficients ``coef`` at parameters ``u`` (n,)."""
+    u = u[:, None]
+    out = np.broadcast_to(coef[-1], (u.shape[0], 3))
+    for c in coef[-2::-1]:
+        out = out * u + c
+    return out
+
+
+def _power_matrix() -> np.ndarray:
+    """(6, 6) M with a_k = sum_i M[k, i] P_i: the degree-5 Bernstein basis in powers of u,
+    C(5, i) u^i (1 - u)^(5 - i) = sum_k C(5, k) C(k, i) (-1)^(k - i) u^k."""
+    m = np.zeros((6, 6))
+    for k in range(6):
+        for i in range(k + 1):
+            m[k, i] = math.comb(5, k) * math.comb(k, i) * (-1) ** (k - i)
+    return m
+
+
+_TO_POWER = _power_matrix()
+# d^m/du^m of u^k is k!/(k-m)! u^(k-m): the factors for k = m .. 5
+_DIFF = {m: np.array([math.perm(k, m) for k in range(m, 6)], dtype=np.float64) for m in (1, 2, 3)}
+
+
+def transition(ctrl: np.ndarray, *, feed: float, rapid: bool, blend, line: int, tolerance: float,
+               deviation: float = 0.0) -> Quintic:
+    """The quintic as a segment (its arc-length accuracy ``tolerance`` mm); the G2 ends are its own."""
+    return Quintic(ctrl, feed=feed, rapid=rapid, blend=blend, line=line, tolerance=tolerance, deviation=deviation)
 
 
 class NurbsPart:

@@ -213,8 +213,7 @@ class _Blender:
             return
         d, ctrl, dev = found
         q = transition(ctrl, feed=min(a.feed, seg.feed), rapid=a.rapid and seg.rapid, blend=seg.blend,
-                       line=seg.line, tolerance=1e-6)
-        q.deviation = dev                    # mm, its distance from the programmed path (the contour report)
+                       line=seg.line, tolerance=1e-6, deviation=dev)
         self.stats.blended += 1
         self.stats.max_deviation_mm = max(self.stats.max_deviation_mm, dev)
         yield from self._emit_pending(tuple(q.start.tolist()), d)

@@ -67,12 +67,19 @@ def _hermite(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, du: 
     return np.clip(u, u0, u0 + du)
 
 
-def _hermite_error(speed: Speed, a: np.ndarray, m: np.ndarray, b: np.ndarray, left: np.ndarray,
-                   total: np.ndarray) -> np.ndarray:
-    """Arc-length error (mm) of the Hermite inverse u(s) over [a, b], checked at the midpoint m."""
-    f = speed(np.concatenate([a, m, b])).reshape(3, -1)
-    guess = _hermite(left, np.zeros_like(left), total, a, b - a, f[0], f[2])
-    return np.abs(guess - m) * f[1]
+def _level(speed: Speed, a: np.ndarray, m: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(integral over [a, b], over [a, m], over [m, b], speed at a, at m, at b) of every interval of one
+    refinement level, from ONE vectorized call of ``speed`` (the Gauss-Legendre nodes of the three rules
+    and the three points)."""
+    x, w = _RULES[_GL_ORDER]
+    k = a.size
+    lo, hi = np.concatenate([a, a, m]), np.concatenate([b, m, b])
+    h = hi - lo
+    nodes = lo[:, None] + h[:, None] * x[None, :]
+    f = speed(np.concatenate([nodes.reshape(-1), a, m, b]))
+    quad = h * (f[:nodes.size].reshape(nodes.shape) @ w)
+    ends = f[nodes.size:]
+    return quad[:k], quad[k:2 * k], quad[2 * k:], ends[:k], ends[k:2 * k], ends[2 * k:]
 
 
 @dataclass(frozen=True)
@@ -106,24 +113,27 @@ class ArcLengthTable:
             if a.size == 0:
                 break
             m = 0.5 * (a + b)
-            coarse = gauss_legendre(speed, a, b)
-            left, right = gauss_legendre(speed, a, m), gauss_legendre(speed, m, b)
+            coarse, left, right, fa, fm, fb = _level(speed, a, m, b)
             fine = left + right
             done = (np.abs(coarse - fine) <= tolerance / 100.0) & (fine <= ds_max)
-            done &= _hermite_error(speed, a, m, b, left, fine) <= tolerance / 10.0
+            # the Hermite inverse over [a, b] checked at the midpoint m: its arc-length error there
+            guess = _hermite(left, np.zeros_like(left), fine, a, b - a, fa, fb)
+            done &= np.abs(guess - m) * fm <= tolerance / 10.0
             done |= (b - a) <= 1e-14 * scale
             if level == _MAX_LEVELS or a.size > _MAX_ACTIVE:
                 done[:] = True
-            leaves.append((a[done], m[done], left[done], right[done]))
+            leaves.append((a[done], m[done], left[done], right[done], fa[done], fm[done], b[done], fb[done]))
             a, b = np.concatenate([a[~done], m[~done]]), np.concatenate([m[~done], b[~done]])
-        la, lm, ll, lr = (np.concatenate(col) for col in zip(*leaves))
+        la, lm, ll, lr, fa, fm, lb, fb = (np.concatenate(col) for col in zip(*leaves))
         order = np.argsort(la)
         u = np.empty(2 * la.size + 1)
         u[0:-1:2], u[1:-1:2], u[-1] = la[order], lm[order], breaks[-1]
+        f = np.empty(2 * la.size + 1)              # the speeds at the nodes, from the levels' own calls
+        f[0:-1:2], f[1:-1:2], f[-1] = fa[order], fm[order], fb[order][-1]
         ds = np.empty(2 * la.size)
         ds[0::2], ds[1::2] = ll[order], lr[order]
         s = np.concatenate([[0.0], np.cumsum(ds)])
-        return cls(u=u, s=s, speed=np.asarray(speed(u), dtype=np.float64))
+        return cls(u=u, s=s, speed=f)
 
     def length_at(self, u: np.ndarray | float, speed: Speed) -> np.ndarray:
         """Arc length S(u) from the start to parameter ``u`` (mm), vectorized."""

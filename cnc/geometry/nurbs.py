@@ -62,6 +62,51 @@ def falling_roots(f, lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.
     return 0.5 * (lo + hi)
 
 
+def curvature_of(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
+    """Curvature |C' x C''| / |C'|^3 (n,) 1/mm from the parametric derivatives C', C'' (n, 3) (inf where
+    C' = 0)."""
+    v = np.linalg.norm(d1, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.linalg.norm(np.cross(d1, d2), axis=1) / v ** 3
+    return np.where(v > 0, k, np.inf)
+
+
+def dcurvature_of(d1: np.ndarray, d2: np.ndarray, d3: np.ndarray) -> np.ndarray:
+    """d kappa / du (n,) from C', C'', C''' (n, 3): d|X|/du / |C'|^3 - 3 |X| (C'.C'') / |C'|^5 with
+    X = C' x C'', X' = C' x C'''."""
+    x = np.cross(d1, d2)
+    nx = np.linalg.norm(x, axis=1)
+    v = np.linalg.norm(d1, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dnx = np.einsum("ij,ij->i", x, np.cross(d1, d3)) / nx
+        g = dnx / v ** 3 - 3 * nx * np.einsum("ij,ij->i", d1, d2) / v ** 5
+    return np.where((nx > 0) & (v > 0), g, 0.0)
+
+
+def find_curvature_maxima(dcurvature, curvature, arclength, breaks: np.ndarray) -> np.ndarray:
+    """Arc lengths (mm, increasing) of the interior local curvature maxima of a curve given by its vectorized
+    ``dcurvature(u)``, ``curvature(u)`` and ``arclength(u)`` on the smooth pieces between ``breaks``.
+
+    d kappa / du is sampled on _GRID_PER_SPAN points per piece; each change from + to - (values below a noise
+    floor count as zero, so a circle has none) is refined by ``falling_roots``.
+    """
+    grid = np.unique(np.concatenate([np.linspace(a, b, _GRID_PER_SPAN + 1)
+                                     for a, b in zip(breaks[:-1], breaks[1:])]))
+    g = dcurvature(grid)
+    kappa = curvature(grid)
+    width = breaks[-1] - breaks[0]
+    floor = 1e-9 * np.max(kappa[np.isfinite(kappa)], initial=0.0) / width
+    sign = np.where(g > floor, 1, np.where(g < -floor, -1, 0))
+    nz = np.flatnonzero(sign)
+    i, j = nz[:-1], nz[1:]
+    fall = (sign[i] > 0) & (sign[j] < 0)
+    if not fall.any():
+        return np.empty(0)
+    i, j = i[fall], j[fall]
+    roots = falling_roots(dcurvature, grid[i], grid[j], g[i], g[j], 1e-10 * width)
+    return arclength(roots)
+
+
 def _validate(degree: int, points: np.ndarray, weights: np.ndarray, knots: np.ndarray) -> None:
     """Raise ValueError naming the first NURBS rule that the data break."""
     n = len(points)
@@ -158,22 +203,11 @@ class Nurbs:
 
     def curvature_at(self, u: np.ndarray | float) -> np.ndarray:
         """Curvature |C' x C''| / |C'|^3 (n,) 1/mm at parameters ``u`` (inf where C' = 0)."""
-        _, d1, d2 = self.derivatives(u)
-        v = np.linalg.norm(d1, axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            k = np.linalg.norm(np.cross(d1, d2), axis=1) / v ** 3
-        return np.where(v > 0, k, np.inf)
+        return curvature_of(*self.derivatives(u)[1:])
 
     def _dcurvature(self, u: np.ndarray | float) -> np.ndarray:
-        """d kappa / du (n,): d|X|/du / |C'|^3 - 3 |X| (C'.C'') / |C'|^5 with X = C' x C'', X' = C' x C'''."""
-        _, d1, d2, d3 = self.derivatives(u, order=3)
-        x = np.cross(d1, d2)
-        nx = np.linalg.norm(x, axis=1)
-        v = np.linalg.norm(d1, axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dnx = np.einsum("ij,ij->i", x, np.cross(d1, d3)) / nx
-            g = dnx / v ** 3 - 3 * nx * np.einsum("ij,ij->i", d1, d2) / v ** 5
-        return np.where((nx > 0) & (v > 0), g, 0.0)
+        """d kappa / du (n,) at parameters ``u`` (``dcurvature_of``)."""
+        return dcurvature_of(*self.derivatives(u, order=3)[1:])
 
     def arclength(self, u: np.ndarray | float) -> np.ndarray:
         """Arc length S(u) (n,) mm from the start of the curve to parameter ``u``."""
@@ -233,22 +267,7 @@ class Nurbs:
         return self._maxima.copy()
 
     def _find_maxima(self) -> np.ndarray:
-        spans = np.unique(self.knots)
-        grid = np.unique(np.concatenate([np.linspace(a, b, _GRID_PER_SPAN + 1)
-                                         for a, b in zip(spans[:-1], spans[1:])]))
-        g = self._dcurvature(grid)
-        kappa = self.curvature_at(grid)
-        floor = 1e-9 * np.max(kappa[np.isfinite(kappa)], initial=0.0) / (self.domain[1] - self.domain[0])
-        sign = np.where(g > floor, 1, np.where(g < -floor, -1, 0))
-        nz = np.flatnonzero(sign)
-        i, j = nz[:-1], nz[1:]
-        fall = (sign[i] > 0) & (sign[j] < 0)
-        if not fall.any():
-            return np.empty(0)
-        i, j = i[fall], j[fall]
-        xtol = 1e-10 * (self.domain[1] - self.domain[0])
-        roots = falling_roots(self._dcurvature, grid[i], grid[j], g[i], g[j], xtol)
-        return self.arclength(roots)
+        return find_curvature_maxima(self._dcurvature, self.curvature_at, self.arclength, np.unique(self.knots))
 
     def __repr__(self) -> str:
         return (f"Nurbs(degree={self.degree}, {len(self.control_points)} control points, "

@@ -1,0 +1,99 @@
+"""The corner quintic as its own segment (cnc.blend.quintic.Quintic) against independent truths.
+
+Truths: the project's NURBS evaluation (scipy's de Boor) of the same control points, adaptive quadrature
+(scipy.integrate.quad) of the Bernstein hodograph for the arc length, the quintic's construction (end tangents
+and curvature vectors, module docstring) and dense sampling of the curvature for its maxima.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.integrate import quad
+
+from cnc.blend.quintic import Quintic, control_points
+from cnc.geometry.nurbs import Nurbs
+
+
+def as_nurbs(ctrl: np.ndarray) -> Nurbs:
+    return Nurbs(5, ctrl, np.ones(6), np.r_[np.zeros(6), np.ones(6)], feed=10.0, tolerance=1e-6)
+
+
+def hodograph_speed(ctrl: np.ndarray):
+    """|C'(u)| from the degree-4 Bernstein form of the hodograph, 5 (P_{i+1} - P_i)."""
+    d = 5.0 * np.diff(ctrl, axis=0)
+    binom = [1, 4, 6, 4, 1]
+    return lambda u: float(np.linalg.norm(sum(binom[i] * u ** i * (1 - u) ** (4 - i) * d[i] for i in range(5))))
+
+
+def random_ctrl(seed: int, offset: float = 100.0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    return np.cumsum(rng.normal(size=(6, 3)), axis=0) + offset
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_quintic_agrees_with_the_nurbs_of_its_control_points(seed):
+    ctrl = random_ctrl(seed)
+    q, n = Quintic(ctrl, feed=10.0), as_nurbs(ctrl)
+    assert q.length == pytest.approx(n.length, rel=1e-12)
+    s = np.linspace(0.0, q.length, 77)
+    assert np.abs(q.point(s) - n.point(s)).max() <= 1e-10
+    assert np.abs(q.tangent(s) - n.tangent(s)).max() <= 1e-10
+    for a, b in zip(q.frenet(s), n.frenet(s)):
+        assert np.abs(a - b).max() <= 1e-8 * max(1.0, np.abs(b).max())
+    assert np.allclose(q.curvature(s), n.curvature(s), rtol=1e-9, atol=1e-12)
+    u = np.linspace(0.0, 1.0, 31)
+    for a, b in zip(q.derivatives(u, order=3), n.derivatives(u, order=3)):
+        assert np.abs(a - b).max() <= 1e-9 * max(1.0, np.abs(b).max())
+    assert np.allclose(q.curvature_maxima(), n.curvature_maxima(), atol=1e-9)
+
+
+@settings(max_examples=15, deadline=None)
+@given(st.integers(0, 10_000), st.floats(-500.0, 500.0))
+def test_arc_length_against_quadrature_of_the_hodograph(seed, offset):
+    ctrl = random_ctrl(seed, offset)
+    q = Quintic(ctrl, feed=10.0)
+    speed = hodograph_speed(ctrl)
+    total = quad(speed, 0.0, 1.0, epsabs=1e-12, epsrel=1e-12, limit=200)[0]
+    assert q.length == pytest.approx(total, abs=1e-9)
+    # the map s -> u: the quadrature up to param(s) is s
+    for s in np.linspace(0.0, q.length, 7):
+        u = float(q.param(s)[0])
+        assert quad(speed, 0.0, u, epsabs=1e-12, epsrel=1e-12, limit=200)[0] == pytest.approx(s, abs=1e-9)
+
+
+def test_ends_are_exact_and_carry_the_neighbours_tangent_and_curvature():
+    # the construction: r'(0) = T0, r''(0) = K0 and the same at the end (G2 with both neighbours)
+    p0, p5 = np.array([1.0, 2.0, 3.0]), np.array([2.5, 2.8, 3.1])
+    t0, t5 = np.array([1.0, 0.0, 0.0]), np.array([0.6, 0.8, 0.0])
+    k0, k5 = 0.3 * np.array([0.0, 1.0, 0.0]), 0.5 * np.array([-0.8, 0.6, 0.0])
+    q = Quintic(control_points(p0, t0, k0, p5, t5, k5), feed=5.0, deviation=1e-3)
+    assert np.array_equal(q.point(0.0)[0], p0) and np.array_equal(q.point(q.length)[0], p5)
+    (ta, ka, _), (tb, kb, _) = (x[0] for x in q.frenet(np.array([0.0]))), \
+        (x[0] for x in q.frenet(np.array([q.length])))
+    assert np.abs(ta - t0).max() <= 1e-12 and np.abs(ka - k0).max() <= 1e-12
+    assert np.abs(tb - t5).max() <= 1e-12 and np.abs(kb - k5).max() <= 1e-12
+    assert q.kind == "nurbs" and q.deviation == 1e-3 and q.feed == 5.0
+
+
+def test_curvature_maxima_against_dense_sampling():
+    ctrl = np.array([[0, 0, 0], [1, 0, 0], [2, 0.2, 0], [2.2, 1.5, 0], [1.5, 2.5, 0], [0, 3, 0]], dtype=float)
+    q = Quintic(ctrl, feed=10.0)
+    s = np.linspace(0.0, q.length, 200_001)
+    k = q.curvature(s)
+    inner = np.flatnonzero((k[1:-1] > k[:-2]) & (k[1:-1] >= k[2:])) + 1
+    assert inner.size >= 1
+    assert q.curvature_maxima() == pytest.approx(s[inner], abs=2 * q.length / 200_000)
+
+
+def test_bad_control_points_are_refused():
+    with pytest.raises(ValueError):
+        Quintic(np.zeros((5, 3)), feed=1.0)
+    with pytest.raises(ValueError):
+        Quintic(np.zeros((6, 3)), feed=1.0)
+    with pytest.raises(ValueError):
+        Quintic(np.full((6, 3), math.nan), feed=1.0)
