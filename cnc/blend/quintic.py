@@ -62,32 +62,35 @@ def control_points(p0, t0, k0, p5, t5, k5) -> np.ndarray:
 
 def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Upper bound (n,) on the distance of points p (n, 3) from the polyline through pts (m, 3): the distance
-    to the two segments at each point's nearest vertex (exact on a dense smooth polyline; never below)."""
+    to the two segments at each point's nearest vertex (exact on a dense smooth polyline; never below), both
+    candidates in one pass."""
     from scipy.spatial import cKDTree
     _, j = cKDTree(pts).query(p)
-    best = np.full(len(p), np.inf)
-    for lo in (j - 1, j):
-        i = np.clip(lo, 0, len(pts) - 2)
-        a, d = pts[i], pts[i + 1] - pts[i]
-        dd = np.einsum("ij,ij->i", d, d)
-        t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(p - a - t[:, None] * d, axis=1))
-    return best
+    n = len(p)
+    i = np.clip(np.concatenate([j - 1, j]), 0, len(pts) - 2)
+    a, d = pts[i], pts[i + 1] - pts[i]
+    w = np.concatenate([p, p]) - a
+    dd = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", w, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    dist = np.linalg.norm(w - t[:, None] * d, axis=1)
+    return np.minimum(dist[:n], dist[n:])
 
 
 def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float]:
-    """Dense points of ``seg`` on [s0, s1] mm and the sag bound (mm) of that polyline."""
+    """Dense points of ``seg`` on [s0, s1] mm (the first at s0, the last at s1 exactly) and the sag bound
+    (mm) of that polyline."""
     s = np.linspace(s0, s1, PATH_SAMPLES)
+    p = seg.point(s)
     k = np.asarray(seg.curvature(s), dtype=np.float64)
     h = (s1 - s0) / (PATH_SAMPLES - 1)
-    return seg.point(s), float(np.max(k, initial=0.0)) * h * h / 8.0
+    return p, float(np.max(k, initial=0.0)) * h * h / 8.0
 
 
-def deviation(ctrl: np.ndarray, a, sa: float, b, sb: float) -> float:
-    """Bound (mm) on the largest distance of the quintic ``ctrl`` from the programmed a[sa:] and b[:sb]."""
+def deviation(ctrl: np.ndarray, removed_a: tuple[np.ndarray, float], removed_b: tuple[np.ndarray, float]) -> float:
+    """Bound (mm) on the largest distance of the quintic ``ctrl`` from the programmed parts it replaces,
+    given as their ``_removed`` samples (a[sa:] and b[:sb])."""
     q = _B @ ctrl
-    pa, sag_a = _removed(a, sa, a.length)
-    pb, sag_b = _removed(b, 0.0, sb)
+    (pa, sag_a), (pb, sag_b) = removed_a, removed_b
     path = np.concatenate([pa, pb])
     gap = float(np.linalg.norm(np.diff(q, axis=0), axis=1).max())
     return float(_distance_to_polyline(q, path).max()) + 0.5 * gap + max(sag_a, sag_b)
@@ -118,10 +121,11 @@ def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, t
             continue
         (t0, k0, _), (t5, k5, _) = (x[0] for x in frenet(a, np.array([sa]))), \
             (x[0] for x in frenet(b, np.array([sb])))
-        p0, p5 = a.point(sa)[0], b.point(sb)[0]
+        removed_a, removed_b = _removed(a, sa, a.length), _removed(b, 0.0, sb)
+        p0, p5 = removed_a[0][0], removed_b[0][-1]          # a.point(sa), b.point(sb)
         ctrl = control_points(p0, t0, k0, p5, t5, k5)
         if np.all(np.isfinite(ctrl)) and _speed_ok(ctrl):
-            dev = deviation(ctrl, a, sa, b, sb)
+            dev = deviation(ctrl, removed_a, removed_b)
             if dev <= tolerance:
                 return d, ctrl, dev
             ratio = (tolerance / dev) ** (0.5 if tangent else 1.0)

@@ -165,6 +165,7 @@ class Nurbs:
         if not self._table.length > 0:
             raise ValueError("NURBS has zero length (all control points coincide)")
         self._maxima: np.ndarray | None = None
+        self._last_param: tuple[np.ndarray, np.ndarray] | None = None      # (s, u) of the last ``param``
 
     # -- parameter space ---------------------------------------------------------------------------
 
@@ -218,12 +219,17 @@ class Nurbs:
 
         Hermite first guess on the table (within ~1e-7 mm) and one Newton step: S(param(s)) = s to
         rounding level, well inside ``tolerance``. The ends map to the ends of the knot range exactly (so end
-        tangents and curvatures are the curve's own there).
+        tangents and curvatures are the curve's own there). The last call's map is kept: points, curvatures
+        and Frenet derivatives asked at the same arc lengths in a row map them once.
         """
         s = clip_lengths(s, self.length)
+        last = self._last_param
+        if last is not None and last[0].shape == s.shape and np.array_equal(last[0], s):
+            return last[1].copy()
         u = self._table.param(s, self.speed, newton_steps=1)
         u[s <= 0.0] = self.domain[0]
         u[s >= self.length] = self.domain[1]
+        self._last_param = (s, u.copy())
         return u
 
     # -- the Segment contract ----------------------------------------------------------------------
