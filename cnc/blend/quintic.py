@@ -172,7 +172,7 @@ class Quintic:
     def derivatives(self, u: np.ndarray | float, order: int = 2) -> tuple[np.ndarray, ...]:
         """(C, C', ..., C^(order)) at parameters ``u`` (clipped to [0, 1]), each (n, 3): mm, mm/u, ... (order
         <= 3)."""
-        u = np.clip(np.asarray(u, dtype=np.float64).reshape(-1), 0.0, 1.0)
+        u = np.minimum(np.maximum(np.asarray(u, dtype=np.float64).reshape(-1), 0.0), 1.0)
         return (self.start + _horner(self._coef[0], u),) + tuple(_horner(self._coef[k], u)
                                                                for k in range(1, order + 1))
 
@@ -246,8 +246,8 @@ class Quintic:
 def _horner(coef: np.ndarray, u: np.ndarray) -> np.ndarray:
     """sum_k coef[k] u^k (n, 3) for the (m, 3) power-basis coefficients ``coef`` at parameters ``u`` (n,)."""
     u = u[:, None]
-    out = np.broadcast_to(coef[-1], (u.shape[0], 3))
-    for c in coef[-2::-1]:
+    out = u * coef[-1] + coef[-2]
+    for c in coef[-3::-1]:
         out = out * u + c
     return out
 

@@ -64,7 +64,7 @@ def _hermite(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, du: 
     m0, m1 = np.where(ok, m0, du), np.where(ok, m1, du)
     t2, t3 = t * t, t * t * t
     u = u0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * du + (t3 - t2) * m1
-    return np.clip(u, u0, u0 + du)
+    return np.minimum(np.maximum(u, u0), u0 + du)
 
 
 def _level(speed: Speed, a: np.ndarray, m: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -143,7 +143,7 @@ class ArcLengthTable:
 
     def param(self, s: np.ndarray, speed: Speed, newton_steps: int = 1) -> np.ndarray:
         """Parameter u at arc length ``s`` (mm, already clipped to [0, length]), vectorized."""
-        j = np.clip(np.searchsorted(self.s, s, side="right") - 1, 0, self.s.size - 2)
+        j = np.minimum(np.maximum(np.searchsorted(self.s, s, side="right") - 1, 0), self.s.size - 2)
         u0, u1 = self.u[j], self.u[j + 1]
         u = self._hermite_guess(s, j)
         x, w = _RULES[_NEWTON_ORDER]
@@ -154,7 +154,7 @@ class ArcLengthTable:
             f_u = f[-u.size:]
             s_u = self.s[j] + h * (f[:-u.size].reshape(u.size, x.size) @ w)
             step = np.divide(s_u - s, f_u, out=np.zeros_like(u), where=f_u > 0)
-            u = np.clip(u - step, u0, u1)
+            u = np.minimum(np.maximum(u - step, u0), u1)
         return u
 
     def _hermite_guess(self, s: np.ndarray, j: np.ndarray) -> np.ndarray:

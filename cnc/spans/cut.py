@@ -85,9 +85,11 @@ ARC_SAMPLES = 17             # points of a spiral's velocity limit (its v_max; t
 NURBS_SAMPLES = 9            # points of a NURBS (with its curvature maxima) its tangential share is sized at
 
 
-def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, float]], float, tuple]:
-    """(s0, s1, end_limit) pieces of one segment, its v_max (mm/s) and its tangential share
-    (``Budget.share_at``, None for a line); NURBS break at curvature maxima whose curvature- and
+def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, float]], float, tuple,
+                                                       tuple | None]:
+    """(s0, s1, end_limit) pieces of one segment, its v_max (mm/s), its tangential share
+    (``Budget.share_at``, None for a line) and its Frenet derivatives (r', r'', r''') at its two ends where
+    they were sampled (else None: ``_ends`` takes them); NURBS break at curvature maxima whose curvature- and
     axis-limited velocity is below the feed.
 
     A circle or helix has the same limit everywhere (``velocity_limit`` with the vector-length bounds); a
@@ -100,26 +102,28 @@ def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, 
         circ = seg.circular
         frame = frenet(seg, np.zeros(1) if circ else np.linspace(0.0, length, ARC_SAMPLES))
         share = budget.share_at(*frame, feed, CURVE_SHARE_MIN)
-        return whole, min(feed, float(velocity_limit(*frame, budget.shared(share), not circ).min())), share
+        return whole, min(feed, float(velocity_limit(*frame, budget.shared(share), not circ).min())), share, \
+            None if circ else _end_rows(frame, 0, -1)
     if kind == "clothoid":
         k, dk = seg.peak_curvature, seg.deflection / seg.half ** 2
         share = budget.share_at(np.array([[1.0, 0.0, 0.0]]), np.array([[0.0, k, 0.0]]),
                                 np.array([[-k * k, dk, 0.0]]), feed, TRANSITION_SHARE_MIN)
-        return whole, min(feed, _clothoid_cap(k, dk, budget.shared(share))), share
+        return whole, min(feed, _clothoid_cap(k, dk, budget.shared(share))), share, None
     if kind != "nurbs":
-        return whole, feed, None
+        return whole, feed, None, None
     if getattr(seg, "deviation", 0.0) > 0.0:
         # a corner's quintic transition: one piece at the lowest limit of ARC_SAMPLES points, crossed like a
         # clothoid at about one velocity (the look-ahead checks every period of it)
         with np.errstate(divide="ignore", invalid="ignore"):
             frame = frenet(seg, np.linspace(0.0, length, ARC_SAMPLES))
             share = budget.share_at(*frame, feed, QUINTIC_SHARE_MIN)
-            return whole, min(feed, float(velocity_limit(*frame, budget.shared(share)).min())), share
+            return whole, min(feed, float(velocity_limit(*frame, budget.shared(share)).min())), share, \
+                _end_rows(frame, 0, -1)
     m = np.asarray(seg.curvature_maxima(), dtype=np.float64)
     m = m[(m > ZERO_LENGTH_MM) & (m < length - ZERO_LENGTH_MM)]
     with np.errstate(divide="ignore", invalid="ignore"):
-        share = budget.share_at(*frenet(seg, np.concatenate([np.linspace(0.0, length, NURBS_SAMPLES), m])), feed,
-                                CURVE_SHARE_MIN)
+        frame = frenet(seg, np.concatenate([np.linspace(0.0, length, NURBS_SAMPLES), m]))
+        share = budget.share_at(*frame, feed, CURVE_SHARE_MIN)
         budget = budget.shared(share)
         if m.size:
             lim = velocity_limit(*frenet(seg, m), budget)
@@ -129,20 +133,25 @@ def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, 
             lim = np.empty(0)
     edges = np.concatenate([[0.0], m, [length]])
     limits = np.concatenate([lim, [math.inf]])
-    return [(float(a), float(b), float(v)) for a, b, v in zip(edges[:-1], edges[1:], limits)], feed, share
+    return [(float(a), float(b), float(v)) for a, b, v in zip(edges[:-1], edges[1:], limits)], feed, share, \
+        _end_rows(frame, 0, NURBS_SAMPLES - 1)
+
+
+def _end_rows(frame: tuple, first: int, last: int) -> tuple:
+    """Rows ``first`` and ``last`` of each of (r', r'', r''') (a segment's two ends)."""
+    return tuple(x[[first, last]] for x in frame)
 
 
 BOUNDED = ("arc", "clothoid")   # segment kinds whose v_max (``_pieces``) holds at every point, the ends too
 #                                 (and corner transitions: their v_max is the lowest of samples with the ends)
 
 
-def _ends(seg, budget: Budget, v_max: float) -> tuple[tuple, tuple]:
+def _ends(seg, budget: Budget, v_max: float, frame: tuple | None = None) -> tuple[tuple, tuple]:
     """((unit tangent, curvature vector kappa N, velocity limit mm/s) at the start, the same at the end) of
     a segment (``velocity_limit``; ``v_max`` where that bounds the whole segment); nan and a limit of 0
-    at a singular end."""
-    s = np.array([0.0, seg.length])
+    at a singular end. ``frame``: its (r', r'', r''') at the two ends when already sampled."""
     with np.errstate(invalid="ignore", divide="ignore"):
-        t, r2, r3 = frenet(seg, s)
+        t, r2, r3 = frenet(seg, np.array([0.0, seg.length])) if frame is None else frame
         if (getattr(seg, "kind", "line") in BOUNDED or getattr(seg, "deviation", 0.0) > 0.0) \
                 and np.isfinite(r2).all():
             v = (v_max, v_max)
@@ -374,8 +383,8 @@ class _Cutter:
             start_end = end_end = (tan,) + _LINE_END
             pieces, vseg, share = [(0.0, length, math.inf)], feed, None
         else:
-            pieces, vseg, share = _pieces(seg, feed, self.budget)
-            start_end, end_end = _ends(seg, self.budget.shared(share), vseg)
+            pieces, vseg, share, frame = _pieces(seg, feed, self.budget)
+            start_end, end_end = _ends(seg, self.budget.shared(share), vseg, frame)
         out = []
         if self.segs:
             if is_line and self.last_line:
