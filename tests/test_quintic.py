@@ -97,3 +97,46 @@ def test_bad_control_points_are_refused():
         Quintic(np.zeros((6, 3)), feed=1.0)
     with pytest.raises(ValueError):
         Quintic(np.full((6, 3), math.nan), feed=1.0)
+
+
+def distance_to_line_and_arc(p: np.ndarray, line, center: np.ndarray, radius: float, th0: float,
+                             th1: float) -> np.ndarray:
+    """Exact distance (n,) of points p (n, 3) in the XY plane from a line segment and a CCW XY arc of the
+    circle (center, radius) over angles th0 .. th1 (rad): closed forms (foot point; radial within the sweep,
+    else the nearer end)."""
+    a, b = line.start, line.end
+    d = b - a
+    t = np.clip((p - a) @ d / (d @ d), 0.0, 1.0)
+    to_line = np.linalg.norm(p - (a + t[:, None] * d), axis=1)
+    rel = p - center
+    ang = np.mod(np.arctan2(rel[:, 1], rel[:, 0]) - th0, 2 * math.pi)
+    inside = ang <= th1 - th0
+    ends = center + radius * np.array([[math.cos(th0), math.sin(th0), 0.0], [math.cos(th1), math.sin(th1), 0.0]])
+    to_ends = np.min(np.linalg.norm(p[:, None, :] - ends[None], axis=2), axis=1)
+    to_arc = np.where(inside, np.abs(np.linalg.norm(rel, axis=1) - radius), to_ends)
+    return np.minimum(to_line, to_arc)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(0.3, 20.0), st.floats(-1.2, 1.2), st.floats(1e-3, 0.05))
+def test_fit_deviation_bounds_the_exact_distance_from_the_programmed_path(radius, kink, tol):
+    # a line along +X into a CCW arc (tangent when kink = 0, a corner of ``kink`` rad otherwise)
+    from cnc.blend.quintic import fit
+    from cnc.geometry import Arc, Line
+    line = Line([0.0, 0.0, 0.0], [5.0, 0.0, 0.0], feed=10.0)
+    p = line.end
+    u = np.array([math.cos(kink), math.sin(kink), 0.0])
+    center = p + radius * np.array([-u[1], u[0], 0.0])
+    th0 = math.atan2(p[1] - center[1], p[0] - center[0])
+    th1 = th0 + 1.5
+    q_end = center + radius * np.array([math.cos(th1), math.sin(th1), 0.0])
+    arc = Arc(p, q_end, center, plane=2, clockwise=False, feed=10.0)
+    found = fit(line, 0.0, arc, tol, 0.5 * line.length, 0.5 * arc.length, abs(kink) < 1e-12)
+    if found is None:
+        return
+    d, ctrl, dev = found
+    assert dev <= tol
+    q = Quintic(ctrl, feed=10.0, deviation=dev)
+    pts = q.evaluate(np.linspace(0.0, 1.0, 20_001))
+    exact = distance_to_line_and_arc(pts, line, center, radius, th0, th1)
+    assert exact.max() <= dev

@@ -62,14 +62,17 @@ def _distance(q: np.ndarray, seg_of: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Distance (n,) of points q (n, 3) from the polyline pts, over the WINDOW segments around seg_of."""
     a_all, d_all = pts[:-1], np.diff(pts, axis=0)
     dd_all = np.einsum("ij,ij->i", d_all, d_all)
-    best = np.full(len(q), np.inf)
+    inv_all = 1.0 / np.where(dd_all > 0, dd_all, 1.0)
+    best = np.full(len(q), np.inf)                     # squared distances, the root taken once at the end
     m = len(d_all)
     for off in range(-WINDOW, WINDOW + 1):
-        j = np.clip(seg_of + off, 0, m - 1)
-        a, d, dd = a_all[j], d_all[j], dd_all[j]
-        t = np.clip(np.einsum("ij,ij->i", q - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(q - a - t[:, None] * d, axis=1))
-    return best
+        j = np.minimum(np.maximum(seg_of + off, 0), m - 1)
+        d = d_all[j]
+        w = q - a_all[j]
+        t = np.minimum(np.maximum(np.einsum("ij,ij->i", w, d) * inv_all[j], 0.0), 1.0)
+        w -= t[:, None] * d
+        np.minimum(best, np.einsum("ij,ij->i", w, w), out=best)
+    return np.sqrt(best)
 
 
 def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] | None:

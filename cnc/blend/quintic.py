@@ -9,13 +9,15 @@ K5 = kappa5 N5 there, the quintic Bezier curve with lambda = |P5 - P0| and
     P4 = P5 - lambda/5 T5,   P3 = P5 - 2 lambda/5 T5 + lambda^2/20 K5
 
 has r'(0) = lambda T0, r''(0) = lambda^2 K0 (and the same at the end), so its tangent and curvature vector
-equal the neighbours' at both ends: G2. It is built as the project's ``Nurbs`` (degree 5, clamped, unit
-weights), so its arc length, curvature and Frenet derivatives are those of every NURBS.
+equal the neighbours' at both ends: G2. It is a ``Quintic`` segment: one polynomial span, evaluated in the
+power basis (numpy, Horner), with the arc-length table of ``cnc.geometry.arclength`` on its speed, so its
+arc length, curvature and Frenet derivatives are those of the degree-5 NURBS of the same control points.
 
-Its deviation from the programmed path is the largest distance of DENSE samples of it from dense samples
-(a polyline) of the two removed parts, plus a bound for what the samples miss: half the largest gap between
-quintic samples (the distance is 1-Lipschitz) and the sag kappa h^2 / 8 of the programmed polyline. The cut
-d shrinks until that total is within the tolerance.
+Its deviation from the programmed path is bounded by the largest distance of DENSE samples of it from dense
+samples (a polyline) of the two removed parts, plus what the samples miss: the distance of a point between
+quintic samples from the nearer one (from bounds on |C'| and |C''|; the distance is 1-Lipschitz) and the sag
+kappa h^2 / 8 of the programmed polyline (``deviation``). The cut d shrinks until that total is within the
+tolerance.
 
 Units: mm, 1/mm.
 """
@@ -51,6 +53,7 @@ def _bernstein(u: np.ndarray) -> np.ndarray:
 
 
 _B = _bernstein(_U)
+_B4 = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) * _U[:, None] ** np.arange(5) * (1.0 - _U[:, None]) ** (4 - np.arange(5))
 
 
 def control_points(p0, t0, k0, p5, t5, k5) -> np.ndarray:
@@ -78,32 +81,51 @@ def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
 
 def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float]:
     """Dense points of ``seg`` on [s0, s1] mm (the first at s0, the last at s1 exactly) and the sag bound
-    (mm) of that polyline."""
+    (mm) of that polyline: kappa_max h^2 / 8 with kappa_max the largest curvature on [s0, s1], taken at the
+    samples and at the segment's interior curvature maxima in between (a line's is 0, a circle's constant, a
+    spiral's monotone: at an end; a NURBS's at a sample or at one of its maxima)."""
     s = np.linspace(s0, s1, PATH_SAMPLES)
     p = seg.point(s)
-    k = np.asarray(seg.curvature(s), dtype=np.float64)
+    k = float(np.max(np.asarray(seg.curvature(s), dtype=np.float64), initial=0.0))
+    m = np.asarray(seg.curvature_maxima(), dtype=np.float64)
+    m = m[(m > s0) & (m < s1)]
+    if m.size:
+        k = max(k, float(np.max(seg.curvature(m))))
     h = (s1 - s0) / (PATH_SAMPLES - 1)
-    return p, float(np.max(k, initial=0.0)) * h * h / 8.0
+    return p, k * h * h / 8.0
+
+
+def _speeds(ctrl: np.ndarray) -> np.ndarray:
+    """The quintic's parametric speed |C'(u)| (SAMPLES,) at the samples, from its hodograph: the degree-4
+    Bezier curve of the control points 5 (P_{i+1} - P_i)."""
+    return np.linalg.norm(_B4 @ (5.0 * np.diff(ctrl, axis=0)), axis=1)
 
 
 def deviation(ctrl: np.ndarray, removed_a: tuple[np.ndarray, float], removed_b: tuple[np.ndarray, float]) -> float:
     """Bound (mm) on the largest distance of the quintic ``ctrl`` from the programmed parts it replaces,
-    given as their ``_removed`` samples (a[sa:] and b[:sb])."""
+    given as their ``_removed`` samples (a[sa:] and b[:sb]).
+
+    Three terms: (1) the largest distance of the quintic's samples C(u_i) from the polyline of the removed
+    parts (each at most its distance to the two polyline segments at its nearest vertex); (2) how far a point
+    between samples is from the nearer one, at most du/2 sup|C'| with du = 1/(SAMPLES - 1) and
+    sup|C'| <= max_i |C'(u_i)| + du/2 sup|C''|, sup|C''| at most the largest control point of the second
+    hodograph 20 (P_{i+2} - 2 P_{i+1} + P_i) (the convex hull property); (3) the largest distance of the
+    polyline from the programmed curve, its sag (``_removed``). The distance to a set is 1-Lipschitz, so the
+    sum bounds the distance of every point of the quintic from the programmed path.
+    """
     q = _B @ ctrl
     (pa, sag_a), (pb, sag_b) = removed_a, removed_b
     path = np.concatenate([pa, pb])
-    gap = float(np.linalg.norm(np.diff(q, axis=0), axis=1).max())
-    return float(_distance_to_polyline(q, path).max()) + 0.5 * gap + max(sag_a, sag_b)
+    du = 1.0 / (SAMPLES - 1)
+    second = float(np.linalg.norm(20.0 * np.diff(ctrl, 2, axis=0), axis=1).max())
+    between = 0.5 * du * (float(_speeds(ctrl).max()) + 0.5 * du * second)
+    return float(_distance_to_polyline(q, path).max()) + between + max(sag_a, sag_b)
 
 
 def _speed_ok(ctrl: np.ndarray) -> bool:
     """The quintic's parametric speed stays above MIN_SPEED lambda (no cusp or loop from a reversal)."""
-    d = 5.0 * np.diff(ctrl, axis=0)                     # hodograph control points (degree 4)
-    i = np.arange(5)
-    b4 = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) * _U[:, None] ** i * (1.0 - _U[:, None]) ** (4 - i)
-    speed = np.linalg.norm(b4 @ d, axis=1)
     lam = float(np.linalg.norm(ctrl[-1] - ctrl[0]))
-    return lam > 0 and float(speed.min()) >= MIN_SPEED * lam
+    return lam > 0 and float(_speeds(ctrl).min()) >= MIN_SPEED * lam
 
 
 def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, tangent: bool):

@@ -8,6 +8,9 @@ derivatives follow from the quotient rule (A = homogeneous xyz part, w = weight 
     C'' = (A'' - 2 w' C' - w'' C) / w
     C''' = (A''' - 3 w' C'' - 3 w'' C' - w''' C) / w          (for d kappa / du)
 
+With all weights 1 (a polynomial B-spline, e.g. a fitted CAM polyline) w = 1 and w' = w'' = 0: the spline
+carries the 3 columns [x, y, z] and C^(k) = A^(k) directly.
+
 curvature kappa = |C' x C''| / |C'|^3 (1/mm). Arc length and the arc-length-to-parameter map come from
 an adaptive Gauss-Legendre table over the knot spans plus Newton refinement (cnc.geometry.arclength).
 """
@@ -159,7 +162,9 @@ class Nurbs:
         self.feed, self.blend, self.line, self.tolerance = float(feed), blend, int(line), float(tolerance)
         self.start, self.end = points[0].copy(), points[-1].copy()     # clamped: the curve ends there
         bspline = _scipy()
-        self._spline = bspline(knots, np.column_stack([points * weights[:, None], weights]), self.degree)
+        self._rational = bool(np.any(weights != 1.0))
+        self._spline = bspline(knots, np.column_stack([points * weights[:, None], weights]) if self._rational
+                               else points, self.degree)
         self.domain = (float(knots[0]), float(knots[-1]))
         self._table = ArcLengthTable.build(self.speed, np.unique(knots), self.tolerance, _DS_MAX)
         if not self._table.length > 0:
@@ -171,7 +176,7 @@ class Nurbs:
 
     def _homogeneous(self, u: np.ndarray, nu: int) -> np.ndarray:
         if nu > self.degree:
-            return np.zeros((u.size, 4))
+            return np.zeros((u.size, 4 if self._rational else 3))
         return self._spline(u, nu)
 
     def _u(self, u: np.ndarray | float) -> np.ndarray:
@@ -180,12 +185,14 @@ class Nurbs:
     def evaluate(self, u: np.ndarray | float) -> np.ndarray:
         """Curve points C(u) (n, 3) mm at parameters ``u`` (clipped to the knot range)."""
         h = self._homogeneous(self._u(u), 0)
-        return h[:, :3] / h[:, 3:]
+        return h[:, :3] / h[:, 3:] if self._rational else h
 
     def derivatives(self, u: np.ndarray | float, order: int = 2) -> tuple[np.ndarray, ...]:
         """(C, C', ..., C^(order)) at parameters ``u``, each (n, 3): mm, mm/u, mm/u^2, mm/u^3 (order <= 3)."""
         u = self._u(u)
         hs = [self._homogeneous(u, nu) for nu in range(order + 1)]
+        if not self._rational:
+            return tuple(hs)
         w = [h[:, 3:] for h in hs]
         binom = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
         out: list[np.ndarray] = []
@@ -198,6 +205,9 @@ class Nurbs:
 
     def speed(self, u: np.ndarray) -> np.ndarray:
         """|C'(u)| (n,), mm per unit parameter."""
+        if not self._rational:
+            d = self._spline(u, 1)
+            return np.sqrt(np.einsum("ij,ij->i", d, d))
         h, h1 = self._spline(u), self._spline(u, 1)
         d = h1[:, :3] * h[:, 3:] - h1[:, 3:] * h[:, :3]           # C' = (A' w - w' A) / w^2
         return np.sqrt(np.einsum("ij,ij->i", d, d)) / (h[:, 3] * h[:, 3])
