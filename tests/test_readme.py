@@ -46,6 +46,7 @@ SMOKE = {   # benchmark -> small-size arguments (same code path, seconds instead
     "tools/bench_stream.py": "--periods 2000 --repeats 1 --skip-realtime",
     "tools/bench_geometry.py": "--n 1000 --repeat 1",
     "tools/bench_axes.py": "--ref . --only quick-tests-square.ngc",
+    "tools/bench_blend.py": "--ref . --repeat 1 --quick",
 }
 
 

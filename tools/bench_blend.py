@@ -2,6 +2,7 @@
 
     python tools/bench_blend.py                          # against `main` (its files exported to a temp dir)
     python tools/bench_blend.py --ref /path/to/checkout --repeat 5
+    python tools/bench_blend.py --quick                  # the first 300 lines of the gates only (a smoke run)
 
 Programs: LHchips4 (../shared/gcode_corpus/lcnc_tp_LHchips4_edgecam.ngc, CAM polylines, arcs, G64 P0.1) and
 the first 6000 lines of ugs_gates_cambam.nc (arc chains: thousands of quintic transitions). For each, on this
@@ -58,10 +59,11 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--ref", type=Path, help="reference checkout (default: main's files in a temp dir)")
     ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--quick", action="store_true", help="only the first 300 lines of ugs_gates_cambam.nc")
     args = ap.parse_args()
     if not (CORPUS / "lcnc_tp_LHchips4_edgecam.ngc").exists():
-        print("bench_blend: ../shared/gcode_corpus is absent (development data)", file=sys.stderr)
-        return 2
+        print("bench_blend: skipped, ../shared/gcode_corpus (the development data) is absent")
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
         ref = args.ref
@@ -70,10 +72,11 @@ def main() -> int:
             ref.mkdir()
             archive = subprocess.run(["git", "archive", "main"], cwd=ROOT, check=True, capture_output=True).stdout
             subprocess.run(["tar", "-x", "-C", str(ref)], input=archive, check=True)
-        gates = tmp / "gates_6000.nc"
+        size = 300 if args.quick else 6000
+        gates = tmp / f"gates_{size}.nc"
         with open(CORPUS / "ugs_gates_cambam.nc") as src:
-            gates.write_text("".join(line for _, line in zip(range(6000), src)))
-        programs = [CORPUS / "lcnc_tp_LHchips4_edgecam.ngc", gates]
+            gates.write_text("".join(line for _, line in zip(range(size), src)))
+        programs = [gates] if args.quick else [CORPUS / "lcnc_tp_LHchips4_edgecam.ngc", gates]
         print(f"{'program':34s} {'side':5s} {'post CPU s':>10s} {'blend CPU s':>11s} {'cycle s':>10s} "
               f"{'RT factor':>9s} limits")
         for program in programs:

@@ -79,20 +79,24 @@ def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return np.minimum(dist[:n], dist[n:])
 
 
-def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float]:
-    """Dense points of ``seg`` on [s0, s1] mm (the first at s0, the last at s1 exactly) and the sag bound
-    (mm) of that polyline: kappa_max h^2 / 8 with kappa_max the largest curvature on [s0, s1], taken at the
-    samples and at the segment's interior curvature maxima in between (a line's is 0, a circle's constant, a
-    spiral's monotone: at an end; a NURBS's at a sample or at one of its maxima)."""
+def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float, tuple]:
+    """Dense points of ``seg`` on [s0, s1] mm (the first at s0, the last at s1 exactly), the sag bound (mm)
+    of that polyline and the Frenet derivatives (r', r'', r''') there (their first and last rows: the cut
+    points' tangent and curvature vector). The sag: kappa_max h^2 / 8 with kappa_max the largest curvature on
+    [s0, s1], taken at the samples and at the segment's interior curvature maxima in between (a line's is 0,
+    a circle's constant, a spiral's monotone: at an end; a NURBS's at a sample or at one of its maxima)."""
     s = np.linspace(s0, s1, PATH_SAMPLES)
     p = seg.point(s)
-    k = float(np.max(np.asarray(seg.curvature(s), dtype=np.float64), initial=0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frame = frenet(seg, s)
+    kappa = np.sqrt(np.einsum("ij,ij->i", frame[1], frame[1]))
+    k = float(np.max(np.where(np.isnan(kappa), np.inf, kappa), initial=0.0))
     m = np.asarray(seg.curvature_maxima(), dtype=np.float64)
     m = m[(m > s0) & (m < s1)]
     if m.size:
         k = max(k, float(np.max(seg.curvature(m))))
     h = (s1 - s0) / (PATH_SAMPLES - 1)
-    return p, k * h * h / 8.0
+    return p, k * h * h / 8.0, frame
 
 
 def _speeds(ctrl: np.ndarray) -> np.ndarray:
@@ -101,7 +105,7 @@ def _speeds(ctrl: np.ndarray) -> np.ndarray:
     return np.linalg.norm(_B4 @ (5.0 * np.diff(ctrl, axis=0)), axis=1)
 
 
-def deviation(ctrl: np.ndarray, removed_a: tuple[np.ndarray, float], removed_b: tuple[np.ndarray, float]) -> float:
+def deviation(ctrl: np.ndarray, removed_a: tuple, removed_b: tuple) -> float:
     """Bound (mm) on the largest distance of the quintic ``ctrl`` from the programmed parts it replaces,
     given as their ``_removed`` samples (a[sa:] and b[:sb]).
 
@@ -114,7 +118,7 @@ def deviation(ctrl: np.ndarray, removed_a: tuple[np.ndarray, float], removed_b: 
     sum bounds the distance of every point of the quintic from the programmed path.
     """
     q = _B @ ctrl
-    (pa, sag_a), (pb, sag_b) = removed_a, removed_b
+    (pa, sag_a, _), (pb, sag_b, _) = removed_a, removed_b
     path = np.concatenate([pa, pb])
     du = 1.0 / (SAMPLES - 1)
     second = float(np.linalg.norm(20.0 * np.diff(ctrl, 2, axis=0), axis=1).max())
@@ -141,11 +145,9 @@ def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, t
         if sa < a_from:
             d = 0.5 * d
             continue
-        (t0, k0, _), (t5, k5, _) = (x[0] for x in frenet(a, np.array([sa]))), \
-            (x[0] for x in frenet(b, np.array([sb])))
         removed_a, removed_b = _removed(a, sa, a.length), _removed(b, 0.0, sb)
-        p0, p5 = removed_a[0][0], removed_b[0][-1]          # a.point(sa), b.point(sb)
-        ctrl = control_points(p0, t0, k0, p5, t5, k5)
+        (pa, _, (ta, ka, _)), (pb, _, (tb, kb, _)) = removed_a, removed_b
+        ctrl = control_points(pa[0], ta[0], ka[0], pb[-1], tb[-1], kb[-1])      # at a(sa) and b(sb)
         if np.all(np.isfinite(ctrl)) and _speed_ok(ctrl):
             dev = deviation(ctrl, removed_a, removed_b)
             if dev <= tolerance:

@@ -65,23 +65,34 @@ def falling_roots(f, lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.
     return 0.5 * (lo + hi)
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products (n, 3) of a, b (n, 3): np.cross's formula without its per-call overhead."""
+    out = np.empty_like(a)
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
+    return out
+
+
 def curvature_of(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
     """Curvature |C' x C''| / |C'|^3 (n,) 1/mm from the parametric derivatives C', C'' (n, 3) (inf where
     C' = 0)."""
     v = np.linalg.norm(d1, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        k = np.linalg.norm(np.cross(d1, d2), axis=1) / v ** 3
+        k = np.linalg.norm(cross(d1, d2), axis=1) / v ** 3
     return np.where(v > 0, k, np.inf)
 
 
 def dcurvature_of(d1: np.ndarray, d2: np.ndarray, d3: np.ndarray) -> np.ndarray:
     """d kappa / du (n,) from C', C'', C''' (n, 3): d|X|/du / |C'|^3 - 3 |X| (C'.C'') / |C'|^5 with
     X = C' x C'', X' = C' x C'''."""
-    x = np.cross(d1, d2)
+    x = cross(d1, d2)
     nx = np.linalg.norm(x, axis=1)
     v = np.linalg.norm(d1, axis=1)
     with np.errstate(divide="ignore", invalid="ignore"):
-        dnx = np.einsum("ij,ij->i", x, np.cross(d1, d3)) / nx
+        dnx = np.einsum("ij,ij->i", x, cross(d1, d3)) / nx
         g = dnx / v ** 3 - 3 * nx * np.einsum("ij,ij->i", d1, d2) / v ** 5
     return np.where((nx > 0) & (v > 0), g, 0.0)
 
