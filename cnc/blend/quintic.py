@@ -111,19 +111,35 @@ def deviation(ctrl: np.ndarray, removed_a: tuple, removed_b: tuple) -> float:
 
     Three terms: (1) the largest distance of the quintic's samples C(u_i) from the polyline of the removed
     parts (each at most its distance to the two polyline segments at its nearest vertex); (2) how far a point
-    between samples is from the nearer one, at most du/2 sup|C'| with du = 1/(SAMPLES - 1) and
-    sup|C'| <= max_i |C'(u_i)| + du/2 sup|C''|, sup|C''| at most the largest control point of the second
-    hodograph 20 (P_{i+2} - 2 P_{i+1} + P_i) (the convex hull property); (3) the largest distance of the
-    polyline from the programmed curve, its sag (``_removed``). The distance to a set is 1-Lipschitz, so the
-    sum bounds the distance of every point of the quintic from the programmed path.
+    between two samples is from the nearer one: at most half the arc between them (``_between``); (3) the
+    largest distance of the polyline from the programmed curve, its sag (``_removed``). The distance to a set
+    is 1-Lipschitz, so the sum bounds the distance of every point of the quintic from the programmed path.
     """
     q = _B @ ctrl
     (pa, sag_a, _), (pb, sag_b, _) = removed_a, removed_b
     path = np.concatenate([pa, pb])
-    du = 1.0 / (SAMPLES - 1)
-    second = float(np.linalg.norm(20.0 * np.diff(ctrl, 2, axis=0), axis=1).max())
-    between = 0.5 * du * (float(_speeds(ctrl).max()) + 0.5 * du * second)
+    between = _between(ctrl, q)
     return float(_distance_to_polyline(q, path).max()) + between + max(sag_a, sag_b)
+
+
+def _between(ctrl: np.ndarray, q: np.ndarray) -> float:
+    """Half the longest arc (mm) of the quintic between consecutive samples q (SAMPLES, 3), bounded from
+    their chords c_i: with du = 1/(SAMPLES - 1), |C''| <= M (the largest control point of the second
+    hodograph 20 (P_{i+2} - 2 P_{i+1} + P_i), the convex hull property) and the sampled speeds, an arc is at
+    most l = du (max |C'(u_i)| + M du / 2) long and its curvature at most k = M / m^2, m = min |C'(u_i)| -
+    M du / 2; by Schur's comparison theorem (k l <= pi) its chord is at least the chord 2 sin(k l / 2) / k of a
+    circle arc of that length, so arc - chord <= l - 2 sin(k l / 2) / k <= k^2 l^3 / 24."""
+    du = 1.0 / (SAMPLES - 1)
+    speed = _speeds(ctrl)
+    m2 = float(np.linalg.norm(20.0 * np.diff(ctrl, 2, axis=0), axis=1).max())
+    arc = du * (float(speed.max()) + 0.5 * du * m2)            # l: no arc between samples is longer
+    low = float(speed.min()) - 0.5 * du * m2
+    chord = float(np.linalg.norm(np.diff(q, axis=0), axis=1).max())
+    if low > 0.0:
+        k = m2 / (low * low)
+        if k * arc <= math.pi:
+            arc = min(arc, chord + k * k * arc ** 3 / 24.0)
+    return 0.5 * arc
 
 
 def _speed_ok(ctrl: np.ndarray) -> bool:
