@@ -29,11 +29,10 @@ import math
 import numpy as np
 
 from cnc.geometry.arc import Arc
-from cnc.geometry.frenet import frenet
-from cnc.geometry.line import Line
 from cnc.geometry.arclength import ArcLengthTable, clip_lengths
 from cnc.geometry.base import Blend
-from cnc.geometry.frenet import from_parametric
+from cnc.geometry.frenet import frenet, from_parametric
+from cnc.geometry.line import Line
 from cnc.geometry.nurbs import Nurbs, curvature_of, dcurvature_of, find_curvature_maxima
 
 SAMPLES = 384                # quintic samples for the deviation
