@@ -9,13 +9,15 @@ K5 = kappa5 N5 there, the quintic Bezier curve with lambda = |P5 - P0| and
     P4 = P5 - lambda/5 T5,   P3 = P5 - 2 lambda/5 T5 + lambda^2/20 K5
 
 has r'(0) = lambda T0, r''(0) = lambda^2 K0 (and the same at the end), so its tangent and curvature vector
-equal the neighbours' at both ends: G2. It is built as the project's ``Nurbs`` (degree 5, clamped, unit
-weights), so its arc length, curvature and Frenet derivatives are those of every NURBS.
+equal the neighbours' at both ends: G2. It is a ``Quintic`` segment: one polynomial span, evaluated in the
+power basis (numpy, Horner), with the arc-length table of ``cnc.geometry.arclength`` on its speed, so its
+arc length, curvature and Frenet derivatives are those of the degree-5 NURBS of the same control points.
 
-Its deviation from the programmed path is the largest distance of DENSE samples of it from dense samples
-(a polyline) of the two removed parts, plus a bound for what the samples miss: half the largest gap between
-quintic samples (the distance is 1-Lipschitz) and the sag kappa h^2 / 8 of the programmed polyline. The cut
-d shrinks until that total is within the tolerance.
+Its deviation from the programmed path is bounded by the largest distance of DENSE samples of it from dense
+samples (a polyline) of the two removed parts, plus what the samples miss: the distance of a point between
+quintic samples from the nearer one (from bounds on |C'| and |C''|; the distance is 1-Lipschitz) and the sag
+kappa h^2 / 8 of the programmed polyline (``deviation``). The cut d shrinks until that total is within the
+tolerance.
 
 Units: mm, 1/mm.
 """
@@ -27,14 +29,17 @@ import math
 import numpy as np
 
 from cnc.geometry.arc import Arc
-from cnc.geometry.frenet import frenet
+from cnc.geometry.arclength import ArcLengthTable, clip_lengths
+from cnc.geometry.base import Blend
+from cnc.geometry.frenet import frenet, from_parametric
 from cnc.geometry.line import Line
-from cnc.geometry.nurbs import Nurbs
+from cnc.geometry.nurbs import Nurbs, curvature_of, dcurvature_of, find_curvature_maxima
 
 SAMPLES = 384                # quintic samples for the deviation
 PATH_SAMPLES = 128           # samples of each removed programmed part
 MIN_CUT_MM = 1e-5            # shortest cut: below it the junction is kept
 ATTEMPTS = 24                # cuts tried per junction
+DS_MAX_MM = 2.0              # longest arc-length table interval, mm (as a NURBS's)
 MIN_SPEED = 0.25             # the quintic's parametric speed must stay above this share of lambda (no cusp)
 _U = np.linspace(0.0, 1.0, SAMPLES)
 _BINOM = np.array([1.0, 5.0, 10.0, 10.0, 5.0, 1.0])
@@ -47,6 +52,7 @@ def _bernstein(u: np.ndarray) -> np.ndarray:
 
 
 _B = _bernstein(_U)
+_B4 = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) * _U[:, None] ** np.arange(5) * (1.0 - _U[:, None]) ** (4 - np.arange(5))
 
 
 def control_points(p0, t0, k0, p5, t5, k5) -> np.ndarray:
@@ -58,45 +64,87 @@ def control_points(p0, t0, k0, p5, t5, k5) -> np.ndarray:
 
 def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Upper bound (n,) on the distance of points p (n, 3) from the polyline through pts (m, 3): the distance
-    to the two segments at each point's nearest vertex (exact on a dense smooth polyline; never below)."""
+    to the two segments at each point's nearest vertex (exact on a dense smooth polyline; never below), both
+    candidates in one pass."""
     from scipy.spatial import cKDTree
     _, j = cKDTree(pts).query(p)
-    best = np.full(len(p), np.inf)
-    for lo in (j - 1, j):
-        i = np.clip(lo, 0, len(pts) - 2)
-        a, d = pts[i], pts[i + 1] - pts[i]
-        dd = np.einsum("ij,ij->i", d, d)
-        t = np.clip(np.einsum("ij,ij->i", p - a, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-        best = np.minimum(best, np.linalg.norm(p - a - t[:, None] * d, axis=1))
-    return best
+    n = len(p)
+    i = np.clip(np.concatenate([j - 1, j]), 0, len(pts) - 2)
+    a, d = pts[i], pts[i + 1] - pts[i]
+    w = np.concatenate([p, p]) - a
+    dd = np.einsum("ij,ij->i", d, d)
+    t = np.clip(np.einsum("ij,ij->i", w, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
+    dist = np.linalg.norm(w - t[:, None] * d, axis=1)
+    return np.minimum(dist[:n], dist[n:])
 
 
-def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float]:
-    """Dense points of ``seg`` on [s0, s1] mm and the sag bound (mm) of that polyline."""
+def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float, tuple]:
+    """Dense points of ``seg`` on [s0, s1] mm (the first at s0, the last at s1 exactly), the sag bound (mm)
+    of that polyline and the Frenet derivatives (r', r'', r''') there (their first and last rows: the cut
+    points' tangent and curvature vector). The sag: kappa_max h^2 / 8 with kappa_max the largest curvature on
+    [s0, s1], taken at the samples and at the segment's interior curvature maxima in between (a line's is 0,
+    a circle's constant, a spiral's monotone: at an end; a NURBS's at a sample or at one of its maxima)."""
     s = np.linspace(s0, s1, PATH_SAMPLES)
-    k = np.asarray(seg.curvature(s), dtype=np.float64)
+    p = seg.point(s)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        frame = frenet(seg, s)
+    kappa = np.sqrt(np.einsum("ij,ij->i", frame[1], frame[1]))
+    k = float(np.max(np.where(np.isnan(kappa), np.inf, kappa), initial=0.0))
+    m = np.asarray(seg.curvature_maxima(), dtype=np.float64)
+    m = m[(m > s0) & (m < s1)]
+    if m.size:
+        k = max(k, float(np.max(seg.curvature(m))))
     h = (s1 - s0) / (PATH_SAMPLES - 1)
-    return seg.point(s), float(np.max(k, initial=0.0)) * h * h / 8.0
+    return p, k * h * h / 8.0, frame
 
 
-def deviation(ctrl: np.ndarray, a, sa: float, b, sb: float) -> float:
-    """Bound (mm) on the largest distance of the quintic ``ctrl`` from the programmed a[sa:] and b[:sb]."""
+def _speeds(ctrl: np.ndarray) -> np.ndarray:
+    """The quintic's parametric speed |C'(u)| (SAMPLES,) at the samples, from its hodograph: the degree-4
+    Bezier curve of the control points 5 (P_{i+1} - P_i)."""
+    return np.linalg.norm(_B4 @ (5.0 * np.diff(ctrl, axis=0)), axis=1)
+
+
+def deviation(ctrl: np.ndarray, removed_a: tuple, removed_b: tuple) -> float:
+    """Bound (mm) on the largest distance of the quintic ``ctrl`` from the programmed parts it replaces,
+    given as their ``_removed`` samples (a[sa:] and b[:sb]).
+
+    Three terms: (1) the largest distance of the quintic's samples C(u_i) from the polyline of the removed
+    parts (each at most its distance to the two polyline segments at its nearest vertex); (2) how far a point
+    between two samples is from the nearer one: at most half the arc between them (``_between``); (3) the
+    largest distance of the polyline from the programmed curve, its sag (``_removed``). The distance to a set
+    is 1-Lipschitz, so the sum bounds the distance of every point of the quintic from the programmed path.
+    """
     q = _B @ ctrl
-    pa, sag_a = _removed(a, sa, a.length)
-    pb, sag_b = _removed(b, 0.0, sb)
+    (pa, sag_a, _), (pb, sag_b, _) = removed_a, removed_b
     path = np.concatenate([pa, pb])
-    gap = float(np.linalg.norm(np.diff(q, axis=0), axis=1).max())
-    return float(_distance_to_polyline(q, path).max()) + 0.5 * gap + max(sag_a, sag_b)
+    between = _between(ctrl, q)
+    return float(_distance_to_polyline(q, path).max()) + between + max(sag_a, sag_b)
+
+
+def _between(ctrl: np.ndarray, q: np.ndarray) -> float:
+    """Half the longest arc (mm) of the quintic between consecutive samples q (SAMPLES, 3), bounded from
+    their chords c_i: with du = 1/(SAMPLES - 1), |C''| <= M (the largest control point of the second
+    hodograph 20 (P_{i+2} - 2 P_{i+1} + P_i), the convex hull property) and the sampled speeds, an arc is at
+    most l = du (max |C'(u_i)| + M du / 2) long and its curvature at most k = M / m^2, m = min |C'(u_i)| -
+    M du / 2; by Schur's comparison theorem (k l <= pi) its chord is at least the chord 2 sin(k l / 2) / k of a
+    circle arc of that length, so arc - chord <= l - 2 sin(k l / 2) / k <= k^2 l^3 / 24."""
+    du = 1.0 / (SAMPLES - 1)
+    speed = _speeds(ctrl)
+    m2 = float(np.linalg.norm(20.0 * np.diff(ctrl, 2, axis=0), axis=1).max())
+    arc = du * (float(speed.max()) + 0.5 * du * m2)            # l: no arc between samples is longer
+    low = float(speed.min()) - 0.5 * du * m2
+    chord = float(np.linalg.norm(np.diff(q, axis=0), axis=1).max())
+    if low > 0.0:
+        k = m2 / (low * low)
+        if k * arc <= math.pi:
+            arc = min(arc, chord + k * k * arc ** 3 / 24.0)
+    return 0.5 * arc
 
 
 def _speed_ok(ctrl: np.ndarray) -> bool:
     """The quintic's parametric speed stays above MIN_SPEED lambda (no cusp or loop from a reversal)."""
-    d = 5.0 * np.diff(ctrl, axis=0)                     # hodograph control points (degree 4)
-    i = np.arange(5)
-    b4 = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) * _U[:, None] ** i * (1.0 - _U[:, None]) ** (4 - i)
-    speed = np.linalg.norm(b4 @ d, axis=1)
     lam = float(np.linalg.norm(ctrl[-1] - ctrl[0]))
-    return lam > 0 and float(speed.min()) >= MIN_SPEED * lam
+    return lam > 0 and float(_speeds(ctrl).min()) >= MIN_SPEED * lam
 
 
 def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, tangent: bool):
@@ -112,12 +160,11 @@ def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, t
         if sa < a_from:
             d = 0.5 * d
             continue
-        (t0, k0, _), (t5, k5, _) = (x[0] for x in frenet(a, np.array([sa]))), \
-            (x[0] for x in frenet(b, np.array([sb])))
-        p0, p5 = a.point(sa)[0], b.point(sb)[0]
-        ctrl = control_points(p0, t0, k0, p5, t5, k5)
+        removed_a, removed_b = _removed(a, sa, a.length), _removed(b, 0.0, sb)
+        (pa, _, (ta, ka, _)), (pb, _, (tb, kb, _)) = removed_a, removed_b
+        ctrl = control_points(pa[0], ta[0], ka[0], pb[-1], tb[-1], kb[-1])      # at a(sa) and b(sb)
         if np.all(np.isfinite(ctrl)) and _speed_ok(ctrl):
-            dev = deviation(ctrl, a, sa, b, sb)
+            dev = deviation(ctrl, removed_a, removed_b)
             if dev <= tolerance:
                 return d, ctrl, dev
             ratio = (tolerance / dev) ** (0.5 if tangent else 1.0)
@@ -127,12 +174,142 @@ def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, t
     return None
 
 
-def transition(ctrl: np.ndarray, *, feed: float, rapid: bool, blend, line: int, tolerance: float) -> Nurbs:
-    """The quintic as a ``Nurbs`` (its arc-length accuracy ``tolerance`` mm); the G2 ends are its own."""
-    q = Nurbs(5, ctrl, np.ones(6), np.r_[np.zeros(6), np.ones(6)], feed=feed, blend=blend, line=line,
-              tolerance=tolerance)
-    q.rapid = bool(rapid)
-    return q
+class Quintic:
+    """The G2 quintic Bezier transition with (6, 3) control points ``ctrl`` (mm), as a segment.
+
+    A single-span polynomial curve: C(u) = P0 + sum_k a_k u^k (0 <= u <= 1), the power-basis coefficients
+    a_k (mm) taken from the control points relative to P0 (so they are of the curve's size, not of its
+    coordinates), and its derivatives the same polynomials differentiated. Arc length and the map s -> u are
+    the adaptive Gauss-Legendre table of ``cnc.geometry.arclength`` on its speed |C'(u)| (accuracy
+    ``tolerance`` mm), as for every NURBS; the Frenet derivatives come from C', C'', C'''
+    (``cnc.geometry.frenet.from_parametric``). It has the NURBS kind: a piece of varying curvature that the
+    look-ahead checks along the span. ``deviation`` (mm) is its distance bound from the programmed path.
+    """
+
+    kind = "nurbs"
+    degree = 5
+    domain = (0.0, 1.0)
+
+    def __init__(self, ctrl, *, feed: float, rapid: bool = False, blend: Blend = Blend(), line: int = 0,
+                 tolerance: float = 1e-6, deviation: float = 0.0) -> None:
+        ctrl = np.array(ctrl, dtype=np.float64)
+        if ctrl.shape != (6, 3) or not np.all(np.isfinite(ctrl)):
+            raise ValueError(f"a quintic transition needs 6 finite control points (X, Y, Z mm), got {ctrl.shape}")
+        self.control_points, self.tolerance = ctrl, float(tolerance)
+        self.start, self.end = ctrl[0].copy(), ctrl[-1].copy()
+        self.feed, self.rapid, self.blend, self.line = float(feed), bool(rapid), blend, int(line)
+        self.deviation = float(deviation)
+        a = _TO_POWER @ (ctrl - ctrl[0])                      # a_0 .. a_5 (a_0 = 0)
+        self._coef = (a, _DIFF[1][:, None] * a[1:], _DIFF[2][:, None] * a[2:], _DIFF[3][:, None] * a[3:])
+        self._table = ArcLengthTable.build(self.speed, np.array(self.domain), self.tolerance, DS_MAX_MM)
+        if not self._table.length > 0:
+            raise ValueError("a quintic transition has zero length (all control points coincide)")
+        self._maxima: np.ndarray | None = None
+
+    # -- parameter space ---------------------------------------------------------------------------
+
+    def derivatives(self, u: np.ndarray | float, order: int = 2) -> tuple[np.ndarray, ...]:
+        """(C, C', ..., C^(order)) at parameters ``u`` (clipped to [0, 1]), each (n, 3): mm, mm/u, ... (order
+        <= 3)."""
+        u = np.minimum(np.maximum(np.asarray(u, dtype=np.float64).reshape(-1), 0.0), 1.0)
+        return (self.start + _horner(self._coef[0], u),) + tuple(_horner(self._coef[k], u)
+                                                               for k in range(1, order + 1))
+
+    def evaluate(self, u: np.ndarray | float) -> np.ndarray:
+        """Curve points C(u) (n, 3) mm."""
+        return self.derivatives(u, order=0)[0]
+
+    def speed(self, u: np.ndarray) -> np.ndarray:
+        """|C'(u)| (n,), mm per unit parameter."""
+        d = _horner(self._coef[1], np.asarray(u, dtype=np.float64).reshape(-1))
+        return np.sqrt(np.einsum("ij,ij->i", d, d))
+
+    def curvature_at(self, u: np.ndarray | float) -> np.ndarray:
+        """Curvature (n,) 1/mm at parameters ``u``."""
+        return curvature_of(*self.derivatives(u)[1:])
+
+    def arclength(self, u: np.ndarray | float) -> np.ndarray:
+        """Arc length S(u) (n,) mm from the start to parameter ``u``."""
+        return self._table.length_at(np.clip(np.asarray(u, dtype=np.float64).reshape(-1), 0.0, 1.0), self.speed)
+
+    def param(self, s: np.ndarray | float) -> np.ndarray:
+        """Parameter u (n,) at arc lengths ``s`` (mm, clipped to [0, length]); the ends map to 0 and 1 exactly."""
+        s = clip_lengths(s, self.length)
+        u = self._table.param(s, self.speed, newton_steps=1)
+        u[s <= 0.0] = 0.0
+        u[s >= self.length] = 1.0
+        return u
+
+    # -- the Segment contract ----------------------------------------------------------------------
+
+    @property
+    def length(self) -> float:
+        """Arc length, mm."""
+        return self._table.length
+
+    def point(self, s: np.ndarray | float) -> np.ndarray:
+        """Positions (n, 3) mm at arc lengths ``s``; point(0) is start and point(length) is end exactly."""
+        s = clip_lengths(s, self.length)
+        p = self.evaluate(self.param(s))
+        p[s <= 0.0] = self.start
+        p[s >= self.length] = self.end
+        return p
+
+    def tangent(self, s: np.ndarray | float) -> np.ndarray:
+        """Unit tangents C'/|C'| (n, 3) at arc lengths ``s``."""
+        _, d1 = self.derivatives(self.param(s), order=1)
+        return d1 / np.linalg.norm(d1, axis=1)[:, None]
+
+    def curvature(self, s: np.ndarray | float) -> np.ndarray:
+        """Curvature (n,) 1/mm at arc lengths ``s``."""
+        return self.curvature_at(self.param(s))
+
+    def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(r', r'', r''') (n, 3) at arc lengths ``s`` (cnc.geometry.frenet), from C', C'', C'''."""
+        _, d1, d2, d3 = self.derivatives(self.param(s), order=3)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return from_parametric(d1, d2, d3)
+
+    def curvature_maxima(self) -> np.ndarray:
+        """Arc lengths (mm, increasing) of the interior local maxima of curvature (``find_curvature_maxima``)."""
+        if self._maxima is None:
+            dk = lambda u: dcurvature_of(*self.derivatives(u, order=3)[1:])      # noqa: E731
+            self._maxima = find_curvature_maxima(dk, self.curvature_at, self.arclength, np.array(self.domain))
+        return self._maxima.copy()
+
+    def __repr__(self) -> str:
+        return (f"Quintic({self.start.tolist()} -> {self.end.tolist()}, length={self.length:.6g} mm, "
+                f"deviation={self.deviation:.3g} mm, feed={self.feed:g} mm/s, line={self.line})")
+
+
+def _horner(coef: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """sum_k coef[k] u^k (n, 3) for the (m, 3) power-basis coefficients ``coef`` at parameters ``u`` (n,)."""
+    u = u[:, None]
+    out = u * coef[-1] + coef[-2]
+    for c in coef[-3::-1]:
+        out = out * u + c
+    return out
+
+
+def _power_matrix() -> np.ndarray:
+    """(6, 6) M with a_k = sum_i M[k, i] P_i: the degree-5 Bernstein basis in powers of u,
+    C(5, i) u^i (1 - u)^(5 - i) = sum_k C(5, k) C(k, i) (-1)^(k - i) u^k."""
+    m = np.zeros((6, 6))
+    for k in range(6):
+        for i in range(k + 1):
+            m[k, i] = math.comb(5, k) * math.comb(k, i) * (-1) ** (k - i)
+    return m
+
+
+_TO_POWER = _power_matrix()
+# d^m/du^m of u^k is k!/(k-m)! u^(k-m): the factors for k = m .. 5
+_DIFF = {m: np.array([math.perm(k, m) for k in range(m, 6)], dtype=np.float64) for m in (1, 2, 3)}
+
+
+def transition(ctrl: np.ndarray, *, feed: float, rapid: bool, blend, line: int, tolerance: float,
+               deviation: float = 0.0) -> Quintic:
+    """The quintic as a segment (its arc-length accuracy ``tolerance`` mm); the G2 ends are its own."""
+    return Quintic(ctrl, feed=feed, rapid=rapid, blend=blend, line=line, tolerance=tolerance, deviation=deviation)
 
 
 class NurbsPart:

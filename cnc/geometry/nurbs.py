@@ -8,6 +8,9 @@ derivatives follow from the quotient rule (A = homogeneous xyz part, w = weight 
     C'' = (A'' - 2 w' C' - w'' C) / w
     C''' = (A''' - 3 w' C'' - 3 w'' C' - w''' C) / w          (for d kappa / du)
 
+With all weights 1 (a polynomial B-spline, e.g. a fitted CAM polyline) w = 1 and w' = w'' = 0: the spline
+carries the 3 columns [x, y, z] and C^(k) = A^(k) directly.
+
 curvature kappa = |C' x C''| / |C'|^3 (1/mm). Arc length and the arc-length-to-parameter map come from
 an adaptive Gauss-Legendre table over the knot spans plus Newton refinement (cnc.geometry.arclength).
 """
@@ -62,6 +65,62 @@ def falling_roots(f, lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.
     return 0.5 * (lo + hi)
 
 
+def cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products (n, 3) of a, b (n, 3): np.cross's formula without its per-call overhead."""
+    out = np.empty_like(a)
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    out[:, 0] = a1 * b2 - a2 * b1
+    out[:, 1] = a2 * b0 - a0 * b2
+    out[:, 2] = a0 * b1 - a1 * b0
+    return out
+
+
+def curvature_of(d1: np.ndarray, d2: np.ndarray) -> np.ndarray:
+    """Curvature |C' x C''| / |C'|^3 (n,) 1/mm from the parametric derivatives C', C'' (n, 3) (inf where
+    C' = 0)."""
+    v = np.linalg.norm(d1, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        k = np.linalg.norm(cross(d1, d2), axis=1) / v ** 3
+    return np.where(v > 0, k, np.inf)
+
+
+def dcurvature_of(d1: np.ndarray, d2: np.ndarray, d3: np.ndarray) -> np.ndarray:
+    """d kappa / du (n,) from C', C'', C''' (n, 3): d|X|/du / |C'|^3 - 3 |X| (C'.C'') / |C'|^5 with
+    X = C' x C'', X' = C' x C'''."""
+    x = cross(d1, d2)
+    nx = np.linalg.norm(x, axis=1)
+    v = np.linalg.norm(d1, axis=1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dnx = np.einsum("ij,ij->i", x, cross(d1, d3)) / nx
+        g = dnx / v ** 3 - 3 * nx * np.einsum("ij,ij->i", d1, d2) / v ** 5
+    return np.where((nx > 0) & (v > 0), g, 0.0)
+
+
+def find_curvature_maxima(dcurvature, curvature, arclength, breaks: np.ndarray) -> np.ndarray:
+    """Arc lengths (mm, increasing) of the interior local curvature maxima of a curve given by its vectorized
+    ``dcurvature(u)``, ``curvature(u)`` and ``arclength(u)`` on the smooth pieces between ``breaks``.
+
+    d kappa / du is sampled on _GRID_PER_SPAN points per piece; each change from + to - (values below a noise
+    floor count as zero, so a circle has none) is refined by ``falling_roots``.
+    """
+    grid = np.unique(np.concatenate([np.linspace(a, b, _GRID_PER_SPAN + 1)
+                                     for a, b in zip(breaks[:-1], breaks[1:])]))
+    g = dcurvature(grid)
+    kappa = curvature(grid)
+    width = breaks[-1] - breaks[0]
+    floor = 1e-9 * np.max(kappa[np.isfinite(kappa)], initial=0.0) / width
+    sign = np.where(g > floor, 1, np.where(g < -floor, -1, 0))
+    nz = np.flatnonzero(sign)
+    i, j = nz[:-1], nz[1:]
+    fall = (sign[i] > 0) & (sign[j] < 0)
+    if not fall.any():
+        return np.empty(0)
+    i, j = i[fall], j[fall]
+    roots = falling_roots(dcurvature, grid[i], grid[j], g[i], g[j], 1e-10 * width)
+    return arclength(roots)
+
+
 def _validate(degree: int, points: np.ndarray, weights: np.ndarray, knots: np.ndarray) -> None:
     """Raise ValueError naming the first NURBS rule that the data break."""
     n = len(points)
@@ -114,18 +173,21 @@ class Nurbs:
         self.feed, self.blend, self.line, self.tolerance = float(feed), blend, int(line), float(tolerance)
         self.start, self.end = points[0].copy(), points[-1].copy()     # clamped: the curve ends there
         bspline = _scipy()
-        self._spline = bspline(knots, np.column_stack([points * weights[:, None], weights]), self.degree)
+        self._rational = bool(np.any(weights != 1.0))
+        self._spline = bspline(knots, np.column_stack([points * weights[:, None], weights]) if self._rational
+                               else points, self.degree)
         self.domain = (float(knots[0]), float(knots[-1]))
         self._table = ArcLengthTable.build(self.speed, np.unique(knots), self.tolerance, _DS_MAX)
         if not self._table.length > 0:
             raise ValueError("NURBS has zero length (all control points coincide)")
         self._maxima: np.ndarray | None = None
+        self._last_param: tuple[np.ndarray, np.ndarray] | None = None      # (s, u) of the last ``param``
 
     # -- parameter space ---------------------------------------------------------------------------
 
     def _homogeneous(self, u: np.ndarray, nu: int) -> np.ndarray:
         if nu > self.degree:
-            return np.zeros((u.size, 4))
+            return np.zeros((u.size, 4 if self._rational else 3))
         return self._spline(u, nu)
 
     def _u(self, u: np.ndarray | float) -> np.ndarray:
@@ -134,12 +196,14 @@ class Nurbs:
     def evaluate(self, u: np.ndarray | float) -> np.ndarray:
         """Curve points C(u) (n, 3) mm at parameters ``u`` (clipped to the knot range)."""
         h = self._homogeneous(self._u(u), 0)
-        return h[:, :3] / h[:, 3:]
+        return h[:, :3] / h[:, 3:] if self._rational else h
 
     def derivatives(self, u: np.ndarray | float, order: int = 2) -> tuple[np.ndarray, ...]:
         """(C, C', ..., C^(order)) at parameters ``u``, each (n, 3): mm, mm/u, mm/u^2, mm/u^3 (order <= 3)."""
         u = self._u(u)
         hs = [self._homogeneous(u, nu) for nu in range(order + 1)]
+        if not self._rational:
+            return tuple(hs)
         w = [h[:, 3:] for h in hs]
         binom = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
         out: list[np.ndarray] = []
@@ -152,28 +216,20 @@ class Nurbs:
 
     def speed(self, u: np.ndarray) -> np.ndarray:
         """|C'(u)| (n,), mm per unit parameter."""
+        if not self._rational:
+            d = self._spline(u, 1)
+            return np.sqrt(np.einsum("ij,ij->i", d, d))
         h, h1 = self._spline(u), self._spline(u, 1)
         d = h1[:, :3] * h[:, 3:] - h1[:, 3:] * h[:, :3]           # C' = (A' w - w' A) / w^2
         return np.sqrt(np.einsum("ij,ij->i", d, d)) / (h[:, 3] * h[:, 3])
 
     def curvature_at(self, u: np.ndarray | float) -> np.ndarray:
         """Curvature |C' x C''| / |C'|^3 (n,) 1/mm at parameters ``u`` (inf where C' = 0)."""
-        _, d1, d2 = self.derivatives(u)
-        v = np.linalg.norm(d1, axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            k = np.linalg.norm(np.cross(d1, d2), axis=1) / v ** 3
-        return np.where(v > 0, k, np.inf)
+        return curvature_of(*self.derivatives(u)[1:])
 
     def _dcurvature(self, u: np.ndarray | float) -> np.ndarray:
-        """d kappa / du (n,): d|X|/du / |C'|^3 - 3 |X| (C'.C'') / |C'|^5 with X = C' x C'', X' = C' x C'''."""
-        _, d1, d2, d3 = self.derivatives(u, order=3)
-        x = np.cross(d1, d2)
-        nx = np.linalg.norm(x, axis=1)
-        v = np.linalg.norm(d1, axis=1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dnx = np.einsum("ij,ij->i", x, np.cross(d1, d3)) / nx
-            g = dnx / v ** 3 - 3 * nx * np.einsum("ij,ij->i", d1, d2) / v ** 5
-        return np.where((nx > 0) & (v > 0), g, 0.0)
+        """d kappa / du (n,) at parameters ``u`` (``dcurvature_of``)."""
+        return dcurvature_of(*self.derivatives(u, order=3)[1:])
 
     def arclength(self, u: np.ndarray | float) -> np.ndarray:
         """Arc length S(u) (n,) mm from the start of the curve to parameter ``u``."""
@@ -184,12 +240,17 @@ class Nurbs:
 
         Hermite first guess on the table (within ~1e-7 mm) and one Newton step: S(param(s)) = s to
         rounding level, well inside ``tolerance``. The ends map to the ends of the knot range exactly (so end
-        tangents and curvatures are the curve's own there).
+        tangents and curvatures are the curve's own there). The last call's map is kept: points, curvatures
+        and Frenet derivatives asked at the same arc lengths in a row map them once.
         """
         s = clip_lengths(s, self.length)
+        last = self._last_param
+        if last is not None and last[0].shape == s.shape and np.array_equal(last[0], s):
+            return last[1].copy()
         u = self._table.param(s, self.speed, newton_steps=1)
         u[s <= 0.0] = self.domain[0]
         u[s >= self.length] = self.domain[1]
+        self._last_param = (s, u.copy())
         return u
 
     # -- the Segment contract ----------------------------------------------------------------------
@@ -233,22 +294,7 @@ class Nurbs:
         return self._maxima.copy()
 
     def _find_maxima(self) -> np.ndarray:
-        spans = np.unique(self.knots)
-        grid = np.unique(np.concatenate([np.linspace(a, b, _GRID_PER_SPAN + 1)
-                                         for a, b in zip(spans[:-1], spans[1:])]))
-        g = self._dcurvature(grid)
-        kappa = self.curvature_at(grid)
-        floor = 1e-9 * np.max(kappa[np.isfinite(kappa)], initial=0.0) / (self.domain[1] - self.domain[0])
-        sign = np.where(g > floor, 1, np.where(g < -floor, -1, 0))
-        nz = np.flatnonzero(sign)
-        i, j = nz[:-1], nz[1:]
-        fall = (sign[i] > 0) & (sign[j] < 0)
-        if not fall.any():
-            return np.empty(0)
-        i, j = i[fall], j[fall]
-        xtol = 1e-10 * (self.domain[1] - self.domain[0])
-        roots = falling_roots(self._dcurvature, grid[i], grid[j], g[i], g[j], xtol)
-        return self.arclength(roots)
+        return find_curvature_maxima(self._dcurvature, self.curvature_at, self.arclength, np.unique(self.knots))
 
     def __repr__(self) -> str:
         return (f"Nurbs(degree={self.degree}, {len(self.control_points)} control points, "
