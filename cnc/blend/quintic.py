@@ -31,9 +31,10 @@ import numpy as np
 from cnc.geometry.arc import Arc
 from cnc.geometry.arclength import ArcLengthTable, clip_lengths
 from cnc.geometry.base import Blend
-from cnc.geometry.frenet import frenet, from_parametric
+from cnc.geometry.frenet import frenet
 from cnc.geometry.line import Line
 from cnc.geometry.nurbs import Nurbs, curvature_of, dcurvature_of, find_curvature_maxima
+from cnc.geometry.parametric import ArcLengthCurve
 
 SAMPLES = 384                # quintic samples for the deviation
 PATH_SAMPLES = 128           # samples of each removed programmed part
@@ -174,7 +175,7 @@ def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, t
     return None
 
 
-class Quintic:
+class Quintic(ArcLengthCurve):
     """The G2 quintic Bezier transition with (6, 3) control points ``ctrl`` (mm), as a segment.
 
     A single-span polynomial curve: C(u) = P0 + sum_k a_k u^k (0 <= u <= 1), the power-basis coefficients
@@ -246,29 +247,6 @@ class Quintic:
     def length(self) -> float:
         """Arc length, mm."""
         return self._table.length
-
-    def point(self, s: np.ndarray | float) -> np.ndarray:
-        """Positions (n, 3) mm at arc lengths ``s``; point(0) is start and point(length) is end exactly."""
-        s = clip_lengths(s, self.length)
-        p = self.evaluate(self.param(s))
-        p[s <= 0.0] = self.start
-        p[s >= self.length] = self.end
-        return p
-
-    def tangent(self, s: np.ndarray | float) -> np.ndarray:
-        """Unit tangents C'/|C'| (n, 3) at arc lengths ``s``."""
-        _, d1 = self.derivatives(self.param(s), order=1)
-        return d1 / np.linalg.norm(d1, axis=1)[:, None]
-
-    def curvature(self, s: np.ndarray | float) -> np.ndarray:
-        """Curvature (n,) 1/mm at arc lengths ``s``."""
-        return self.curvature_at(self.param(s))
-
-    def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(r', r'', r''') (n, 3) at arc lengths ``s`` (cnc.geometry.frenet), from C', C'', C'''."""
-        _, d1, d2, d3 = self.derivatives(self.param(s), order=3)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return from_parametric(d1, d2, d3)
 
     def curvature_maxima(self) -> np.ndarray:
         """Arc lengths (mm, increasing) of the interior local maxima of curvature (``find_curvature_maxima``)."""

@@ -23,7 +23,7 @@ import numpy as np
 
 from cnc.geometry.arclength import ArcLengthTable, clip_lengths
 from cnc.geometry.base import Blend
-from cnc.geometry.frenet import from_parametric
+from cnc.geometry.parametric import ArcLengthCurve
 
 _DS_MAX = 2.0               # mm, longest table interval
 _GRID_PER_SPAN = 64         # samples of d kappa / du per knot span when bracketing curvature maxima
@@ -152,7 +152,7 @@ def _validate(degree: int, points: np.ndarray, weights: np.ndarray, knots: np.nd
         raise ValueError(f"NURBS interior knot repeated more than degree ({degree}) times: the curve would break")
 
 
-class Nurbs:
+class Nurbs(ArcLengthCurve):
     """Rational B-spline of ``degree`` with (n, 3) ``control_points`` (mm), n ``weights`` and clamped ``knots``.
 
     ``feed`` is mm/s; ``tolerance`` (mm) is the arc-length accuracy target (Table 1: 1e-6 mm).
@@ -259,29 +259,6 @@ class Nurbs:
     def length(self) -> float:
         """Arc length, mm (adaptive Gauss-Legendre, error well below ``tolerance``)."""
         return self._table.length
-
-    def point(self, s: np.ndarray | float) -> np.ndarray:
-        """Positions (n, 3) mm at arc lengths ``s``; point(0) is start and point(length) is end exactly."""
-        s = clip_lengths(s, self.length)
-        p = self.evaluate(self.param(s))
-        p[s <= 0.0] = self.start
-        p[s >= self.length] = self.end
-        return p
-
-    def tangent(self, s: np.ndarray | float) -> np.ndarray:
-        """Unit tangents C'/|C'| (n, 3) at arc lengths ``s``."""
-        _, d1 = self.derivatives(self.param(s), order=1)
-        return d1 / np.linalg.norm(d1, axis=1)[:, None]
-
-    def curvature(self, s: np.ndarray | float) -> np.ndarray:
-        """Curvature (n,) 1/mm at arc lengths ``s``."""
-        return self.curvature_at(self.param(s))
-
-    def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(r', r'', r''') (n, 3) at arc lengths ``s`` (cnc.geometry.frenet), from C', C'', C'''."""
-        _, d1, d2, d3 = self.derivatives(self.param(s), order=3)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return from_parametric(d1, d2, d3)
 
     def curvature_maxima(self) -> np.ndarray:
         """Arc lengths (mm, increasing) of the interior local maxima of curvature.
