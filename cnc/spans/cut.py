@@ -125,8 +125,8 @@ def _pieces(seg, feed: float, budget: Budget) -> tuple[list[tuple[float, float, 
         frame = frenet(seg, np.concatenate([np.linspace(0.0, length, NURBS_SAMPLES), m]))
         share = budget.share_at(*frame, feed, CURVE_SHARE_MIN)
         budget = budget.shared(share)
-        if m.size:
-            lim = velocity_limit(*frenet(seg, m), budget)
+        if m.size:                                   # the maxima are the frame's last rows
+            lim = velocity_limit(*(x[NURBS_SAMPLES:] for x in frame), budget)
             keep = lim < feed
             m, lim = m[keep], lim[keep]
         else:
