@@ -159,16 +159,15 @@ class Budget:
                  floor: float = TRANSITION_SHARE_MIN) -> tuple[float, float]:
         """The (acceleration, jerk) share, each in [``floor``, SHARE_MAX], of a curved span with r' = t, r'' = r2,
         r''' = r3 (each (n, 3)) at its sample points and velocity cap ``v_max`` (mm/s): the largest shares
-        with which the vector-length bounds still hold at v = SHARE_SPEED min(v_0, v_max), v_0 the velocity
+        with which the vector-length bounds still hold at v = min(v_max, SHARE_SPEED v_0), v_0 the velocity
         the curvature alone allows (the bounds with a_t = j_t = 0, and the path's curvature limits).
 
         Closed form at each point, with A, J the smallest axis limits, c1 = kappa^2 v^3, c2 = |kappa'| v^3,
         c3 = kappa tau v^3, b = 3 kappa v A: s_a = s_j = s solves (s J + c1)^2 + (s b + c2)^2 = J^2 - c3^2
         (s_a is also bounded by s_a^2 A^2 + kappa^2 v^4 <= A^2); then s_j is raised to the largest value
         that s_a (at least ``floor``) leaves, (s_j J + c1)^2 = J^2 - c3^2 - (s_a b + c2)^2. The per-axis
-        bounds only widen the
-        admissible set, and any share is safe (the span's velocity limits are computed with it): the share
-        decides only how fast the span is."""
+        bounds only widen the admissible set, and any share is safe (the span's velocity limits are computed
+        with it): the share decides only how fast the span is."""
         A, J = float(self.a_axis.min()), float(self.j_axis.min())
         k2 = np.einsum("ij,ij->i", r2, r2)
         k = np.sqrt(k2)
