@@ -194,19 +194,25 @@ class Budget:
         return sa, float(np.clip(np.min(sj), floor, SHARE_MAX))
 
 
+def _curve_terms(t: np.ndarray, r2: np.ndarray, r3: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(kappa^2, kappa, |kappa'|, (kappa tau)^2) (n,) at points with r' = t, r'' = r2, r''' = r3 (each (n, 3)):
+    kappa' = r'''.N and kappa tau the rest of r''' beside its T and N components (``Budget``)."""
+    k2 = np.einsum("ij,ij->i", r2, r2)
+    k = np.sqrt(k2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        dk = np.abs(np.where(k > 0, np.einsum("ij,ij->i", r3, r2) / k, 0.0))
+        r3t = np.einsum("ij,ij->i", r3, t)
+        kt2 = np.maximum(np.einsum("ij,ij->i", r3, r3) - r3t * r3t - dk * dk, 0.0)
+    return k2, k, dk, kt2
+
+
 def _admissible(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, per_axis: bool):
     """The predicate ok(v) -> (n,) bool of ``Budget``'s axis bounds at points (r', r'', r''') = (t, r2, r3)."""
     at, jt = budget.a_curve, budget.j_curve
     V, A, J = budget.v_axis, budget.a_axis, budget.j_axis
     ta, a2, a3 = np.abs(t), np.abs(r2), np.abs(r3)
-    k2 = np.einsum("ij,ij->i", r2, r2)
-    k = np.sqrt(k2)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        dk = np.where(k > 0, np.einsum("ij,ij->i", r3, r2) / k, 0.0)                 # kappa' = r'''.N
-        r3t = np.einsum("ij,ij->i", r3, t)
-        kt = np.sqrt(np.maximum(np.einsum("ij,ij->i", r3, r3) - r3t * r3t - dk * dk, 0.0))   # kappa tau
-    adk = np.abs(dk)[:, None]
-    k, k2, kt = k[:, None], k2[:, None], kt[:, None]
+    k2, k, adk, kt2 = _curve_terms(t, r2, r3)
+    k, k2, kt, adk = k[:, None], k2[:, None], np.sqrt(kt2)[:, None], adk[:, None]
 
     def ok(v: np.ndarray) -> np.ndarray:
         v = v[:, None]
@@ -265,12 +271,8 @@ def _bound_roots(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, 
     at, jt = budget.a_curve, budget.j_curve
     V, A, J = budget.v_axis, budget.a_axis, budget.j_axis
     ta, a2, a3 = np.abs(t), np.abs(r2), np.abs(r3)
-    k2 = np.einsum("ij,ij->i", r2, r2)
-    k = np.sqrt(k2)
+    k2, k, dk, kt2 = _curve_terms(t, r2, r3)
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        dk = np.abs(np.where(k > 0, np.einsum("ij,ij->i", r3, r2) / k, 0.0))
-        r3t = np.einsum("ij,ij->i", r3, t)
-        kt2 = np.maximum(np.einsum("ij,ij->i", r3, r3) - r3t * r3t - dk * dk, 0.0)
         vel = V / ta if per_axis else np.broadcast_to(V, t.shape)
         acc = np.where(k2[:, None] > 0, ((A * A - at * at) / k2[:, None]) ** 0.25, np.inf)   # kappa = 0: none
         c6 = (k2 * k2 + dk * dk + kt2)[:, None]
