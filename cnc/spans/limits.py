@@ -66,12 +66,13 @@ JOINT_SHARE = 1e-3      # share of every axis jerk limit kept for the joints mer
 CURVE_SHARE_A = 0.5     # share of the axis acceleration limit for s'' on a curved span with no share of its own
 CURVE_SHARE_J = 0.5     # share of the axis jerk limit for s''' on a curved span with no share of its own
 SHARE_SPEED = 0.95      # a curved span's share leaves it this fraction of its curvature-only velocity (below)
-# smallest shares: an arc or NURBS has to speed up and slow down along it; a corner's transition is mostly
-# crossed at one velocity, a clothoid between two lines more often than a quintic at an arc or NURBS (where
-# the velocities on both sides differ); where a floor binds, the span is slowed below SHARE_SPEED instead
+# smallest shares: an arc or NURBS has to speed up and slow down along it; a corner's transition is crossed
+# at one velocity (its cap, ``cnc.spans.cut.cruise_velocity``), so its share is the one SHARE_SPEED sizes: a
+# floor that binds there spends the axis jerk on 3 kappa v a_t (at kappa = 100 /mm and a_t = 100 mm/s^2 that is
+# 30000 v) and slows the corner; the transitions' floor only keeps s'' and s''' possible (a_t, j_t > 0)
 CURVE_SHARE_MIN = 0.5
-QUINTIC_SHARE_MIN = 0.3
-TRANSITION_SHARE_MIN = 0.1
+QUINTIC_SHARE_MIN = 1e-3
+TRANSITION_SHARE_MIN = 1e-3
 SHARE_MAX = 0.99        # largest share: the rest of each axis limit is always the curvature's (a curve straight at
 #                         its samples still bends between them, and a share of 1 would leave it no jerk at all)
 TURN_MERGE = 1e-9       # |t2 - t1| at most this: a joint of two pieces is tangent (merged into one span) ...

@@ -1,0 +1,65 @@
+"""How fast a blended corner is crossed, against the closed-form bound of its clothoid pair.
+
+A corner of deflection D between two long lines under G64 P<tol> becomes a symmetric clothoid pair of half
+length L = tol / (sqrt(pi / D) S(sqrt(D / pi))) (its deviation, Fresnel's S, computed here with scipy), peak
+curvature kappa = D / L and |kappa'| = D / L^2. Crossed at a constant velocity v (a = j = 0) the axes see
+acceleration kappa v^2 and jerk sqrt(kappa^4 + kappa'^2) v^3 at its middle, so no plan can cross it faster
+than v* = min(sqrt(A / kappa), (J / sqrt(kappa^4 + kappa'^2))^(1/3)) by the vector-length bounds. The
+transition's tangential share costs 3 kappa v a_t of that jerk; sized for the corner it costs a few
+per cent, not half of v* (a share of 0.1 crossed a 0.01 mm hairpin at 0.57 v*). The setpoints' own finite
+differences stay inside every axis limit (the audit)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy.special import fresnel
+
+from cnc.audit import audit_arrays, axis_limits, path_limits
+from cnc.config import Machine
+from cnc.post import Pipeline
+
+M = Machine()
+TS = M.motion.period_s
+A, J = 1000.0, 30000.0 * (1 - 1e-3)          # Table 1 axis limits less the joints' share (cnc.spans.limits)
+
+
+def clothoid_bound(deflection: float, tol: float) -> float:
+    """v* (mm/s) of the symmetric pair of a corner of ``deflection`` (rad) sized to deviation ``tol`` (mm)."""
+    t1 = math.sqrt(deflection / math.pi)
+    half = tol / (math.sqrt(math.pi / deflection) * float(fresnel(t1)[0]))
+    k, dk = deflection / half, deflection / half ** 2
+    return min(math.sqrt(A / k), (J / math.hypot(k * k, dk)) ** (1.0 / 3.0))
+
+
+def corner_speed(deg: float, tol: float) -> tuple[float, np.ndarray, np.ndarray, tuple]:
+    """Slowest path speed (mm/s, from the setpoints' s) of a post of one corner between 20 mm lines, the
+    path length s and positions of the setpoints, and the programmed end point."""
+    th = math.radians(deg)                               # the second line turns by deg
+    x, y = 20.0 + 20.0 * math.cos(th), 20.0 * math.sin(th)
+    lines = ["G21 G90 G17", f"G64 P{tol}", "G0 X0 Y0 Z0", "G1 X20 Y0 F6000", f"G1 X{x:.9f} Y{y:.9f}", "M2"]
+    chunks = list(Pipeline(lines, M).chunks())
+    s = np.concatenate([c.s for c in chunks])
+    pos = np.concatenate([c.position for c in chunks])
+    v = np.diff(s) / TS
+    inner = (s[1:] > 5.0) & (s[1:] < s[-1] - 5.0)        # away from the start and the stop
+    return float(v[inner].min()), s, pos, (float(f"{x:.9f}"), float(f"{y:.9f}"), 0.0)
+
+
+@pytest.mark.parametrize("deg", [60.0, 90.0, 135.0, 179.0])
+def test_blended_corner_is_crossed_near_its_clothoid_bound(deg):
+    v_min, s, pos, end = corner_speed(deg, 0.01)
+    bound = clothoid_bound(math.radians(deg), 0.01)
+    assert v_min >= 0.9 * bound, (v_min, bound)
+    a = audit_arrays(s, pos, TS, axis_limits(M), path_limits(M))
+    assert a.axes_held and a.path_held
+    assert np.allclose(pos[-1], end, rtol=0, atol=1e-12)
+
+
+def test_ninety_degree_corner_at_a_hundredth_beats_the_junction_model():
+    # the junction model turns the velocity by A Ts per period: a 90 degree corner at A Ts / |t2 - t1| =
+    # 1000 * 0.001 / sqrt(2) = 0.71 mm/s; the blended corner at 0.01 mm allows about 2.6 mm/s
+    v_min = corner_speed(90.0, 0.01)[0]
+    assert v_min > 2.0 * (1000.0 * TS / math.sqrt(2.0))
