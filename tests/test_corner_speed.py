@@ -63,3 +63,48 @@ def test_ninety_degree_corner_at_a_hundredth_beats_the_junction_model():
     # 1000 * 0.001 / sqrt(2) = 0.71 mm/s; the blended corner at 0.01 mm allows about 2.6 mm/s
     v_min = corner_speed(90.0, 0.01)[0]
     assert v_min > 2.0 * (1000.0 * TS / math.sqrt(2.0))
+
+
+@pytest.mark.parametrize("c", [0.8, 1.3, 2.2])
+def test_quintic_end_speed_keeps_tangent_and_curvature_at_both_ends(c):
+    # r'(0) = c lambda T0 and r''(0) = (c lambda)^2 K0: the curvature vector (r'' - (r''.T) T) / |r'|^2 is K0
+    # for any c; checked by finite differences of the points in arc length (second order, h = 1e-4 mm)
+    from cnc.blend.quintic import Quintic, control_points
+    p0, p5 = np.array([1.0, 2.0, 3.0]), np.array([2.5, 2.8, 3.1])
+    t0, t5 = np.array([1.0, 0.0, 0.0]), np.array([0.6, 0.8, 0.0])
+    k0, k5 = 0.3 * np.array([0.0, 1.0, 0.0]), 0.5 * np.array([-0.8, 0.6, 0.0])
+    q = Quintic(control_points(p0, t0, k0, p5, t5, k5, c), feed=5.0)
+    h = 1e-4
+    a, b, e = q.point(np.array([0.0, h, 2 * h]))
+    assert np.allclose((-3 * a + 4 * b - e) / (2 * h), t0, atol=1e-6)
+    assert np.allclose((a - 2 * b + e) / h ** 2, k0, atol=2e-3)
+    L = q.length
+    a, b, e = q.point(np.array([L, L - h, L - 2 * h]))
+    assert np.allclose((3 * a - 4 * b + e) / (2 * h), t5, atol=1e-6)
+    assert np.allclose((a - 2 * b + e) / h ** 2, k5, atol=2e-3)
+
+
+def line_arc_corner(deg: float) -> tuple[list[str], tuple]:
+    """A 20 mm line along X, then a G3 arc of radius 20 starting in the direction turned by ``deg``."""
+    th = math.radians(deg)
+    cx, cy = 20.0 - 20.0 * math.sin(th), 20.0 * math.cos(th)     # centre left of the start tangent
+    a1 = math.atan2(-cy, 20.0 - cx) + 0.5                         # 0.5 rad of arc, counter-clockwise
+    x, y = cx + 20.0 * math.cos(a1), cy + 20.0 * math.sin(a1)
+    return ["G21 G90 G17", "G64 P0.01", "G0 X0 Y0 Z0", "G1 X20 Y0 F6000",
+            f"G3 X{x:.9f} Y{y:.9f} I{cx - 20.0:.9f} J{cy:.9f}", "M2"], (x, y)
+
+
+@pytest.mark.parametrize("deg", [90.0, 150.0])
+def test_line_arc_corner_quintic_is_crossed_near_the_clothoid_bound(deg):
+    # a corner between a line and a gentle arc (kappa = 0.05 /mm) is nearly a line corner: its G2 quintic,
+    # at the same tolerance, is crossed near the closed-form bound of the line corner's clothoid pair
+    lines, end = line_arc_corner(deg)
+    chunks = list(Pipeline(lines, M).chunks())
+    s = np.concatenate([c.s for c in chunks])
+    pos = np.concatenate([c.position for c in chunks])
+    v = np.diff(s) / TS
+    inner = (s[1:] > 5.0) & (s[1:] < s[-1] - 5.0)
+    assert float(v[inner].min()) >= 0.85 * clothoid_bound(math.radians(deg), 0.01)
+    a = audit_arrays(s, pos, TS, axis_limits(M), path_limits(M))
+    assert a.axes_held and a.path_held
+    assert np.allclose(pos[-1][:2], end, rtol=0, atol=1e-9)

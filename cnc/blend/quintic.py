@@ -3,7 +3,8 @@
 At a junction of segments a and b that is not curvature-continuous (a corner, or a tangent joint where the
 curvature vector jumps: a line into an arc), a is cut at arc length len_a - d and b at d (mm). Between the
 cut points P0 (on a) and P5 (on b), with unit tangents T0, T5 and curvature vectors K0 = kappa0 N0,
-K5 = kappa5 N5 there, the quintic Bezier curve with lambda = |P5 - P0| and
+K5 = kappa5 N5 there, the quintic Bezier curve with lambda = c |P5 - P0| (c: ``end_speed``, 1 + 0.3 (turn /
+90 degrees)^2, so that a sharp corner's turn is spread along the curve) and
 
     P1 = P0 + lambda/5 T0,   P2 = P0 + 2 lambda/5 T0 + lambda^2/20 K0,
     P4 = P5 - lambda/5 T5,   P3 = P5 - 2 lambda/5 T5 + lambda^2/20 K5
@@ -56,11 +57,30 @@ _B = _bernstein(_U)
 _B4 = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) * _U[:, None] ** np.arange(5) * (1.0 - _U[:, None]) ** (4 - np.arange(5))
 
 
-def control_points(p0, t0, k0, p5, t5, k5) -> np.ndarray:
-    """The (6, 3) control points of the G2 quintic from P0 (T0, K0) to P5 (T5, K5) (module docstring)."""
-    lam = float(np.linalg.norm(p5 - p0))
+def control_points(p0, t0, k0, p5, t5, k5, c: float = 1.0) -> np.ndarray:
+    """The (6, 3) control points of the G2 quintic from P0 (T0, K0) to P5 (T5, K5) (module docstring) with
+    end speed |r'| = c lambda (``end_speed``; c = 1: lambda): r'(0) = c lambda T0, r''(0) = (c lambda)^2 K0,
+    so the curvature vector at each end is K whatever c > 0."""
+    lam = c * float(np.linalg.norm(p5 - p0))
     return np.array([p0, p0 + lam / 5 * t0, p0 + 2 * lam / 5 * t0 + lam * lam / 20 * k0,
                      p5 - 2 * lam / 5 * t5 + lam * lam / 20 * k5, p5 - lam / 5 * t5, p5])
+
+
+END_SPEED_GAIN = 0.3         # end_speed: c = 1 + END_SPEED_GAIN (turn / 90 degrees)^2
+
+
+def end_speed(t0: np.ndarray, t5: np.ndarray) -> float:
+    """The end speed factor c of the quintic between unit tangents t0 and t5: 1 + 0.3 (turn / (pi/2))^2 for
+    the angle it turns (1.3 at 90 degrees, 2.2 at a reversal).
+
+    With c = 1 a sharp corner's quintic crowds its turn into the middle: at a 90 degree line corner within
+    0.01 mm its curvature peaks at 38 /mm over 0.051 mm, and the axis jerk limit allows 1.5 mm/s along it
+    against 2.6 mm/s with c = 1.3 (the corner's clothoid pair: 2.5); at 135 degrees 0.80 against 1.6 mm/s.
+    Faster ends spread the turn along a longer curve within the same deviation. (Larger c, about 2 at 90
+    degrees, fits as well but bulges; the speed is not monotone in c, so c stays on its first rise.)"""
+    cos = float(np.clip(np.dot(t0, t5), -1.0, 1.0))
+    turn = math.acos(cos) / (0.5 * math.pi)
+    return 1.0 + END_SPEED_GAIN * turn * turn
 
 
 def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -167,7 +187,8 @@ def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, t
             continue
         removed_a, removed_b = _removed(a, sa, a.length), _removed(b, 0.0, sb)
         (pa, _, (ta, ka, _)), (pb, _, (tb, kb, _)) = removed_a, removed_b
-        ctrl = control_points(pa[0], ta[0], ka[0], pb[-1], tb[-1], kb[-1])      # at a(sa) and b(sb)
+        ctrl = control_points(pa[0], ta[0], ka[0], pb[-1], tb[-1], kb[-1],       # at a(sa) and b(sb)
+                              end_speed(ta[0], tb[-1]))
         if np.all(np.isfinite(ctrl)) and _speed_ok(ctrl):
             dev = deviation(ctrl, removed_a, *whole, removed_b)
             if dev <= tolerance:
