@@ -108,3 +108,40 @@ def test_line_arc_corner_quintic_is_crossed_near_the_clothoid_bound(deg):
     a = audit_arrays(s, pos, TS, axis_limits(M), path_limits(M))
     assert a.axes_held and a.path_held
     assert np.allclose(pos[-1][:2], end, rtol=0, atol=1e-9)
+
+
+def pair_bound(deflection: float, trim: float) -> float:
+    """v* (mm/s) of the symmetric pair of ``deflection`` (rad) whose trim from the vertex is ``trim`` mm:
+    d = a (C(t1) + S(t1) tan(D / 2)), a = L sqrt(pi / D), t1 = sqrt(D / pi) (Fresnel's C, S from scipy)."""
+    t1 = math.sqrt(deflection / math.pi)
+    s1, c1 = (float(x) for x in fresnel(t1))
+    half = trim / (math.sqrt(math.pi / deflection) * (c1 + s1 * math.tan(0.5 * deflection)))
+    k, dk = deflection / half, deflection / half ** 2
+    return min(math.sqrt(A / k), (J / math.hypot(k * k, dk)) ** (1.0 / 3.0))
+
+
+def test_one_sharp_corner_does_not_slow_a_whole_zigzag():
+    # 300 corners of 90 degrees between 0.08 mm lines (each pair takes half of each line: trim 0.04 mm,
+    # within the 0.01 mm tolerance), then a 125 degree corner into a 5 mm line (its pair, 0.7 times as fast, is
+    # within the factor 2 that chains corners into one span). The zig-zag's corners share
+    # one span; the sharp corner, crossed slower, must not cap them: the zig-zag is crossed near the bound
+    # of its own pairs
+    step = 0.08 / math.sqrt(2.0)
+    lines = ["G21 G90 G17", "G64 P0.01", "G0 X0 Y0 Z0", "F6000"]
+    y = 0.0
+    for i in range(1, 302):
+        y = step if i % 2 else 0.0
+        lines.append(f"G1 X{i * step:.9f} Y{y:.9f}")
+    x_end = 301 * step
+    th = math.radians(125.0)                       # the last line turns by 125 degrees from (1, 1) / sqrt 2
+    d = (math.cos(0.25 * math.pi - th), math.sin(0.25 * math.pi - th))
+    lines += [f"G1 X{x_end + 5 * d[0]:.9f} Y{y + 5 * d[1]:.9f}", "M2"]
+    chunks = list(Pipeline(lines, M).chunks())
+    s = np.concatenate([c.s for c in chunks])
+    pos = np.concatenate([c.position for c in chunks])
+    v = np.diff(s) / TS
+    zig = (pos[1:, 0] > 0.25 * x_end) & (pos[1:, 0] < 0.75 * x_end)
+    bound = pair_bound(0.5 * math.pi, 0.04)
+    assert float(v[zig].min()) >= 0.9 * bound, (float(v[zig].min()), bound)
+    a = audit_arrays(s, pos, TS, axis_limits(M), path_limits(M))
+    assert a.axes_held and a.path_held

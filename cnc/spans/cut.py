@@ -484,15 +484,18 @@ class _Cutter:
 
 
 CHAIN_RATIO = 0.5     # consecutive corner transitions whose velocity caps are within this ratio share a span
+CHAIN_LOWER = 0.9     # ... but one that would lower the open chain's cap below this share of it starts a span
 
 
 def _chained(a, va: float, b, vb: float) -> bool:
     """A corner transition (clothoid) b of cap vb (mm/s) joining one (a) curvature-continuously, in an open
     span of v_max va, both within CHAIN_RATIO: the corners of a CAM polyline, one span at the lower cap
     (breaks between them would leave spans of a few periods, which the short-span merge caps at the
-    slowest of a whole chain)."""
+    slowest of a whole chain). A corner slower than CHAIN_LOWER va is not chained: it would cap every
+    corner before it in the chain (a zig-zag of 2000 corners at 2.0 mm/s ran at the 1.2 mm/s of its last
+    one); as a span of its own it slows the motion only near it."""
     return getattr(a, "kind", "") == "clothoid" == getattr(b, "kind", "") and bool(a.rapid) == bool(b.rapid) \
-        and min(va, vb) >= CHAIN_RATIO * max(va, vb)
+        and min(va, vb) >= CHAIN_RATIO * max(va, vb) and vb >= CHAIN_LOWER * va
 
 
 LINE_RUN = 1024        # consecutive Lines cut together (vectorized); shorter runs go line by line
