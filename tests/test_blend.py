@@ -135,10 +135,11 @@ def test_random_corner_within_tolerance_and_curvature_continuous(angle, la, lb, 
     out = list(blend_segments(items, 0.01, stats))
     assert stats.blended == 1 and stats.kept == 0 and [g.kind for g in out] == ["line", "clothoid", "line"]
     first, c, last = out
-    # the chain is continuous and the lines are trimmed by at most half each
+    # the chain is continuous; the first line (its start is no corner) gives at most 3/4, the second (the
+    # corner at its start) at most half
     assert np.array_equal(first.end, c.start) and np.array_equal(c.end, last.start)
     assert np.array_equal(first.start, a) and np.array_equal(last.end, b)
-    assert c.trim <= 0.5 * min(la, lb) * (1 + 1e-12)
+    assert c.trim <= min(0.75 * la, 0.5 * lb) * (1 + 1e-12)
     # G2 at both ends: tangents and curvature (0 on a line) match the neighbours
     assert np.abs(c.tangent(0.0)[0] - u1).max() <= 1e-12 and np.abs(c.tangent(c.length)[0] - u2).max() <= 1e-12
     assert abs(c.curvature(0.0)[0]) <= 1e-9 and abs(c.curvature(c.length)[0]) <= 1e-9

@@ -6,8 +6,8 @@ deviation from the programmed path is at most the active tolerance: G64 P<tol> (
 for G64 without P. Between two lines: a symmetric clothoid pair (``cnc.blend.clothoid``); at arcs and NURBS:
 a G2 quintic (``cnc.blend.quintic``); runs of CAM polylines are first fitted by a spline
 (``cnc.blend.polyline``). The neighbours are trimmed to meet the transition: the junction at a line's start
-takes at most half of it (``MAX_TRIM``), the one at its end the rest; arcs and NURBS give at most half at
-each end. A line that two corners would leave as a sliver is taken by them (the two pairs meet).
+takes at most half of it (``MAX_TRIM``), the one at its end the rest (``FREE_TRIM`` of a line whose start no
+corner took); arcs and NURBS give at most half at each end. A line that two corners would leave as a sliver is taken by them (the two pairs meet).
 
 A short arc that rounds a corner (its deviation from the corner of its tangents within the tolerance, as CAM
 output's fillets between lines) is not blended at each end but taken whole into one quintic from the segment
@@ -42,6 +42,9 @@ DEFAULT_TOLERANCE_MM = 0.01  # G64 without P when the machine config names none
 MAX_TRIM = 0.5               # fraction of a line that the corner at its start may take (its end: the rest)
 MIN_HALF_MM = 1e-6           # shortest clothoid half (mm): below it the corner is kept (and stopped at)
 MEET_TRIM = 0.75            # ... when two corners meet (no line left between them), of the next line
+FREE_TRIM = 0.75            # fraction of a line whose start no corner took (a stop, a tangent joint) that the
+                            # corner at its end may take: half would leave the next corners of a zig-zag of
+                            # equal lines alternately short and long (the pairs meet), and the short ones slow
 SLIVER = 0.25               # a line left shorter than this share of it between two corners is taken by them
 MIN_REMAINDER_MM = 1e-4     # a line left shorter than this by its corners (but not empty) is trimmed less:
                             # its direction, from its end points, would carry their rounding / its length
@@ -216,11 +219,15 @@ class _Blender:
 
     def _take(self, seg, head: tuple | None, trimmed: float = 0.0) -> None:
         """``seg`` becomes the pending segment, starting at ``head`` (``trimmed`` mm after its start); the
-        junction at its end may take the rest of a line whose start was taken (else MAX_TRIM of it)."""
+        junction at its end may take the rest of a line whose start was taken, FREE_TRIM of one whose start
+        was not, MAX_TRIM of an arc or NURBS."""
         if head is None and type(seg) is Line:
             head = seg.coords[0]
         self.pending, self.head, self.head_trim = seg, head, trimmed
-        self.share = seg.length - trimmed if type(seg) is Line and trimmed > 0 else MAX_TRIM * seg.length
+        if type(seg) is not Line:
+            self.share = MAX_TRIM * seg.length
+        else:
+            self.share = seg.length - trimmed if trimmed > 0 else FREE_TRIM * seg.length
 
     def _junction(self, seg) -> Iterator:
         """The junction of the pending segment and ``seg`` when one of them is no line: kept if already
