@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import importlib.metadata
 import os
 import sys
 import textwrap
@@ -40,11 +39,24 @@ DEFAULT_EXITS = (errors.EXIT_OK, errors.EXIT_INPUT, errors.EXIT_USAGE, errors.EX
 
 def version() -> str:
     """The installed package's version (package metadata), else the source tree's ``cnc.__version__``."""
+    import importlib.metadata        # ~40 ms of imports and a scan of the installed distributions
     try:
         return importlib.metadata.version("cnc")
     except importlib.metadata.PackageNotFoundError:
         from . import __version__
         return __version__
+
+
+class _VersionAction(argparse.Action):
+    """``--version``: prints ``cnc <version>`` and exits; the version is looked up only when asked for."""
+
+    def __init__(self, option_strings: list[str], dest: str = argparse.SUPPRESS, **kwargs) -> None:
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS,
+                         help="show program's version number and exit")
+
+    def __call__(self, parser, namespace, values, option_string=None) -> None:
+        print(f"cnc {version()}")
+        parser.exit()
 
 
 def exit_epilog(module) -> str:
@@ -68,7 +80,7 @@ class _HelpFormatter(argparse.HelpFormatter):
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="cnc", description=DESCRIPTION,
                                      epilog="Run 'cnc COMMAND --help' for a command's options and exit statuses.")
-    parser.add_argument("--version", action="version", version=f"cnc {version()}")
+    parser.add_argument("--version", action=_VersionAction)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     parser.subcommands = {}
     for name in COMMANDS:

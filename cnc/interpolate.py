@@ -32,6 +32,7 @@ from typing import Iterable, Iterator
 
 import numpy as np
 
+from cnc.blend.clothoid import Clothoid, ClothoidTable
 from cnc.config import Machine, extra_of
 from cnc.geometry.line import Line, line_arrays, line_points
 from cnc.geometry.rotary import EXTRA, turn_angles
@@ -83,6 +84,12 @@ class Pieces:
         ends, self.line_len = line_arrays(lines) if lines else (np.zeros((0, 2, 3)), np.zeros(0))
         self.line_start, self.line_end = ends[:, 0], ends[:, 1]
         self.line_of = np.cumsum(self.is_line) - 1       # a line piece's row in the line arrays
+        is_clothoid = [type(seg) is Clothoid for seg in self.segments]
+        if any(is_clothoid):                             # a piece's row in the clothoid table, else -1
+            self.clothoid_of = np.where(is_clothoid, np.cumsum(is_clothoid) - 1, -1)
+            self.clothoids = ClothoidTable([seg for seg, yes in zip(self.segments, is_clothoid) if yes])
+        else:
+            self.clothoid_of, self.clothoids = None, None
         # (span, span arc length at the piece's start) of every piece, ordered as complex numbers are
         # (lexicographically), when some span has several pieces: one searchsorted finds every row's piece
         self.keys = np.repeat(np.arange(len(spans)), count) + 1j * self.cum if np.any(count > 1) else None
@@ -133,7 +140,16 @@ class Pieces:
         if line.any():
             r = self.line_of[flat[line]]
             out[line] = line_points(self.line_start[r], self.line_end[r], self.line_len[r], u[line])
-        other = np.flatnonzero(~line)
+        rest = ~line
+        if self.clothoids is not None:
+            row = self.clothoid_of[flat]
+            on = row >= 0
+            if on.any():
+                out[on] = self.clothoids.point(row[on], u[on])
+                rest &= ~on
+        other = np.flatnonzero(rest)
+        if other.size == 0:
+            return out
         step = np.diff(flat[other])
         if np.any(step < 0):                             # rows not in path order: group them by piece
             other = other[np.argsort(flat[other], kind="stable")]
@@ -289,12 +305,17 @@ class Interpolator:
         snap = (k == periods[g]) & (np.abs(s_loc - length[g]) <= END_SNAP_MM)
         s_geo[snap] = length[g[snap]]                    # a span's last setpoint is its end point exactly
         pieces = Pieces(spans, self.angles if self.rot_cols else None)
-        xyz = pos = pieces.point(g, s_geo)
+        chord = self._chord_rows(spans, g, k, s_loc, length) if self.chord else None
+        if chord is None:
+            xyz = pieces.point(g, s_geo)
+        else:                                            # the setpoints and the chords' middles at once
+            xyz = pieces.point(np.concatenate([g, chord[1]]), np.concatenate([s_geo, chord[2]]))
+            xyz, middle = xyz[:g.size], xyz[g.size:]
+            self._chord_error(chord[0], xyz, middle)
+        pos = xyz
         if self.rot_cols:
             pos = np.concatenate([xyz, pieces.angles(g, s_geo)[:, self.rot_cols]], axis=1)
             self.angles = pieces.angles_end
-        if self.chord:
-            self._chord_error(pieces, spans, g, k, s_loc, xyz, length)
         k_base, s_base = self._advance(windows, s_loc, first + size - 1)
         if pos.shape[0]:
             self.position = pos[-1].copy()
@@ -321,26 +342,28 @@ class Interpolator:
                 self.span_s_end.append(self.s)
         return np.array(k_base, dtype=np.int64), np.array(s_base, dtype=np.float64)
 
-    def _chord_error(self, pieces: Pieces, spans: list[Span], g: np.ndarray, k: np.ndarray,
-                     s_loc: np.ndarray, pos: np.ndarray, length: np.ndarray) -> None:
-        """Raise ``max_chord_error_mm`` to the largest deviation of the chords between consecutive setpoints
-        of the spans that are no single line from the path point at the middle of the profile's s (s from
-        0 at a span's start; the chord of a span's first period starts at the setpoint before it)."""
+    def _chord_rows(self, spans: list[Span], g: np.ndarray, k: np.ndarray, s_loc: np.ndarray,
+                    length: np.ndarray) -> tuple[np.ndarray | slice, np.ndarray, np.ndarray] | None:
+        """(rows, their spans, the profile's s at the middle of each row's period) of the rows on spans that
+        are no single line (s from 0 at a span's start; the first period of a span starts at s = 0), None
+        when there are none."""
         curved = np.fromiter((not sp.straight for sp in spans), dtype=bool, count=len(spans))
         if not curved.any():
-            return
-        s_before = np.empty_like(s_loc)                  # the profile's s and the setpoint a period before
+            return None
+        s_before = np.empty_like(s_loc)                  # the profile's s a period before
         s_before[0], s_before[1:] = self._s_last, s_loc[:-1]
-        p_before = np.empty_like(pos)
-        p_before[0], p_before[1:] = self.position[:3], pos[:-1]
-        if curved.all():
-            rows = slice(None)
-        else:
-            rows = np.flatnonzero(curved[g])
+        rows = slice(None) if curved.all() else np.flatnonzero(curved[g])
         gr = g[rows]
         before = np.where(k[rows] == 1, 0.0, s_before[rows])
-        mid = np.clip(0.5 * (before + s_loc[rows]), 0.0, length[gr])
-        dev = chord_deviation(p_before[rows], pos[rows], pieces.point(gr, mid))
+        return rows, gr, np.clip(0.5 * (before + s_loc[rows]), 0.0, length[gr])
+
+    def _chord_error(self, rows: np.ndarray | slice, pos: np.ndarray, middle: np.ndarray) -> None:
+        """Raise ``max_chord_error_mm`` to the largest deviation of the chords between consecutive setpoints
+        ``pos`` (the chord of the first row starts at the setpoint before it) of ``rows`` from the path
+        points ``middle`` at the middle of their periods' s."""
+        p_before = np.empty_like(pos)
+        p_before[0], p_before[1:] = self.position[:3], pos[:-1]
+        dev = chord_deviation(p_before[rows], pos[rows], middle)
         if dev.size:
             self.max_chord_error_mm = max(self.max_chord_error_mm, float(dev.max()))
 
