@@ -214,6 +214,13 @@ class Nurbs(ArcLengthCurve):
             out.append(acc / w[0])
         return tuple(out)
 
+    def parametric_derivatives(self, u: np.ndarray | float, order: int) -> tuple[np.ndarray, ...]:
+        """(C', ..., C^(order)) at parameters ``u``: a polynomial spline does not evaluate C for them."""
+        if self._rational:
+            return self.derivatives(u, order)[1:]
+        u = self._u(u)
+        return tuple(self._homogeneous(u, nu) for nu in range(1, order + 1))
+
     def speed(self, u: np.ndarray) -> np.ndarray:
         """|C'(u)| (n,), mm per unit parameter."""
         if not self._rational:
@@ -225,11 +232,11 @@ class Nurbs(ArcLengthCurve):
 
     def curvature_at(self, u: np.ndarray | float) -> np.ndarray:
         """Curvature |C' x C''| / |C'|^3 (n,) 1/mm at parameters ``u`` (inf where C' = 0)."""
-        return curvature_of(*self.derivatives(u)[1:])
+        return curvature_of(*self.parametric_derivatives(u, 2))
 
     def _dcurvature(self, u: np.ndarray | float) -> np.ndarray:
         """d kappa / du (n,) at parameters ``u`` (``dcurvature_of``)."""
-        return dcurvature_of(*self.derivatives(u, order=3)[1:])
+        return dcurvature_of(*self.parametric_derivatives(u, 3))
 
     def arclength(self, u: np.ndarray | float) -> np.ndarray:
         """Arc length S(u) (n,) mm from the start of the curve to parameter ``u``."""

@@ -24,9 +24,14 @@ class ArcLengthCurve:
         p[s >= self.length] = self.end
         return p
 
+    def parametric_derivatives(self, u: np.ndarray, order: int) -> tuple[np.ndarray, ...]:
+        """(C', ..., C^(order)) (n, 3) at parameters ``u``: ``derivatives`` without C itself (a subclass
+        that can skip computing C overrides this)."""
+        return self.derivatives(u, order=order)[1:]
+
     def tangent(self, s: np.ndarray | float) -> np.ndarray:
         """Unit tangents C'/|C'| (n, 3) at arc lengths ``s``."""
-        _, d1 = self.derivatives(self.param(s), order=1)
+        d1, = self.parametric_derivatives(self.param(s), 1)
         return d1 / row_norms(d1)[:, None]
 
     def curvature(self, s: np.ndarray | float) -> np.ndarray:
@@ -35,6 +40,6 @@ class ArcLengthCurve:
 
     def frenet(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(r', r'', r''') (n, 3) at arc lengths ``s`` (cnc.geometry.frenet), from C', C'', C'''."""
-        _, d1, d2, d3 = self.derivatives(self.param(s), order=3)
+        d1, d2, d3 = self.parametric_derivatives(self.param(s), 3)
         with np.errstate(divide="ignore", invalid="ignore"):
             return from_parametric(d1, d2, d3)
