@@ -116,6 +116,28 @@ def test_curvature_matches_independent_derivatives():
         np.testing.assert_allclose(nurbs.tangent(nurbs.arclength(u))[0], d1 / np.linalg.norm(d1), atol=1e-9)
 
 
+@pytest.mark.parametrize("weights", ["one", "random"])
+def test_parametric_derivatives_match_independent_derivatives(weights):
+    """C', C'' of polynomial (weights 1: C itself is not evaluated) and rational splines against the
+    complex-step de Boor; the frame's r' is the unit tangent and |r''| the curvature."""
+    nurbs = random_nurbs(4)
+    if weights == "one":
+        nurbs = Nurbs(3, nurbs.control_points, np.ones(len(nurbs.weights)), nurbs.knots, feed=10.0)
+    curve = as_curve(nurbs)
+    u = np.linspace(1.05, 3.95, 15)
+    d1, d2, d3 = nurbs.parametric_derivatives(u, 3)
+    scale = np.abs(d1).max()
+    np.testing.assert_allclose(d1, [de_boor_d1(x, curve) for x in u], atol=1e-11 * scale)
+    np.testing.assert_allclose(d2, [de_boor_d2(x, curve) for x in u], atol=1e-6 * np.abs(d2).max())
+    np.testing.assert_allclose(d3, (nurbs.parametric_derivatives(u + 1e-6, 2)[1]
+                                    - nurbs.parametric_derivatives(u - 1e-6, 2)[1]) / 2e-6,
+                               atol=1e-5 * np.abs(d3).max())
+    t, r2, _ = nurbs.frenet(nurbs.arclength(u))
+    exact_d1 = np.array([de_boor_d1(x, curve) for x in u])
+    np.testing.assert_allclose(t, exact_d1 / np.linalg.norm(exact_d1, axis=1)[:, None], atol=1e-9)
+    np.testing.assert_allclose(np.linalg.norm(r2, axis=1), nurbs.curvature_at(u), rtol=1e-9)
+
+
 # ------------------------------------------------------------------------------ quarter circle
 
 def test_quarter_circle_is_exact():

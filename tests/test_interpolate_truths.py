@@ -180,3 +180,30 @@ def test_chord_error_of_a_circle_is_the_sagitta_of_the_longest_step():
     ds = np.diff(out["s"])
     expected = float(np.max(r * (1.0 - np.cos(ds / (2.0 * r)))))
     assert ip.max_chord_error_mm == pytest.approx(expected, rel=1e-6)
+
+
+def test_pieces_of_blended_corners_are_each_segments_own_points():
+    """Pieces evaluates a window's clothoid corners in one table call, its lines at once and the rest
+    piece by piece: every row equals the segment's own ``point`` at that arc length on it."""
+    from cnc.blend import blend_segments, default_tolerance
+    from cnc.blend.clothoid import Clothoid
+    from cnc.gcode import iter_items
+    from cnc.interpolate import Pieces
+    from cnc.spans import Span, iter_spans
+
+    lines = ["G21 G90 G17 G64 P0.05", "G0 X0 Y0", "G1 F3000 X10", "Y10", "X20 Y12", "G3 X30 Y12 I5 J0",
+             "G1 X30 Y0", "X40 Y5", "Y20", "X0", "Y0", "M2"]
+    warnings: list[str] = []
+    items = blend_segments(iter_items(lines, M, file="<t>"), default_tolerance(M), warnings=warnings)
+    spans = [sp for sp in iter_spans(items, M, warnings) if isinstance(sp, Span)]
+    pieces = Pieces(spans)
+    assert any(type(seg) is Clothoid for seg in pieces.segments)
+    rng = np.random.default_rng(5)
+    g = np.repeat(np.arange(len(spans)), 40)
+    s = np.concatenate([np.sort(rng.uniform(0.0, sp.length, 40)) for sp in spans])
+    got = pieces.point(g, s)
+    for i in range(g.size):
+        sp = spans[int(g[i])]
+        j = max(int(np.searchsorted(sp.cum[:-1], s[i], side="right")) - 1, 0)
+        u = min(max(s[i] - sp.cum[j], 0.0), sp.lens[j]) + sp.s0[j]
+        assert np.array_equal(got[i], sp.segments[j].point(np.array([u]))[0]), (i, type(sp.segments[j]))
