@@ -19,8 +19,10 @@ One evaluation path: consecutive spans are interpolated together, up to ``chunk_
 longer span in windows of its periods). The rows' s come from their profiles at once
 (``cnc.plan.profile.s_grid``), their positions from the spans' pieces read through the span's public
 arrays (``segments``, ``s0``, ``lens``, ``cum``), one vectorized call per piece type: every line piece
-at once (``cnc.geometry.line.line_points``, the formula of ``Line.point``), each arc or NURBS segment with
-its own ``point`` on all its rows.
+at once (``cnc.geometry.line.line_points``, the formula of ``Line.point``), every clothoid corner at once
+(``cnc.blend.clothoid.ClothoidTable``, the formula of ``Clothoid.point``), each other segment (arc, NURBS,
+quintic) with its own ``point`` on all its rows. The chord error's path points (the middle of each
+period's s) are evaluated in the same call as the setpoints.
 
 Output is a stream of ``SetpointChunk`` s of at most ``CHUNK_ROWS`` rows. Units: mm, s.
 """
@@ -65,7 +67,8 @@ class Pieces:
     """The pieces of several spans (their ``segments``, ``s0``, ``lens`` and ``cum``) in flat arrays, and
     their points: ``point(g, s)`` evaluates ``spans[g[i]]`` at span arc length ``s[i]`` (mm) row by row,
     per piece type in one vectorized call: every line piece of every span at once (``line_points``),
-    each other segment (arc, NURBS) with its own ``point`` on all its rows."""
+    every clothoid at once (``ClothoidTable``), each other segment (arc, NURBS, quintic) with its own
+    ``point`` on all its rows."""
 
     def __init__(self, spans: list[Span], angles: np.ndarray | None = None) -> None:
         count = np.array([len(sp.segments) for sp in spans], dtype=np.int64)
