@@ -145,6 +145,36 @@ _OFF_A, _OFF_D, _BLOCK = _block_offsets()
 _LADDER_A, _LADDER_D = (x.ravel() for x in np.meshgrid(LADDER, LADDER, indexing="ij"))
 
 
+def _layout(k: int, ladder: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(offsets, positions), both (2, n) int, of the candidates of k centres (and the ladder): row 0 is Da,
+    row 1 Dd, and the part lengths are offsets + values[positions] with values = (a, d, m, s) of each
+    centre in turn, then 0 (``_part_grid``). Centre c's blocks start their Da at (a, d, m, s) and their Dd
+    at (d, a, s, m); the ladder's lengths are its offsets alone."""
+    key = (k, ladder)
+    hit = _LAYOUTS.get(key)
+    if hit is None:
+        off_a, off_d, pos_a, pos_d = [], [], [], []
+        for c in range(k):
+            off_a.append(_OFF_A)
+            off_d.append(_OFF_D)
+            pos_a.append(4 * c + np.array([0, 1, 2, 3])[_BLOCK])
+            pos_d.append(4 * c + np.array([1, 0, 3, 2])[_BLOCK])
+        if ladder:
+            off_a.append(_LADDER_A)
+            off_d.append(_LADDER_D)
+            pos_a.append(np.full(_LADDER_A.size, 4 * k))
+            pos_d.append(np.full(_LADDER_D.size, 4 * k))
+        hit = np.stack([np.concatenate(off_a), np.concatenate(off_d)]), \
+            np.stack([np.concatenate(pos_a), np.concatenate(pos_d)])
+        for a in hit:
+            a.flags.writeable = False
+        _LAYOUTS[key] = hit
+    return hit
+
+
+_LAYOUTS: dict = {}
+
+
 class Pairs(NamedTuple):
     """Candidate part lengths (Da, Dd) in periods with what the search computes from them alone, for one
     set of limits and Ts: ints to index the capacity table, the same values as floats for the arithmetic
@@ -162,23 +192,44 @@ class Pairs(NamedTuple):
     dm: np.ndarray          # Dd + Da + Dd
 
 
-def _candidates(da: np.ndarray, dd: np.ndarray) -> tuple[np.ndarray, ...]:
-    """(da, dd, fa, fd, base, tie, dm) of ``Pairs``: what depends on the part lengths alone."""
-    fa, fd = da.astype(float), dd.astype(float)
+def _candidates(parts: np.ndarray) -> tuple[np.ndarray, ...]:
+    """(parts, da, dd, fa, fd, base, tie, dm) of the (2, n) part lengths (rows Da, Dd): what depends on
+    the part lengths alone (``Pairs``' fields, the parts themselves first)."""
+    f = parts.astype(float)
+    fa, fd = f[0], f[1]
     base = fa + fd
-    return da, dd, fa, fd, base, (1.0 - 1e-7) * base, fd + base
+    return parts, parts[0], parts[1], fa, fd, base, (1.0 - 1e-7) * base, fd + base
 
 
-def _as_pairs(da: np.ndarray, dd: np.ndarray, lim: Limits, ts: float,
+def _cap_values(size: int, lim: Limits, ts: float) -> np.ndarray:
+    """capacity(0 .. n-1) with SLACK as an array (n >= size), cached per (a_max, j_max, Ts): the values
+    the candidates read elementwise (the same as ``capacity`` of the candidates themselves). Grown to
+    twice the request when too short; bounded (cleared when full)."""
+    key = (lim.a_max, lim.j_max, ts)
+    hit = _CAP_VALUES.get(key)
+    if hit is None or hit.size < size:
+        if len(_CAP_VALUES) >= _CACHE_SIZE:
+            _CAP_VALUES.clear()
+        hit = capacity(np.arange(max(2 * size, 256 if hit is None else 2 * hit.size)), lim, ts) * (1.0 + SLACK)
+        hit.flags.writeable = False
+        _CAP_VALUES[key] = hit
+    return hit
+
+
+_CAP_VALUES: dict = {}
+
+
+def _as_pairs(parts: np.ndarray, lim: Limits, ts: float,
               candidates: tuple[np.ndarray, ...] | None = None) -> Pairs:
-    """``Pairs`` of the part lengths da, dd (``candidates``: their ``_candidates``, if already made)."""
-    da, dd, fa, fd, base, tie, dm = candidates or _candidates(da, dd)
-    _cap_entry(1 + max(int(da.max()), int(dd.max())), lim, ts)
-    cap = capacity(np.concatenate([da, dd]), lim, ts) * (1.0 + SLACK)      # the table's values, elementwise
-    c1, c2 = cap[:da.size], cap[da.size:]
-    out = Pairs(da, dd, fa, fd, base, c1, c2, tie, c2 * fd, dm)
-    for a in out:
-        a.flags.writeable = False
+    """``Pairs`` of the (2, n) part lengths (rows Da, Dd; ``candidates``: their ``_candidates``, if made)."""
+    parts, da, dd, fa, fd, base, tie, dm = candidates or _candidates(parts)
+    size = 1 + int(parts.max())
+    _cap_entry(size, lim, ts)                    # the capacity table's length follows every request
+    cap = _cap_values(size, lim, ts)[parts]
+    c1, c2 = cap[0], cap[1]
+    c2d = c2 * fd
+    out = Pairs(da, dd, fa, fd, base, c1, c2, tie, c2d, dm)
+    cap.flags.writeable = c2d.flags.writeable = False
     return out
 
 
@@ -187,7 +238,7 @@ def _ladder_pairs(lim: Limits, ts: float) -> Pairs:
     key = ("ladder", lim.a_max, lim.j_max, ts)
     hit = _PAIR_CACHE.get(key)
     if hit is None:
-        hit = _PAIR_CACHE[key] = _as_pairs(_LADDER_A, _LADDER_D, lim, ts)
+        hit = _PAIR_CACHE[key] = _as_pairs(np.stack([_LADDER_A, _LADDER_D]), lim, ts)
     return hit
 
 
@@ -229,24 +280,17 @@ def _build_pairs(starts, ladder: bool, lim: Limits, ts: float) -> Pairs:
     if cand is None:
         if len(_CANDIDATES) >= _CACHE_SIZE:
             _CANDIDATES.clear()
-        cand = _CANDIDATES[key] = _candidates(*_part_grid(starts, ladder))
+        cand = _CANDIDATES[key] = _candidates(_part_grid(starts, ladder))
         for a in cand:
             a.flags.writeable = False
-    return _as_pairs(cand[0], cand[1], lim, ts, cand)
+    return _as_pairs(cand[0], lim, ts, cand)
 
 
-def _part_grid(starts, ladder: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The (Da, Dd) candidates of ``_pairs`` for these part starts, in their order."""
-    s, out_a, out_d = int(SMALL[0]), [], []
-    for a, d, m in starts:
-        out_a.append(_OFF_A + np.array([a, d, m, s])[_BLOCK])
-        out_d.append(_OFF_D + np.array([d, a, s, m])[_BLOCK])
-    if ladder:
-        out_a.append(_LADDER_A)
-        out_d.append(_LADDER_D)
-    if len(out_a) == 1:
-        return out_a[0], out_d[0]
-    return np.concatenate(out_a), np.concatenate(out_d)
+def _part_grid(starts, ladder: bool) -> np.ndarray:
+    """The (Da, Dd) candidates of ``_pairs`` for these part starts, in their order: (2, n) int."""
+    offsets, positions = _layout(len(starts), ladder)
+    s = int(SMALL[0])
+    return offsets + np.array([x for a, d, m in starts for x in (a, d, m, s)] + [0])[positions]
 
 
 def _wide_pairs(centers, total: float, lim: Limits, ts: float) -> Pairs:
@@ -261,27 +305,40 @@ def _wide_pairs(centers, total: float, lim: Limits, ts: float) -> Pairs:
     big = np.arange(max(2, int(total) - 8), int(total) + 17)
     a = np.concatenate([np.repeat(big, short.size), np.tile(short, big.size), _LADDER_A])
     d = np.concatenate([np.tile(short, big.size), np.repeat(big, short.size), _LADDER_D])
-    return _as_pairs(a, d, lim, ts)
-
-
-def _min_cruise(q: np.ndarray, base: np.ndarray, hi: np.ndarray):
-    """Fewest n4 >= 0 with vc = q / (base + 2 n4) <= hi (hi > 0; q = 2S/Ts - vs Da - ve Dd, mm/s periods).
-
-    Returns (n4, vc). Float noise at the bound can leave vc a hair above hi; the caller rejects it."""
-    n4 = np.maximum(np.ceil((q / hi - base) * 0.5 - 1e-9), 0.0)
-    return n4, q / (base + (n4 + n4))
+    return _as_pairs(np.stack([a, d]), lim, ts)
 
 
 def _two_sided(S, vs, ve, lim, ts, pairs):
     """Best (Da, Dd, n4, vc) reaching ve exactly (fewest periods; tie: longest ramps, least jerk), or None.
 
-    Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (compact form of Eq. 12)."""
+    Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (compact form of Eq. 12),
+    with the fewest n4 >= 0 that keep vc <= hi: n4 = ceil((q / hi - base) / 2) (float noise at the bound can
+    leave vc a hair above hi: such a pair is rejected). Every array is computed in place (the candidate
+    sets are small: the cost is the number of numpy calls, not their size)."""
     DA, DD, FA, FD, base, c1, c2, tie = pairs[:8]
-    lo = np.maximum(np.maximum(vs - c1, ve - c2) - SLACK * lim.v_max, 0.0)
-    hi = np.minimum(np.minimum(vs + c1, ve + c2), lim.v_max * (1 + SLACK))
-    q = (2.0 * S / ts) - (vs * FA + ve * FD)
-    n4, vc = _min_cruise(q, base, hi)
-    key = np.where((vc >= lo) & (vc <= hi), n4 + tie, np.inf)   # periods, tie: long ramps
+    lo = np.subtract(vs, c1)
+    np.maximum(lo, np.subtract(ve, c2), out=lo)
+    lo -= SLACK * lim.v_max
+    np.maximum(lo, 0.0, out=lo)
+    hi = np.add(vs, c1)
+    np.minimum(hi, np.add(ve, c2), out=hi)
+    np.minimum(hi, lim.v_max * (1 + SLACK), out=hi)
+    q = np.multiply(vs, FA)
+    q += np.multiply(ve, FD)
+    np.subtract(2.0 * S / ts, q, out=q)
+    n4 = np.divide(q, hi)
+    n4 -= base
+    n4 *= 0.5
+    n4 -= 1e-9
+    np.ceil(n4, out=n4)
+    np.maximum(n4, 0.0, out=n4)
+    vc = np.add(n4, n4)
+    np.add(base, vc, out=vc)
+    np.divide(q, vc, out=vc)
+    ok = np.greater_equal(vc, lo)
+    ok &= np.less_equal(vc, hi)
+    key = np.add(n4, tie)
+    key[~ok] = np.inf                                            # periods, tie: long ramps
     i = int(key.argmin())
     if key[i] == np.inf:
         return None
