@@ -79,39 +79,62 @@ _CAP_CACHE: dict[tuple[float, float, float], list] = {}
 
 
 def _cap_entry(size: int, lim: Limits, ts: float) -> list:
-    """The cache entry [length, list | None, array | None] of (a_max, j_max, Ts), its length grown to at
-    least ``size`` (to max(size, twice the old length), at first 2048) and its table then made afresh.
+    """The table length [n] of (a_max, j_max, Ts), grown to at least ``size`` (to max(size, twice the old
+    length), at first 2048); at most 65 sets of limits are tracked (all forgotten when more come).
 
-    The length follows the requests alone, whether or not the table itself is read: ``_as_pairs`` only
-    grows it (its capacities are computed for its own candidates, the same values elementwise), so the
-    tables that are read have the lengths they would have had if every request had made one."""
+    The off-grid bound reads the capacities up to this length: it follows every request (``_as_pairs``,
+    ``_one_sided``, the bound itself), so it is the same however the values are stored."""
     key = (lim.a_max, lim.j_max, ts)
     hit = _CAP_CACHE.get(key)
     if hit is None or hit[0] < size:
         n = max(size, 2 * (hit[0] if hit is not None else 1024))
         if len(_CAP_CACHE) > 64:
             _CAP_CACHE.clear()
-        hit = _CAP_CACHE[key] = [n, None, None]
+        hit = _CAP_CACHE[key] = [n]
     return hit
 
 
-def _capacities(size: int, lim: Limits, ts: float) -> tuple[list[float], np.ndarray]:
-    """capacity(0 .. n-1) with SLACK (n >= size, ``_cap_entry``), as a list and as an array, cached per
-    (a_max, j_max, Ts). Non-decreasing in d (more periods never change the velocity less): the off-grid
-    bound's bisections rely on it, so it is checked once per table."""
-    hit = _cap_entry(size, lim, ts)
-    if hit[1] is None:
-        arr = capacity(np.arange(hit[0]), lim, ts) * (1.0 + SLACK)
+_CAP_VALUES: dict = {}          # (a_max, j_max, Ts) -> [capacities with SLACK (array), the same as a list | None]
+_CAP_VALUES_MAX = 1 << 21       # values held at most (16 MiB of arrays; all dropped when more are needed)
+_cap_held = [0]
+
+
+def _cap_values(size: int, lim: Limits, ts: float) -> list:
+    """[array, list | None]: capacity(0 .. n-1) with SLACK (n >= size: a power of two >= 256), cached per
+    (a_max, j_max, Ts); the list is made when first asked for (``_cap_list``). Non-decreasing in d (more
+    periods never change the velocity less): the off-grid bound's bisections rely on it, so it is checked
+    once per array. The values are capacity's elementwise, whatever the array's length."""
+    key = (lim.a_max, lim.j_max, ts)
+    hit = _CAP_VALUES.get(key)
+    if hit is None or hit[0].size < size:
+        n = 256
+        while n < size:
+            n *= 2
+        if _cap_held[0] + n > _CAP_VALUES_MAX:
+            _CAP_VALUES.clear()
+            _cap_held[0] = 0
+        arr = capacity(np.arange(n), lim, ts) * (1.0 + SLACK)
         if (np.diff(arr) < 0).any():
             raise AssertionError(f"ramp capacity not monotone for {lim}, Ts={ts}")
         arr.flags.writeable = False
-        hit[1], hit[2] = arr.tolist(), arr
-    return hit[1], hit[2]
+        _cap_held[0] += n - (hit[0].size if hit is not None and key in _CAP_VALUES else 0)
+        hit = _CAP_VALUES[key] = [arr, None]
+    return hit
+
+
+def _cap_list(size: int, lim: Limits, ts: float) -> list[float]:
+    """capacity(0 .. n-1) with SLACK as a list of floats, n >= size (the search reads single entries)."""
+    hit = _cap_values(size, lim, ts)
+    if hit[1] is None:
+        hit[1] = hit[0].tolist()
+    return hit[1]
 
 
 def capacity_table(size: int, lim: Limits, ts: float) -> list[float]:
-    """capacity(0 .. size-1) with SLACK as a list of floats (the search reads single entries)."""
-    return _capacities(size, lim, ts)[0]
+    """capacity(0 .. size-1) with SLACK as a list of floats (at least ``size`` entries; ``_cap_entry``
+    records the request)."""
+    _cap_entry(size, lim, ts)
+    return _cap_list(size, lim, ts)
 
 
 def split(d: int, dv: float, lim: Limits, ts: float) -> int:
@@ -201,31 +224,13 @@ def _candidates(parts: np.ndarray) -> tuple[np.ndarray, ...]:
     return parts, parts[0], parts[1], fa, fd, base, (1.0 - 1e-7) * base, fd + base
 
 
-def _cap_values(size: int, lim: Limits, ts: float) -> np.ndarray:
-    """capacity(0 .. n-1) with SLACK as an array (n >= size), cached per (a_max, j_max, Ts): the values
-    the candidates read elementwise (the same as ``capacity`` of the candidates themselves). Grown to
-    twice the request when too short; bounded (cleared when full)."""
-    key = (lim.a_max, lim.j_max, ts)
-    hit = _CAP_VALUES.get(key)
-    if hit is None or hit.size < size:
-        if len(_CAP_VALUES) >= _CACHE_SIZE:
-            _CAP_VALUES.clear()
-        hit = capacity(np.arange(max(2 * size, 256 if hit is None else 2 * hit.size)), lim, ts) * (1.0 + SLACK)
-        hit.flags.writeable = False
-        _CAP_VALUES[key] = hit
-    return hit
-
-
-_CAP_VALUES: dict = {}
-
-
 def _as_pairs(parts: np.ndarray, lim: Limits, ts: float,
               candidates: tuple[np.ndarray, ...] | None = None) -> Pairs:
     """``Pairs`` of the (2, n) part lengths (rows Da, Dd; ``candidates``: their ``_candidates``, if made)."""
     parts, da, dd, fa, fd, base, tie, dm = candidates or _candidates(parts)
     size = 1 + int(parts.max())
     _cap_entry(size, lim, ts)                    # the capacity table's length follows every request
-    cap = _cap_values(size, lim, ts)[parts]
+    cap = _cap_values(size, lim, ts)[0][parts]
     c1, c2 = cap[0], cap[1]
     c2d = c2 * fd
     out = Pairs(da, dd, fa, fd, base, c1, c2, tie, c2d, dm)
@@ -353,11 +358,31 @@ def _free_end(S, vs, ve, lim, ts, pairs):
     only lower w (a span too short to reach ve gains nothing from cruising). ``pairs``: ``_pairs`` of
     the centres without the ladder (the search's)."""
     DA, DD, FA, FD, m, c1, c2, _, c2d, dm = pairs
-    q = (2.0 * S / ts) - vs * FA
-    lo = np.maximum(np.maximum(vs - c1, 0.0), np.maximum((q - c2d) / dm, (q - ve * FD) / m))
-    hi = np.minimum(np.minimum(vs + c1, lim.v_max * (1 + SLACK)), (q + c2d) / dm)
-    w = (q - lo * m) / FD
-    key = np.where((lo <= hi * (1 + SLACK)) & (lo * m <= q), w - 1e-12 * lim.v_max * m, -np.inf)
+    q = np.multiply(vs, FA)
+    np.subtract(2.0 * S / ts, q, out=q)
+    lo = np.subtract(vs, c1)
+    np.maximum(lo, 0.0, out=lo)
+    x = np.subtract(q, c2d)
+    x /= dm
+    y = np.multiply(ve, FD)
+    np.subtract(q, y, out=y)
+    y /= m
+    np.maximum(x, y, out=x)
+    np.maximum(lo, x, out=lo)
+    hi = np.add(vs, c1)
+    np.minimum(hi, lim.v_max * (1 + SLACK), out=hi)
+    np.add(q, c2d, out=x)
+    x /= dm
+    np.minimum(hi, x, out=hi)
+    lm = np.multiply(lo, m)
+    w = np.subtract(q, lm)
+    w /= FD
+    hi *= 1 + SLACK
+    ok = np.less_equal(lo, hi)
+    ok &= np.less_equal(lm, q)
+    np.multiply(1e-12 * lim.v_max, m, out=x)
+    key = np.subtract(w, x, out=x)
+    key[~ok] = -np.inf
     i = int(key.argmax())
     if key[i] == -np.inf:
         return None
@@ -467,9 +492,10 @@ def _off_grid_check(S: float, vs: float, lim: Limits, ts: float) -> bool:
     slack = S * (1 + 1e-12)
     if vs <= 0.0 or ramp_distance(vs, 0.0, lim) <= slack:
         return False                                   # long enough to stop: some large N may work
-    cap = capacity_table(4096, lim, ts)
+    length = _cap_entry(4096, lim, ts)[0]
+    cap = _cap_list(length, lim, ts)      # may hold more entries than ``length``: the bound reads up to it
     n0 = bisect_left(cap, 0.5 * vs)
-    if n0 >= len(cap) or ramp_distance(vs, min(vs, S / (n0 * ts)), lim) <= slack:
+    if n0 >= length or ramp_distance(vs, min(vs, S / (n0 * ts)), lim) <= slack:
         return False                                   # some N >= n0 may work
     lo, hi = 2, n0 + 1                    # the first n in [2, n0] with S <= n Ts min(...) (or n0 + 1)
     while lo < hi:
