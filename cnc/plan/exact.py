@@ -67,11 +67,12 @@ def capacity(d: np.ndarray, lim: Limits, ts: float) -> np.ndarray:
     d = np.asarray(d)
     half = np.maximum(d // 2, 1)
     n_star = math.floor(lim.a_max / (lim.j_max * ts))
-    best = np.zeros(d.shape)
+    best = None
     for n in (n_star, n_star + 1):
         n1 = np.minimum(max(n, 1), half)             # n clipped to [1, half] (integers)
-        cap = np.minimum(lim.j_max * n1 * (d - n1) * ts * ts, lim.a_max * (d - n1) * ts)
-        best = np.maximum(best, cap)
+        rest = d - n1                                # >= 1 where d >= 2: both terms > 0 there
+        cap = np.minimum(lim.j_max * n1 * rest * ts * ts, lim.a_max * rest * ts)
+        best = cap if best is None else np.maximum(best, cap)
     return np.where(d >= 2, best, 0.0)
 
 
@@ -215,20 +216,19 @@ class Pairs(NamedTuple):
     dm: np.ndarray          # Dd + Da + Dd
 
 
-def _candidates(parts: np.ndarray) -> tuple[np.ndarray, ...]:
-    """(parts, da, dd, fa, fd, base, tie, dm) of the (2, n) part lengths (rows Da, Dd): what depends on
-    the part lengths alone (``Pairs``' fields, the parts themselves first)."""
+def _candidates(parts: np.ndarray) -> tuple:
+    """(parts, da, dd, fa, fd, base, tie, dm, size) of the (2, n) part lengths (rows Da, Dd): what depends
+    on the part lengths alone (``Pairs``' fields, the parts themselves first; size = 1 + the longest part)."""
     f = parts.astype(float)
     fa, fd = f[0], f[1]
     base = fa + fd
-    return parts, parts[0], parts[1], fa, fd, base, (1.0 - 1e-7) * base, fd + base
+    return parts, parts[0], parts[1], fa, fd, base, (1.0 - 1e-7) * base, fd + base, 1 + int(parts.max())
 
 
 def _as_pairs(parts: np.ndarray, lim: Limits, ts: float,
-              candidates: tuple[np.ndarray, ...] | None = None) -> Pairs:
+              candidates: tuple | None = None) -> Pairs:
     """``Pairs`` of the (2, n) part lengths (rows Da, Dd; ``candidates``: their ``_candidates``, if made)."""
-    parts, da, dd, fa, fd, base, tie, dm = candidates or _candidates(parts)
-    size = 1 + int(parts.max())
+    parts, da, dd, fa, fd, base, tie, dm, size = candidates or _candidates(parts)
     _cap_entry(size, lim, ts)                    # the capacity table's length follows every request
     cap = _cap_values(size, lim, ts)[0][parts]
     c1, c2 = cap[0], cap[1]
@@ -286,7 +286,7 @@ def _build_pairs(starts, ladder: bool, lim: Limits, ts: float) -> Pairs:
         if len(_CANDIDATES) >= _CACHE_SIZE:
             _CANDIDATES.clear()
         cand = _CANDIDATES[key] = _candidates(_part_grid(starts, ladder))
-        for a in cand:
+        for a in cand[:-1]:
             a.flags.writeable = False
     return _as_pairs(cand[0], lim, ts, cand)
 
