@@ -43,7 +43,6 @@ Units: mm, s, mm/s, mm/s^2, mm/s^3.
 from __future__ import annotations
 
 import math
-from bisect import bisect_left
 from typing import NamedTuple
 
 import numpy as np
@@ -64,16 +63,44 @@ LADDER = np.array([2, 3, 4, 6, 8, 11, 16, 22, 32, 45, 64, 90, 128])  # dips/bump
 def capacity(d: np.ndarray, lim: Limits, ts: float) -> np.ndarray:
     """Largest |velocity change| (mm/s) a ramp of d periods (n1 up, n2 flat, n1 down) can make within
     j_max and a_max; 0 for d < 2. The optimum n1 is floor/ceil of a_max / (j_max Ts), clipped."""
-    d = np.asarray(d)
-    half = np.maximum(d // 2, 1)
     n_star = math.floor(lim.a_max / (lim.j_max * ts))
-    best = None
+    return _capacity_of(_ramp_splits(np.asarray(d), n_star), lim, ts)
+
+
+def _ramp_splits(d: np.ndarray, n_star: int) -> tuple[np.ndarray, ...]:
+    """(n1, d - n1) for n1 = n_star and n_star + 1, each clipped to [1, max(d // 2, 1)], and d >= 2:
+    the integer part of ``capacity`` (it depends on the limits through n_star alone)."""
+    half = np.maximum(d // 2, 1)
+    out = []
     for n in (n_star, n_star + 1):
         n1 = np.minimum(max(n, 1), half)             # n clipped to [1, half] (integers)
-        rest = d - n1                                # >= 1 where d >= 2: both terms > 0 there
+        out += [n1, d - n1]                          # d - n1 >= 1 where d >= 2: both terms > 0 there
+    return (*out, d >= 2)
+
+
+def _capacity_of(splits: tuple[np.ndarray, ...], lim: Limits, ts: float) -> np.ndarray:
+    """``capacity`` from its integer part ``_ramp_splits``: the better of the two splits, 0 for d < 2."""
+    n1_a, rest_a, n1_b, rest_b, ramp = splits
+    best = None
+    for n1, rest in ((n1_a, rest_a), (n1_b, rest_b)):
         cap = np.minimum(lim.j_max * n1 * rest * ts * ts, lim.a_max * rest * ts)
         best = cap if best is None else np.maximum(best, cap)
-    return np.where(d >= 2, best, 0.0)
+    return np.where(ramp, best, 0.0)
+
+
+def _table(n: int, lim: Limits, ts: float) -> np.ndarray:
+    """capacity(0 .. n-1) with SLACK (the integer parts shared by all limits with the same n_star)."""
+    n_star = math.floor(lim.a_max / (lim.j_max * ts))
+    key = (n_star, n)
+    splits = _SPLITS.get(key)
+    if splits is None:
+        if len(_SPLITS) >= 64:
+            _SPLITS.clear()
+        splits = _SPLITS[key] = _ramp_splits(np.arange(n), n_star)
+    return _capacity_of(splits, lim, ts) * (1.0 + SLACK)
+
+
+_SPLITS: dict = {}
 
 
 _CAP_CACHE: dict[tuple[float, float, float], list] = {}
@@ -114,8 +141,8 @@ def _cap_values(size: int, lim: Limits, ts: float) -> list:
         if _cap_held[0] + n > _CAP_VALUES_MAX:
             _CAP_VALUES.clear()
             _cap_held[0] = 0
-        arr = capacity(np.arange(n), lim, ts) * (1.0 + SLACK)
-        if (np.diff(arr) < 0).any():
+        arr = _table(n, lim, ts)
+        if (arr[1:] < arr[:-1]).any():
             raise AssertionError(f"ramp capacity not monotone for {lim}, Ts={ts}")
         arr.flags.writeable = False
         _cap_held[0] += n - (hit[0].size if hit is not None and key in _CAP_VALUES else 0)
@@ -492,9 +519,12 @@ def _off_grid_check(S: float, vs: float, lim: Limits, ts: float) -> bool:
     slack = S * (1 + 1e-12)
     if vs <= 0.0 or ramp_distance(vs, 0.0, lim) <= slack:
         return False                                   # long enough to stop: some large N may work
-    length = _cap_entry(4096, lim, ts)[0]
-    cap = _cap_list(length, lim, ts)      # may hold more entries than ``length``: the bound reads up to it
-    n0 = bisect_left(cap, 0.5 * vs)
+    length = _cap_entry(4096, lim, ts)[0]           # the capacities read: C(0 .. length - 1)
+    half_vs, arr = 0.5 * vs, _cap_values(1, lim, ts)[0]
+    while arr.size < length and arr[-1] < half_vs:     # too short to hold n0 (C is non-decreasing)
+        arr = _cap_values(2 * arr.size, lim, ts)[0]
+    n0 = int(arr[:length].searchsorted(half_vs))      # bisect_left: the first n with C(n) >= vs / 2
+    cap = arr[:n0 + 1].tolist()
     if n0 >= length or ramp_distance(vs, min(vs, S / (n0 * ts)), lim) <= slack:
         return False                                   # some N >= n0 may work
     lo, hi = 2, n0 + 1                    # the first n in [2, n0] with S <= n Ts min(...) (or n0 + 1)
