@@ -436,8 +436,10 @@ def test_caches_keep_limits_and_periods_apart():
         return out
 
     def clear():
-        for cache in (exact._CAP_CACHE, exact._PAIR_CACHE, exact._GRID_CACHE):
+        for cache in (exact._CAP_CACHE, exact._CAP_VALUES, exact._SPLITS, exact._PAIR_CACHE, exact._CANDIDATES,
+                      exact._GRID_CACHE):
             cache.clear()
+        exact._cap_held[0] = 0
 
     fresh = []
     for lim, ts in setups:
@@ -447,6 +449,25 @@ def test_caches_keep_limits_and_periods_apart():
     for _ in range(2):                                  # interleaved, caches warm with the other setups
         for (lim, ts), want in zip(setups, fresh):
             assert run(lim, ts) == want
+
+
+@pytest.mark.parametrize("lim, ts", [(TABLE1, 0.001), (Limits(50.0, 400.0, 9000.0), 0.002),
+                                     (Limits(100.0, 1000.0, 3e5), 0.001), (Limits(10.0, 7.0, 20.0), 0.001)])
+def test_capacity_table_against_every_split(lim, ts):
+    """The capacities the search reads (a cached table per set of limits, grown on demand) are the best
+    velocity change over every split n1 + n2 + n1 = D of a D-period ramp (brute force, j_max and a_max
+    bounds directly), times 1 + SLACK; the off-grid bound's table length follows the requests alone."""
+    from cnc.plan import exact
+    table = exact._cap_values(1500, lim, ts)[0]
+    assert table.size >= 1500 and not table.flags.writeable
+    for d in list(range(0, 40)) + [97, 256, 257, 1023, 1499]:
+        n1 = np.arange(1, d // 2 + 1)
+        brute = np.minimum(lim.j_max * n1 * (d - n1) * ts * ts, lim.a_max * (d - n1) * ts).max(initial=0.0)
+        assert table[d] == pytest.approx(brute * (1.0 + exact.SLACK), rel=1e-12, abs=0.0)
+        assert table[d] == exact.capacity(np.array([d]), lim, ts)[0] * (1.0 + exact.SLACK)
+    assert exact.capacity_table(10, lim, ts)[:10] == table[:10].tolist()
+    exact._CAP_CACHE.clear()
+    assert exact._cap_entry(100, lim, ts) == [2048] and exact._cap_entry(3000, lim, ts) == [4096]
 
 
 def test_readme_examples():

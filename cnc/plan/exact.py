@@ -435,7 +435,7 @@ def _one_sided(S, vs, ve, lim, ts, sums):
     vs (DEC). Ramp lengths: ``one_sided_lengths(sums)``, all ACC first, then all DEC; the best v_end' wins
     (tie: fewer periods; exact tie: the first). A length is skipped when its bound v_end' <= (2S/Ts - vs D)
     / D (n4 >= 0) cannot beat the best so far."""
-    lengths = one_sided_lengths(sums)
+    lengths = list(dict.fromkeys(one_sided_lengths(sums)))     # a repeated length never wins (strict >)
     vmax = lim.v_max
     size = 1 + max(lengths)
     cap = capacity_table(size, lim, ts)
