@@ -68,24 +68,18 @@ def capacity(d: np.ndarray, lim: Limits, ts: float) -> np.ndarray:
 
 
 def _ramp_splits(d: np.ndarray, n_star: int) -> tuple[np.ndarray, ...]:
-    """(n1, d - n1) for n1 = n_star and n_star + 1, each clipped to [1, max(d // 2, 1)], and d >= 2:
-    the integer part of ``capacity`` (it depends on the limits through n_star alone)."""
+    """(n1, d - n1, d >= 2) with rows n1 = n_star and n_star + 1, each clipped to [1, max(d // 2, 1)]: the
+    integer part of ``capacity`` (it depends on the limits through n_star alone)."""
     half = np.maximum(d // 2, 1)
-    out = []
-    for n in (n_star, n_star + 1):
-        n1 = np.minimum(max(n, 1), half)             # n clipped to [1, half] (integers)
-        out += [n1, d - n1]                          # d - n1 >= 1 where d >= 2: both terms > 0 there
-    return (*out, d >= 2)
+    n1 = np.minimum(np.maximum(np.array([n_star, n_star + 1]), 1).reshape((2,) + (1,) * d.ndim), half)
+    return n1, d - n1, d >= 2                        # d - n1 >= 1 where d >= 2: both terms > 0 there
 
 
 def _capacity_of(splits: tuple[np.ndarray, ...], lim: Limits, ts: float) -> np.ndarray:
     """``capacity`` from its integer part ``_ramp_splits``: the better of the two splits, 0 for d < 2."""
-    n1_a, rest_a, n1_b, rest_b, ramp = splits
-    best = None
-    for n1, rest in ((n1_a, rest_a), (n1_b, rest_b)):
-        cap = np.minimum(lim.j_max * n1 * rest * ts * ts, lim.a_max * rest * ts)
-        best = cap if best is None else np.maximum(best, cap)
-    return np.where(ramp, best, 0.0)
+    n1, rest, ramp = splits
+    cap = np.minimum(lim.j_max * n1 * rest * ts * ts, lim.a_max * rest * ts)
+    return np.where(ramp, np.maximum(cap[0], cap[1]), 0.0)
 
 
 def _table(n: int, lim: Limits, ts: float) -> np.ndarray:
