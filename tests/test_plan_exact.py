@@ -458,7 +458,7 @@ def test_capacity_table_against_every_split(lim, ts):
     velocity change over every split n1 + n2 + n1 = D of a D-period ramp (brute force, j_max and a_max
     bounds directly), times 1 + SLACK; the off-grid bound's table length follows the requests alone."""
     from cnc.plan import exact
-    table = exact._cap_values(1500, lim, ts)[0]
+    table = exact._cap_values(1500, lim, ts)
     assert table.size >= 1500 and not table.flags.writeable
     for d in list(range(0, 40)) + [97, 256, 257, 1023, 1499]:
         n1 = np.arange(1, d // 2 + 1)

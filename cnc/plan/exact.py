@@ -116,47 +116,40 @@ def _cap_entry(size: int, lim: Limits, ts: float) -> list:
     return hit
 
 
-_CAP_VALUES: dict = {}          # (a_max, j_max, Ts) -> [capacities with SLACK (array), the same as a list | None]
-_CAP_VALUES_MAX = 1 << 21       # values held at most (16 MiB of arrays; all dropped when more are needed)
+_CAP_VALUES: dict = {}          # (a_max, j_max, Ts) -> capacities with SLACK, C(0 .. n-1) (read-only array)
+_CAP_VALUES_MAX = 1 << 21       # values held at most (16 MiB; all dropped when more are needed)
 _cap_held = [0]
 
 
-def _cap_values(size: int, lim: Limits, ts: float) -> list:
-    """[array, list | None]: capacity(0 .. n-1) with SLACK (n >= size: a power of two >= 256), cached per
-    (a_max, j_max, Ts); the list is made when first asked for (``_cap_list``). Non-decreasing in d (more
-    periods never change the velocity less): the off-grid bound's bisections rely on it, so it is checked
-    once per array. The values are capacity's elementwise, whatever the array's length."""
+def _cap_values(size: int, lim: Limits, ts: float) -> np.ndarray:
+    """capacity(0 .. n-1) with SLACK as a read-only array (n >= size: a power of two >= 256), cached per
+    (a_max, j_max, Ts). Non-decreasing in d (more periods never change the velocity less): the off-grid
+    bound's bisection relies on it, so it is checked once per array. The values are capacity's
+    elementwise, whatever the array's length."""
     key = (lim.a_max, lim.j_max, ts)
     hit = _CAP_VALUES.get(key)
-    if hit is None or hit[0].size < size:
+    if hit is None or hit.size < size:
         n = 256
         while n < size:
             n *= 2
         if _cap_held[0] + n > _CAP_VALUES_MAX:
             _CAP_VALUES.clear()
             _cap_held[0] = 0
-        arr = _table(n, lim, ts)
-        if (arr[1:] < arr[:-1]).any():
+        old = _CAP_VALUES.pop(key, None)
+        _cap_held[0] += n - (0 if old is None else old.size)
+        hit = _table(n, lim, ts)
+        if (hit[1:] < hit[:-1]).any():
             raise AssertionError(f"ramp capacity not monotone for {lim}, Ts={ts}")
-        arr.flags.writeable = False
-        _cap_held[0] += n - (hit[0].size if hit is not None and key in _CAP_VALUES else 0)
-        hit = _CAP_VALUES[key] = [arr, None]
+        hit.flags.writeable = False
+        _CAP_VALUES[key] = hit
     return hit
 
 
-def _cap_list(size: int, lim: Limits, ts: float) -> list[float]:
-    """capacity(0 .. n-1) with SLACK as a list of floats, n >= size (the search reads single entries)."""
-    hit = _cap_values(size, lim, ts)
-    if hit[1] is None:
-        hit[1] = hit[0].tolist()
-    return hit[1]
-
-
 def capacity_table(size: int, lim: Limits, ts: float) -> list[float]:
-    """capacity(0 .. size-1) with SLACK as a list of floats (at least ``size`` entries; ``_cap_entry``
-    records the request)."""
+    """capacity(0 .. size-1) with SLACK as a list of floats (the search reads single entries);
+    ``_cap_entry`` records the request."""
     _cap_entry(size, lim, ts)
-    return _cap_list(size, lim, ts)
+    return _cap_values(size, lim, ts)[:size].tolist()
 
 
 def split(d: int, dv: float, lim: Limits, ts: float) -> int:
@@ -251,7 +244,7 @@ def _as_pairs(parts: np.ndarray, lim: Limits, ts: float,
     """``Pairs`` of the (2, n) part lengths (rows Da, Dd; ``candidates``: their ``_candidates``, if made)."""
     parts, da, dd, fa, fd, base, tie, dm, size = candidates or _candidates(parts)
     _cap_entry(size, lim, ts)                    # the capacity table's length follows every request
-    cap = _cap_values(size, lim, ts)[0][parts]
+    cap = _cap_values(size, lim, ts)[parts]
     c1, c2 = cap[0], cap[1]
     c2d = c2 * fd
     out = Pairs(da, dd, fa, fd, base, c1, c2, tie, c2d, dm)
@@ -514,9 +507,9 @@ def _off_grid_check(S: float, vs: float, lim: Limits, ts: float) -> bool:
     if vs <= 0.0 or ramp_distance(vs, 0.0, lim) <= slack:
         return False                                   # long enough to stop: some large N may work
     length = _cap_entry(4096, lim, ts)[0]           # the capacities read: C(0 .. length - 1)
-    half_vs, arr = 0.5 * vs, _cap_values(1, lim, ts)[0]
+    half_vs, arr = 0.5 * vs, _cap_values(1, lim, ts)
     while arr.size < length and arr[-1] < half_vs:     # too short to hold n0 (C is non-decreasing)
-        arr = _cap_values(2 * arr.size, lim, ts)[0]
+        arr = _cap_values(2 * arr.size, lim, ts)
     n0 = int(arr[:length].searchsorted(half_vs))      # bisect_left: the first n with C(n) >= vs / 2
     cap = arr[:n0 + 1].tolist()
     if n0 >= length or ramp_distance(vs, min(vs, S / (n0 * ts)), lim) <= slack:
