@@ -122,36 +122,43 @@ class Profile:
 
     # ---- sampling -----------------------------------------------------------------------------------
     def sample(self, k=None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Exact (s, v, a, j) at t = k*period; k=None gives k = 0..periods. k: int array in [0, periods]."""
-        k = np.arange(self.periods + 1) if k is None else np.asarray(k)
-        if k.size and (k.min() < 0 or k.max() > self.periods):
-            raise ValueError(f"sample index outside [0, {self.periods}]")
+        """Exact (s, v, a, j) at t = k*period; k=None gives k = 0..periods. k: int array in [0, periods].
+
+        Each sample is the closed-form cubic of its phase in x, the signed time from the phase's anchor
+        (its start for phases 1-4, its end for phases 5-7, as ``phase_states``): s0 + x (v0 + x (a0/2 +
+        x j/6)) with x <= 0 backward, which is v1 - sig (a1 - sig j/2) etc. with sig = -x to the bit
+        (negation is exact), so both directions are one expression."""
+        if k is None:
+            k = np.arange(self.periods + 1)
+        else:
+            k = np.asarray(k)
+            if k.size and (k.min() < 0 or k.max() > self.periods):
+                raise ValueError(f"sample index outside [0, {self.periods}]")
         start, end = self.phase_states
         if self.grid:
-            ends = np.cumsum(self.counts)
+            counts = np.asarray(self.counts)
+            ends = np.cumsum(counts)
             idx = np.minimum(ends.searchsorted(k, side="right"), PHASES - 1)
-            tau = (k - (ends - np.asarray(self.counts))[idx]) * self.period   # integer offset * Ts
-            sig = (ends[idx] - k) * self.period                               # time left in the phase
+            anchor = np.concatenate((ends[:ANCHOR_END] - counts[:ANCHOR_END], ends[ANCHOR_END:]))
+            x = (k - anchor[idx]) * self.period                       # integer offset * Ts
         else:
             t = k * self.period
-            ends = np.cumsum(self.durations)
+            dur = np.asarray(self.durations)
+            ends = np.cumsum(dur)
             idx = np.minimum(np.searchsorted(ends, t, side="right"), PHASES - 1)
-            tau = t - (ends - np.asarray(self.durations))[idx]
-            sig = np.asarray(self.durations)[idx] - tau
+            x = t - (ends - dur)[idx]                                   # time into the phase
+            back = idx >= ANCHOR_END
+            x[back] -= dur[idx[back]]                                   # minus the time left in it
         j = np.asarray(self.phase_jerks)[idx]
-        back = idx >= ANCHOR_END
-        tau, sig = np.where(back, 0.0, tau), np.where(back, sig, 0.0)
-        s0, v0, a0 = start[idx, 0], start[idx, 1], start[idx, 2]
-        s1, v1, a1 = end[idx, 0], end[idx, 1], end[idx, 2]
-        # forward (Eqs. 1-3) from the phase start, or backward from the phase end
-        a = np.where(back, a1 - sig * j, a0 + tau * j)
-        v = np.where(back, v1 - sig * (a1 - sig * j / 2.0), v0 + tau * (a0 + tau * j / 2.0))
-        s = np.where(back, s1 - sig * (v1 - sig * (a1 / 2.0 - sig * j / 6.0)),
-                     s0 + tau * (v0 + tau * (a0 / 2.0 + tau * j / 6.0)))
-        first, last = k == 0, k == self.periods              # the known end states, to the bit
-        s = np.where(first, 0.0, np.where(last, self.length, s))
-        v = np.where(first, self.v_start, np.where(last, self.v_end, v))
-        a = np.where(first, self.a_start, np.where(last, self.a_end, a))
+        c = np.concatenate((start[:ANCHOR_END], end[ANCHOR_END:]))[idx]
+        s0, v0, a0 = c[:, 0], c[:, 1], c[:, 2]
+        xj = x * j
+        a = a0 + xj
+        v = v0 + x * (a0 + xj / 2.0)
+        s = s0 + x * (v0 + x * (a0 / 2.0 + xj / 6.0))
+        last, first = k == self.periods, k == 0              # the known end states, to the bit
+        s[last], v[last], a[last] = self.length, self.v_end, self.a_end
+        s[first], v[first], a[first] = 0.0, self.v_start, self.a_start
         return s, v, a, j
 
     def s_at(self, k) -> np.ndarray:
