@@ -134,6 +134,10 @@ class Profile:
             k = np.asarray(k)
             if k.size and (k.min() < 0 or k.max() > self.periods):
                 raise ValueError(f"sample index outside [0, {self.periods}]")
+            if k.ndim != 1:                                   # any shape: computed flat, returned as k
+                s, v, a, j = self.sample(k.reshape(-1))
+                return s.reshape(k.shape), v.reshape(k.shape), a.reshape(k.shape), \
+                    j.reshape(k.shape) if k.ndim else j[0]
         start, end = self.phase_states
         if self.grid:
             counts = np.asarray(self.counts)
