@@ -499,3 +499,38 @@ def test_a_candidate_over_a_limit_by_round_off_is_no_profile_not_a_crash():
         assert "round-off" in str(e)
     else:
         assert max(abs(j) for j in p.phase_jerks) <= lim.j_max * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("method", ["exact", "naive"])
+def test_sample_against_exact_rational_integration(method):
+    """Profile.sample (phases 1-4 from the start state, 5-7 from the end state, one cubic in the signed
+    time from the phase's anchor) agrees with the 7 phase polynomials integrated forward in exact rational
+    arithmetic from the start state (Eqs. 1-3), at every period, forward and time-reversed."""
+    from fractions import Fraction as F
+    rng = np.random.default_rng(58)
+    checked = 0
+    for _ in range(12):
+        S, vs, ve = 10 ** rng.uniform(-0.5, 1.5), rng.uniform(0, 60), rng.uniform(0, 60)
+        try:
+            prof = schedule(S, vs, ve, TABLE1, 0.001, method)
+        except InfeasibleSpan:
+            continue
+        for p in (prof, prof.reversed()):
+            want = []
+            for k in range(p.periods + 1):
+                t, t0, s, v, a = F(k) * F(p.period), F(0), F(0), F(p.v_start), F(p.a_start)
+                for T, j in zip(p.durations, p.phase_jerks):
+                    T, j = F(T), F(j)
+                    dt = min(max(t - t0, F(0)), T)           # time spent in this phase by t
+                    if dt > 0:
+                        s, v, a = s + dt * (v + dt * (a / 2 + dt * j / 6)), v + dt * (a + dt * j / 2), a + dt * j
+                    t0 += T
+                want.append((float(s), float(v), float(a)))
+            s, v, a, _ = p.sample()
+            want = np.array(want)
+            scale = max(p.length, 1.0)
+            assert np.allclose(s, want[:, 0], rtol=0, atol=1e-9 * scale)
+            assert np.allclose(v, want[:, 1], rtol=0, atol=1e-9 * TABLE1.v_max)
+            assert np.allclose(a, want[:, 2], rtol=0, atol=1e-8 * TABLE1.a_max)
+            checked += 1
+    assert checked >= 8
