@@ -436,8 +436,10 @@ def test_caches_keep_limits_and_periods_apart():
         return out
 
     def clear():
-        for cache in (exact._CAP_CACHE, exact._PAIR_CACHE, exact._GRID_CACHE):
+        for cache in (exact._CAP_CACHE, exact._CAP_VALUES, exact._SPLITS, exact._PAIR_CACHE, exact._CANDIDATES,
+                      exact._GRID_CACHE):
             cache.clear()
+        exact._cap_held[0] = 0
 
     fresh = []
     for lim, ts in setups:
@@ -447,6 +449,25 @@ def test_caches_keep_limits_and_periods_apart():
     for _ in range(2):                                  # interleaved, caches warm with the other setups
         for (lim, ts), want in zip(setups, fresh):
             assert run(lim, ts) == want
+
+
+@pytest.mark.parametrize("lim, ts", [(TABLE1, 0.001), (Limits(50.0, 400.0, 9000.0), 0.002),
+                                     (Limits(100.0, 1000.0, 3e5), 0.001), (Limits(10.0, 7.0, 20.0), 0.001)])
+def test_capacity_table_against_every_split(lim, ts):
+    """The capacities the search reads (a cached table per set of limits, grown on demand) are the best
+    velocity change over every split n1 + n2 + n1 = D of a D-period ramp (brute force, j_max and a_max
+    bounds directly), times 1 + SLACK; the off-grid bound's table length follows the requests alone."""
+    from cnc.plan import exact
+    table = exact._cap_values(1500, lim, ts)
+    assert table.size >= 1500 and not table.flags.writeable
+    for d in list(range(0, 40)) + [97, 256, 257, 1023, 1499]:
+        n1 = np.arange(1, d // 2 + 1)
+        brute = np.minimum(lim.j_max * n1 * (d - n1) * ts * ts, lim.a_max * (d - n1) * ts).max(initial=0.0)
+        assert table[d] == pytest.approx(brute * (1.0 + exact.SLACK), rel=1e-12, abs=0.0)
+        assert table[d] == exact.capacity(np.array([d]), lim, ts)[0] * (1.0 + exact.SLACK)
+    assert exact.capacity_table(10, lim, ts)[:10] == table[:10].tolist()
+    exact._CAP_CACHE.clear()
+    assert exact._cap_entry(100, lim, ts) == [2048] and exact._cap_entry(3000, lim, ts) == [4096]
 
 
 def test_readme_examples():
@@ -478,3 +499,38 @@ def test_a_candidate_over_a_limit_by_round_off_is_no_profile_not_a_crash():
         assert "round-off" in str(e)
     else:
         assert max(abs(j) for j in p.phase_jerks) <= lim.j_max * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("method", ["exact", "naive"])
+def test_sample_against_exact_rational_integration(method):
+    """Profile.sample (phases 1-4 from the start state, 5-7 from the end state, one cubic in the signed
+    time from the phase's anchor) agrees with the 7 phase polynomials integrated forward in exact rational
+    arithmetic from the start state (Eqs. 1-3), at every period, forward and time-reversed."""
+    from fractions import Fraction as F
+    rng = np.random.default_rng(58)
+    checked = 0
+    for _ in range(12):
+        S, vs, ve = 10 ** rng.uniform(-0.5, 1.5), rng.uniform(0, 60), rng.uniform(0, 60)
+        try:
+            prof = schedule(S, vs, ve, TABLE1, 0.001, method)
+        except InfeasibleSpan:
+            continue
+        for p in (prof, prof.reversed()):
+            want = []
+            for k in range(p.periods + 1):
+                t, t0, s, v, a = F(k) * F(p.period), F(0), F(0), F(p.v_start), F(p.a_start)
+                for T, j in zip(p.durations, p.phase_jerks):
+                    T, j = F(T), F(j)
+                    dt = min(max(t - t0, F(0)), T)           # time spent in this phase by t
+                    if dt > 0:
+                        s, v, a = s + dt * (v + dt * (a / 2 + dt * j / 6)), v + dt * (a + dt * j / 2), a + dt * j
+                    t0 += T
+                want.append((float(s), float(v), float(a)))
+            s, v, a, _ = p.sample()
+            want = np.array(want)
+            scale = max(p.length, 1.0)
+            assert np.allclose(s, want[:, 0], rtol=0, atol=1e-9 * scale)
+            assert np.allclose(v, want[:, 1], rtol=0, atol=1e-9 * TABLE1.v_max)
+            assert np.allclose(a, want[:, 2], rtol=0, atol=1e-8 * TABLE1.a_max)
+            checked += 1
+    assert checked >= 8
