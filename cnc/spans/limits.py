@@ -6,7 +6,7 @@ stop). Units: mm, s, mm/s, 1/mm.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from functools import cached_property
 
 import numpy as np
@@ -184,7 +184,10 @@ class Budget:
         a, j = self.tangential(True, share)
         if a == self.a_curve and j == self.j_curve:
             return self
-        return replace(self, a_curve=a, j_curve=j)
+        out = object.__new__(Budget)             # ``replace`` without re-running the dataclass machinery:
+        out.__dict__.update(self.__dict__)       # the fields (and the cached axis minima, which a, j leave)
+        out.__dict__["a_curve"], out.__dict__["j_curve"] = a, j
+        return out
 
     def share_at(self, t: np.ndarray, r2: np.ndarray, r3: np.ndarray, v_max: float,
                  floor: float = TRANSITION_SHARE_MIN) -> tuple[float, float]:
@@ -228,33 +231,57 @@ class Budget:
 def _curve_terms(t: np.ndarray, r2: np.ndarray, r3: np.ndarray) -> tuple[np.ndarray, ...]:
     """(kappa^2, kappa, |kappa'|, (kappa tau)^2) (n,) at points with r' = t, r'' = r2, r''' = r3 (each (n, 3)):
     kappa' = r'''.N and kappa tau the rest of r''' beside its T and N components (``Budget``)."""
-    k2 = np.einsum("ij,ij->i", r2, r2)
-    k = np.sqrt(k2)
+    return _point_terms(t, r2, r3)[3:]
+
+
+def _terms_of(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, k2: np.ndarray, k: np.ndarray) -> tuple:
+    """(|r'|, |r''|, |r'''| (n, 3), then the four ``_curve_terms`` (n,)) at points whose kappa^2 = r''.r''
+    and kappa (n,) are known: what ``_admissible`` and ``_bound_roots`` share, computed once for both."""
     with np.errstate(divide="ignore", invalid="ignore"):
         dk = np.abs(np.where(k > 0, np.einsum("ij,ij->i", r3, r2) / k, 0.0))
         r3t = np.einsum("ij,ij->i", r3, t)
         kt2 = np.maximum(np.einsum("ij,ij->i", r3, r3) - r3t * r3t - dk * dk, 0.0)
-    return k2, k, dk, kt2
+    return np.abs(t), np.abs(r2), np.abs(r3), k2, k, dk, kt2
+
+
+def _point_terms(t: np.ndarray, r2: np.ndarray, r3: np.ndarray) -> tuple:
+    """``_terms_of`` at points with r' = t, r'' = r2, r''' = r3 (each (n, 3))."""
+    k2 = np.einsum("ij,ij->i", r2, r2)
+    return _terms_of(t, r2, r3, k2, np.sqrt(k2))
+
+
+def _rows(terms: tuple, rows: np.ndarray) -> tuple:
+    """The per-point terms of the points ``rows`` (each term is computed point by point)."""
+    return tuple(x[rows] for x in terms)
 
 
 def _admissible(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, per_axis: bool):
     """The predicate ok(v) -> (n,) bool of ``Budget``'s axis bounds at points (r', r'', r''') = (t, r2, r3)."""
+    return _admissible_of(_point_terms(t, r2, r3), budget, per_axis)
+
+
+def _admissible_of(terms: tuple, budget: Budget, per_axis: bool):
+    """``_admissible`` at points of per-point terms ``terms`` (``_terms_of``)."""
     at, jt = budget.a_curve, budget.j_curve
     V, A, J = budget.v_axis, budget.a_axis, budget.j_axis
-    ta, a2, a3 = np.abs(t), np.abs(r2), np.abs(r3)
-    k2, k, adk, kt2 = _curve_terms(t, r2, r3)
-    k, k2, kt, adk = k[:, None], k2[:, None], np.sqrt(kt2)[:, None], adk[:, None]
+    ta, a2, a3, k2, k, adk, kt2 = terms
+    k3, k2, kt, adk = (3.0 * k)[:, None], k2[:, None], np.sqrt(kt2)[:, None], adk[:, None]
+    at2, A2, J2 = at * at, A * A, J * J
+    if per_axis:
+        ata, jta = at * ta, jt * ta
 
     def ok(v: np.ndarray) -> np.ndarray:
         v = v[:, None]
         v2, v3 = v * v, v * v * v
-        vel = v * (ta if per_axis else 1.0) <= V
-        acc = at * at + k2 * v2 * v2 <= A * A
-        jer = (jt + k2 * v3) ** 2 + (3.0 * k * v * at + adk * v3) ** 2 + (kt * v3) ** 2 <= J * J
+        vel = (v * ta if per_axis else v * 1.0) <= V
+        acc = at2 + k2 * v2 * v2 <= A2
+        jer = (jt + k2 * v3) ** 2 + (k3 * v * at + adk * v3) ** 2 + (kt * v3) ** 2 <= J2
         if per_axis:
-            acc |= at * ta + v2 * a2 <= A
-            jer |= jt * ta + 3.0 * v * at * a2 + v3 * a3 <= J
-        return np.all(vel & acc & jer, axis=1)
+            acc |= ata + v2 * a2 <= A
+            jer |= jta + 3.0 * v * at * a2 + v3 * a3 <= J
+        vel &= acc
+        vel &= jer
+        return vel.all(axis=1)
 
     return ok
 
@@ -265,14 +292,18 @@ def axis_velocity(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget,
     curved-span tangential bounds), at points with r' = t, r'' = r2, r''' = r3 (each (n, 3));
     inf where no velocity up to twice ``v_cap`` breaks a bound, 0 at a singular point (nan).
     ``per_axis=False``: the vector-length bounds only (the same at every point of a circle or helix)."""
+    return _axis_velocity_of(_point_terms(t, r2, r3), budget, per_axis)
+
+
+def _axis_velocity_of(terms: tuple, budget: Budget, per_axis: bool) -> np.ndarray:
+    """``axis_velocity`` at points of per-point terms ``terms`` (``_terms_of``)."""
     top = 2.0 * budget.v_cap
-    v = np.minimum(_bound_roots(t, r2, r3, budget, per_axis), top)
-    ok = _admissible(t, r2, r3, budget, per_axis)
-    good = ok(v)
+    v = np.minimum(_bound_roots_of(terms, budget, per_axis), top)
+    good = _admissible_of(terms, budget, per_axis)(v)
     if not good.all():                 # Newton not yet within round-off of a root: bisect below it
         rows = np.flatnonzero(~good)
         lo, hi = np.zeros(rows.size), v[rows]
-        sub = _admissible(t[rows], r2[rows], r3[rows], budget, per_axis)
+        sub = _admissible_of(_rows(terms, rows), budget, per_axis)
         for _ in range(BISECT_STEPS):
             mid = 0.5 * (lo + hi)
             fine = sub(mid)
@@ -299,12 +330,17 @@ def _bound_roots(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, 
     |r'''_i| v^3 + 3 a_t |r''_i| v + (j_t |T_i| - J_i); Newton's steps from an upper bound (where the
     leading term alone reaches the limit) fall monotonically to the root and stay above it, and the result
     is ROOT_MARGIN below (``axis_velocity`` checks it and bisects below where it is not yet admissible)."""
+    return _bound_roots_of(_point_terms(t, r2, r3), budget, per_axis)
+
+
+def _bound_roots_of(terms: tuple, budget: Budget, per_axis: bool) -> np.ndarray:
+    """``_bound_roots`` at points of per-point terms ``terms`` (``_terms_of``)."""
     at, jt = budget.a_curve, budget.j_curve
     V, A, J = budget.v_axis, budget.a_axis, budget.j_axis
-    ta, a2, a3 = np.abs(t), np.abs(r2), np.abs(r3)
-    k2, k, dk, kt2 = _curve_terms(t, r2, r3)
+    ta, a2, a3, k2, k, dk, kt2 = terms
+    shape = ta.shape
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        vel = V / ta if per_axis else np.broadcast_to(V, t.shape)
+        vel = V / ta if per_axis else np.broadcast_to(V, shape)
         acc = np.where(k2[:, None] > 0, ((A * A - at * at) / k2[:, None]) ** 0.25, np.inf)   # kappa = 0: none
         c6 = (k2 * k2 + dk * dk + kt2)[:, None]
         c4, c3, c2 = (6.0 * k * at * dk)[:, None], (2.0 * jt * k2)[:, None], (9.0 * k2 * at * at)[:, None]
@@ -330,7 +366,7 @@ def _bound_roots(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, 
             d += e2 * v
             return f, d
 
-        jer = _newton_down(vec, np.cbrt(J / np.sqrt(c6)) + np.zeros(t.shape))
+        jer = _newton_down(vec, np.cbrt(J / np.sqrt(c6)) + np.zeros(shape))
         if per_axis:
             acc = np.maximum(acc, np.where(a2 > 0, np.sqrt(np.maximum(A - at * ta, 0.0) / a2), np.inf))
             room = np.maximum(J - jt * ta, 0.0)
@@ -351,13 +387,15 @@ def _newton_down(f, v: np.ndarray) -> np.ndarray:
     """NEWTON_STEPS Newton steps on a convex rising f (returning (f, f')) from v above its root (inf: none)."""
     v = np.array(v, dtype=np.float64)
     live = np.isfinite(v)
+    every = bool(live.all())           # then f takes v itself (no inf to mask) and every point may move
     for _ in range(NEWTON_STEPS):
-        fv, dv = f(np.where(live, v, 0.0))
+        fv, dv = f(v if every else np.where(live, v, 0.0))
         move = fv > 0
         move &= dv > 0
-        move &= live
+        if not every:
+            move &= live
         step = np.divide(fv, dv, out=np.zeros(v.shape), where=move)
-        v = v - step
+        v -= step
         if not (step > 1e-14 * v).any():
             break
     return v
@@ -371,17 +409,25 @@ def velocity_limit(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget
     ``at`` (n,) mm/s: only the points where this velocity breaks a limit get their limit computed; the
     others get inf (a check of a profile against the limits needs no more, at a fraction of the cost)."""
     with np.errstate(invalid="ignore"):
-        k = np.sqrt(np.einsum("ij,ij->i", r2, r2))
+        k2 = np.einsum("ij,ij->i", r2, r2)
+        k = np.sqrt(k2)
     bad = ~np.isfinite(k) | ~np.isfinite(r3).all(axis=1) | ~np.isfinite(t).all(axis=1)
-    t, r2, r3 = (np.where(bad[:, None], 0.0, x) for x in (t, r2, r3))
-    path = curvature_velocity(np.where(bad, np.nan, k), budget.motion)
-    out = np.full(k.shape, np.inf)
-    rows = np.arange(k.size)
-    if at is not None:
-        rows = np.flatnonzero(bad | (at > path) | ~_admissible(t, r2, r3, budget, per_axis)(at))
-    if rows.size:
-        out[rows] = np.minimum(path[rows], axis_velocity(t[rows], r2[rows], r3[rows], budget, per_axis))
-    return np.where(bad, 0.0, out)
+    some_bad = bool(bad.any())
+    if some_bad:                       # a singular point is evaluated as a straight one (its limit is 0)
+        t, r2, r3 = (np.where(bad[:, None], 0.0, x) for x in (t, r2, r3))
+        k2, k = np.where(bad, 0.0, k2), np.where(bad, 0.0, k)
+        path = curvature_velocity(np.where(bad, np.nan, k), budget.motion)
+    else:
+        path = curvature_velocity(k, budget.motion)
+    terms = _terms_of(t, r2, r3, k2, k)
+    if at is None:
+        out = np.minimum(path, _axis_velocity_of(terms, budget, per_axis))
+    else:
+        out = np.full(k.shape, np.inf)
+        rows = np.flatnonzero(bad | (at > path) | ~_admissible_of(terms, budget, per_axis)(at))
+        if rows.size:
+            out[rows] = np.minimum(path[rows], _axis_velocity_of(_rows(terms, rows), budget, per_axis))
+    return np.where(bad, 0.0, out) if some_bad else out
 
 
 AXIS_MARGIN = 1e-3      # share of each axis limit ``axis_excess`` keeps free (the motion between samples)
@@ -407,6 +453,8 @@ def axis_excess(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, v: np.ndarray, a:
 def joint_is_tangent(t1, t2, k1, k2) -> bool:
     """True where two pieces join curvature-continuously: unit tangents t1, t2 within TURN_MERGE and
     curvature vectors k1 = kappa N, k2 within KAPPA_MERGE (else the joint is a stop, see ``Budget``)."""
-    dt = math.sqrt(sum((b - a) ** 2 for a, b in zip(t1, t2)))
-    dk = math.sqrt(sum((b - a) ** 2 for a, b in zip(k1, k2)))
-    return dt <= TURN_MERGE and dk <= KAPPA_MERGE
+    dt = math.sqrt((t2[0] - t1[0]) ** 2 + (t2[1] - t1[1]) ** 2 + (t2[2] - t1[2]) ** 2)
+    if not dt <= TURN_MERGE:
+        return False
+    dk = math.sqrt((k2[0] - k1[0]) ** 2 + (k2[1] - k1[1]) ** 2 + (k2[2] - k1[2]) ** 2)
+    return dk <= KAPPA_MERGE
