@@ -63,18 +63,21 @@ def _clothoid_cap(k: float, dk: float, budget: Budget) -> float:
     and, by bisection in floats, v <= V, a_t^2 + k^2 v^4 <= A^2, (j_t + k^2 v^3)^2 + (3 k v a_t + dk v^3)^2
     <= J^2 with the smallest axis limits."""
     at, jt = budget.a_curve, budget.j_curve
-    vmax = budget.v_min
     a2, j2 = budget.a_min ** 2, budget.j_min ** 2
+    at2, kk, k3 = at * at, k * k, 3.0 * k       # the terms of the bounds that do not depend on v
 
     def ok(v: float) -> bool:
         v3 = v * v * v
-        return at * at + k * k * v3 * v <= a2 and (jt + k * k * v3) ** 2 + (3.0 * k * v * at + dk * v3) ** 2 <= j2
+        return at2 + kk * v3 * v <= a2 and (jt + kk * v3) ** 2 + (k3 * v * at + dk * v3) ** 2 <= j2
 
-    lo, hi = 0.0, vmax
+    lo, hi = 0.0, budget.v_min
     if not ok(hi):
         for _ in range(BISECT_STEPS):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+            if ok(mid):
+                lo = mid
+            else:
+                hi = mid
         hi = lo
     return min(hi, curvature_velocity_at(k, budget.motion))
 

@@ -346,22 +346,24 @@ def _bound_roots_of(terms: tuple, budget: Budget, per_axis: bool) -> np.ndarray:
         c4, c3, c2 = (6.0 * k * at * dk)[:, None], (2.0 * jt * k2)[:, None], (9.0 * k2 * at * at)[:, None]
         c0 = jt * jt - J * J
 
-        e6, e4, e3, e2 = 6.0 * c6, 4.0 * c4, 3.0 * c3, 2.0 * c2      # the derivative's coefficients
+        # f = ((c6 v^2 + c4) v + c3) v + c2) v^2 + c0 and f' = (6 c6 v^2 + 4 c4) v + 3 c3) v^2 + 2 c2 v share
+        # the inner form (x6 v^2 + x4) v + x3: both evaluated at once on the stacked coefficients
+        inner6 = np.stack(np.broadcast_arrays(c6, 6.0 * c6))
+        inner4 = np.stack(np.broadcast_arrays(c4, 4.0 * c4))
+        inner3 = np.stack(np.broadcast_arrays(c3, 3.0 * c3))
+        e2 = 2.0 * c2
 
         def vec(v):
             v2 = v * v
-            f = c6 * v2
-            f += c4
-            f *= v
-            f += c3
+            g = inner6 * v2
+            g += inner4
+            g *= v
+            g += inner3
+            f, d = g
             f *= v
             f += c2
             f *= v2
             f += c0
-            d = e6 * v2
-            d += e4
-            d *= v
-            d += e3
             d *= v2
             d += e2 * v
             return f, d
