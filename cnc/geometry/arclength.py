@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -57,17 +58,31 @@ def _hermite(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, du: 
     Falls back to linear where the cubic would not be monotone (Fritsch-Carlson: both end slopes within
     3x the secant) or a speed is zero; the result is clipped to [u0, u0 + du].
     """
-    t = np.divide(s - s0, ds, out=np.full_like(s, 0.5), where=ds > 0)
+    m0, m1 = _hermite_slopes(ds, du, f0, f1)
+    return _hermite_at(s, s0, ds, u0, du, m0, m1, u0 + du)
+
+
+def _hermite_slopes(ds: np.ndarray, du: np.ndarray, f0: np.ndarray, f1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The end slopes (m0, m1) of ``_hermite`` on intervals of lengths ``ds`` (mm), parameter widths ``du``
+    and end speeds f0, f1 (mm per unit parameter): du over the interval from each end's slope, or the
+    secant ``du`` where the cubic would not be monotone or a speed is zero."""
     with np.errstate(divide="ignore", invalid="ignore"):
         m0, m1 = ds / f0, ds / f1                      # du over the interval, from the end slopes
     du3 = 3.0 * du
     ok = (f0 > 0) & (f1 > 0) & (m0 <= du3) & (m1 <= du3)
-    m0, m1 = np.where(ok, m0, du), np.where(ok, m1, du)
+    return np.where(ok, m0, du), np.where(ok, m1, du)
+
+
+def _hermite_at(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, du: np.ndarray,
+                m0: np.ndarray, m1: np.ndarray, u1: np.ndarray) -> np.ndarray:
+    """``_hermite`` at arc lengths ``s`` with its end slopes m0, m1 (``_hermite_slopes``), clipped to
+    [u0, u1], u1 = u0 + du."""
+    t = np.divide(s - s0, ds, out=np.full_like(s, 0.5), where=ds > 0)
     t2 = t * t
     t3 = t2 * t
     u = u0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * du + (t3 - t2) * m1
     np.maximum(u, u0, out=u)
-    return np.minimum(u, u0 + du, out=u)
+    return np.minimum(u, u1, out=u)
 
 
 def _level(speed: Speed, a: np.ndarray, m: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -145,6 +160,14 @@ class ArcLengthTable:
         s = np.concatenate([[0.0], np.cumsum(ds)])
         return cls(u=u, s=s, speed=f)
 
+    @cached_property
+    def _slopes(self) -> tuple[np.ndarray, ...]:
+        """(ds, du, m0, m1, u0 + du) of every table interval: the per-interval part of ``_hermite``, made
+        once for all the ``param`` calls (mm, units of u)."""
+        ds, du = self.s[1:] - self.s[:-1], self.u[1:] - self.u[:-1]
+        m0, m1 = _hermite_slopes(ds, du, self.speed[:-1], self.speed[1:])
+        return ds, du, m0, m1, self.u[:-1] + du
+
     def length_at(self, u: np.ndarray | float, speed: Speed) -> np.ndarray:
         """Arc length S(u) from the start to parameter ``u`` (mm), vectorized."""
         u = np.clip(np.asarray(u, dtype=np.float64).reshape(-1), self.u[0], self.u[-1])
@@ -159,9 +182,9 @@ class ArcLengthTable:
         j -= 1
         np.maximum(j, 0, out=j)
         np.minimum(j, self.s.size - 2, out=j)
-        j1 = j + 1
-        u0, u1, s0 = self.u[j], self.u[j1], self.s[j]
-        u = _hermite(s, s0, self.s[j1] - s0, u0, u1 - u0, self.speed[j], self.speed[j1])    # first guess
+        ds, du, m0, m1, top = self._slopes
+        u0, u1, s0 = self.u[j], self.u[j + 1], self.s[j]
+        u = _hermite_at(s, s0, ds[j], u0, du[j], m0[j], m1[j], top[j])    # first guess
         x, w = _RULES[_NEWTON_ORDER]
         n = u.size
         for _ in range(newton_steps):
