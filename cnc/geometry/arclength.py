@@ -126,7 +126,7 @@ class ArcLengthTable:
         breaks = np.unique(np.asarray(breaks, dtype=np.float64))
         a, b = breaks[:-1], breaks[1:]
         scale = max(abs(breaks[0]), abs(breaks[-1]), breaks[-1] - breaks[0])
-        leaves: list[tuple[np.ndarray, ...]] = []
+        levels: list[tuple[np.ndarray, ...]] = []   # each level's intervals, with which of them are leaves
         for level in range(_MAX_LEVELS + 1):
             if a.size == 0:
                 break
@@ -140,23 +140,24 @@ class ArcLengthTable:
             done &= np.abs(guess - m) * fm <= tolerance / 10.0
             done |= width <= 1e-14 * scale
             if level == _MAX_LEVELS or a.size > _MAX_ACTIVE or done.all():
-                leaves.append((a, m, left, right, fa, fm, fb))
+                levels.append((np.ones(a.size, dtype=bool), a, m, left, right, fa, fm, fb))
                 break
-            leaves.append((a[done], m[done], left[done], right[done], fa[done], fm[done], fb[done]))
+            levels.append((done, a, m, left, right, fa, fm, fb))
             rest = ~done
             a, b = np.concatenate([a[rest], m[rest]]), np.concatenate([m[rest], b[rest]])
-        if len(leaves) == 1:                       # one level: its intervals are the breaks', in order
-            la, lm, ll, lr, fa, fm, fb = leaves[0]
-            order = slice(None)
-        else:
-            la, lm, ll, lr, fa, fm, fb = (np.concatenate(col) for col in zip(*leaves))
-            order = np.argsort(la)
+        if len(levels) == 1:                       # one level: its intervals are the breaks', in order
+            la, lm, ll, lr, fa, fm, fb = levels[0][1:]
+        else:                                      # the leaves of every level, in order of their starts
+            done, la, lm, ll, lr, fa, fm, fb = (np.concatenate(col) for col in zip(*levels))
+            pick = np.flatnonzero(done)
+            pick = pick[np.argsort(la[pick])]
+            la, lm, ll, lr, fa, fm, fb = (x[pick] for x in (la, lm, ll, lr, fa, fm, fb))
         u = np.empty(2 * la.size + 1)
-        u[0:-1:2], u[1:-1:2], u[-1] = la[order], lm[order], breaks[-1]
+        u[0:-1:2], u[1:-1:2], u[-1] = la, lm, breaks[-1]
         f = np.empty(2 * la.size + 1)              # the speeds at the nodes, from the levels' own calls
-        f[0:-1:2], f[1:-1:2], f[-1] = fa[order], fm[order], fb[order][-1]
+        f[0:-1:2], f[1:-1:2], f[-1] = fa, fm, fb[-1]
         ds = np.empty(2 * la.size)
-        ds[0::2], ds[1::2] = ll[order], lr[order]
+        ds[0::2], ds[1::2] = ll, lr
         s = np.concatenate([[0.0], np.cumsum(ds)])
         return cls(u=u, s=s, speed=f)
 

@@ -348,9 +348,7 @@ def _bound_roots_of(terms: tuple, budget: Budget, per_axis: bool) -> np.ndarray:
 
         # f = ((c6 v^2 + c4) v + c3) v + c2) v^2 + c0 and f' = (6 c6 v^2 + 4 c4) v + 3 c3) v^2 + 2 c2 v share
         # the inner form (x6 v^2 + x4) v + x3: both evaluated at once on the stacked coefficients
-        inner6 = np.stack(np.broadcast_arrays(c6, 6.0 * c6))
-        inner4 = np.stack(np.broadcast_arrays(c4, 4.0 * c4))
-        inner3 = np.stack(np.broadcast_arrays(c3, 3.0 * c3))
+        inner6, inner4, inner3 = c6 * _ONE_SIX, c4 * _ONE_FOUR, c3 * _ONE_THREE     # (2, n, 1): f's, f''s
         e2 = 2.0 * c2
 
         def vec(v):
@@ -383,6 +381,9 @@ def _bound_roots_of(terms: tuple, budget: Budget, per_axis: bool) -> np.ndarray:
             jer = np.maximum(jer, _newton_down(comp, start))
         out = np.minimum(np.minimum(vel, acc), jer).min(axis=1)
     return np.where(np.isnan(out), 0.0, out) * (1.0 - ROOT_MARGIN)
+
+
+_ONE_SIX, _ONE_FOUR, _ONE_THREE = (np.array([1.0, x]).reshape(2, 1, 1) for x in (6.0, 4.0, 3.0))
 
 
 def _newton_down(f, v: np.ndarray) -> np.ndarray:
