@@ -162,12 +162,13 @@ class ArcLengthTable:
         return cls(u=u, s=s, speed=f)
 
     @cached_property
-    def _slopes(self) -> tuple[np.ndarray, ...]:
-        """(ds, du, m0, m1, u0 + du) of every table interval: the per-interval part of ``_hermite``, made
-        once for all the ``param`` calls (mm, units of u)."""
+    def _intervals(self) -> np.ndarray:
+        """(k, 8) rows (u0, u1, s0, ds, du, m0, m1, u0 + du) of the k table intervals: the per-interval part
+        of ``_hermite`` (``_hermite_slopes``) and the ends ``param`` clips to, made once for all its calls and
+        gathered in one step (mm, units of u)."""
         ds, du = self.s[1:] - self.s[:-1], self.u[1:] - self.u[:-1]
         m0, m1 = _hermite_slopes(ds, du, self.speed[:-1], self.speed[1:])
-        return ds, du, m0, m1, self.u[:-1] + du
+        return np.column_stack([self.u[:-1], self.u[1:], self.s[:-1], ds, du, m0, m1, self.u[:-1] + du])
 
     def length_at(self, u: np.ndarray | float, speed: Speed) -> np.ndarray:
         """Arc length S(u) from the start to parameter ``u`` (mm), vectorized."""
@@ -183,9 +184,8 @@ class ArcLengthTable:
         j -= 1
         np.maximum(j, 0, out=j)
         np.minimum(j, self.s.size - 2, out=j)
-        ds, du, m0, m1, top = self._slopes
-        u0, u1, s0 = self.u[j], self.u[j + 1], self.s[j]
-        u = _hermite_at(s, s0, ds[j], u0, du[j], m0[j], m1[j], top[j])    # first guess
+        u0, u1, s0, ds, du, m0, m1, top = self._intervals[j].T
+        u = _hermite_at(s, s0, ds, u0, du, m0, m1, top)    # first guess
         x, w = _RULES[_NEWTON_ORDER]
         n = u.size
         for _ in range(newton_steps):
