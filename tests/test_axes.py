@@ -169,6 +169,29 @@ def test_axis_velocity_roots_equal_bisection_of_the_bounds(share):
         assert np.all(got[fin] >= ref[fin] * (1 - 1e-10))            # and within round-off of it
 
 
+def test_velocity_limit_is_the_lower_of_curvature_and_bisected_axis_limits_with_singular_points():
+    # second method: the curvature limits (closed form) and the bounds' predicate bisected; a singular point
+    # (nan derivatives) gets 0; with ``at``, a point whose velocity holds every limit gets inf
+    from cnc.geometry.frenet import frenet
+    from cnc.geometry.nurbs import Nurbs
+    from cnc.spans.limits import curvature_velocity, velocity_limit
+    rng = np.random.default_rng(5)
+    pts = np.column_stack([rng.uniform(-5, 5, 8), rng.uniform(-5, 5, 8), rng.uniform(-1, 1, 8)])
+    g = Nurbs(3, pts, np.ones(8), np.r_[np.zeros(4), np.linspace(0, 1, 6)[1:-1], np.ones(4)], feed=100.0)
+    t, r2, r3 = (x.copy() for x in frenet(g, np.linspace(0.0, g.length, 400)))
+    b = Budget.of(M).shared((0.5, 0.5))
+    ref = np.minimum(curvature_velocity(np.linalg.norm(r2, axis=1), M.motion), _bisected(t, r2, r3, b, True))
+    r2[7], t[11, 2], r3[13, 0] = np.nan, np.inf, np.nan
+    ref[[7, 11, 13]] = 0.0
+    got = velocity_limit(t, r2, r3, b)
+    assert np.all(got <= ref * (1 + 1e-15)) and np.all(got >= ref * (1 - 1e-10))
+    at = ref * np.where(np.arange(ref.size) % 2 == 0, 0.5, 2.0)         # every other point above its limit
+    got = velocity_limit(t, r2, r3, b, at=at)
+    above = (at > ref) | (ref == 0.0)
+    assert np.all(np.isinf(got[~above]))
+    assert np.all(got[above] <= ref[above] * (1 + 1e-15)) and np.all(got[above] >= ref[above] * (1 - 1e-10))
+
+
 def test_share_keeps_the_velocity_the_curvature_alone_allows():
     # on a 90 degree corner's clothoid pair at 0.01 mm: kappa = D / L, kappa' = D / L^2 (closed form); the
     # curvature terms alone allow v0 = min(sqrt(A / kappa), (J / sqrt(kappa^4 + kappa'^2))^(1/3)); with the
