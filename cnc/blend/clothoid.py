@@ -70,15 +70,16 @@ class Clothoid:
                  blend: Blend = Blend(), line: int = 0) -> None:
         v = np.asarray(vertex, dtype=np.float64)
         u1, u2 = np.asarray(u1, dtype=np.float64), np.asarray(u2, dtype=np.float64)
-        c = float(np.clip(u1 @ u2, -1.0, 1.0))
+        c = min(max(float(u1 @ u2), -1.0), 1.0)
         n, m = u2 - c * u1, -u1 + c * u2
-        self.deflection = math.atan2(float(np.linalg.norm(n)), c)
+        n_norm = math.sqrt(n @ n)                       # np.linalg.norm's arithmetic (the root of the dot)
+        self.deflection = math.atan2(n_norm, c)
         if not (0.0 < self.deflection < math.pi) or not half > 0:
             raise ValueError(f"clothoid corner needs 0 < deflection < pi and half length > 0, "
                              f"got {self.deflection!r} rad and {half!r} mm")
         self.half = float(half)
         self.u1, self.u2 = u1, u2
-        self.n, self.m = n / np.linalg.norm(n), m / np.linalg.norm(m)
+        self.n, self.m = n / n_norm, m / math.sqrt(m @ m)
         d_ratio, dev_ratio = shape_ratios(self.deflection)
         self.trim = d_ratio * self.half                 # d, mm
         self.deviation = dev_ratio * self.half          # mm
@@ -108,18 +109,19 @@ class Clothoid:
         """Positions (n, 3) mm at arc lengths ``s``; point(0) is start and point(length) is end exactly."""
         s, first, sigma = self._halves(s)
         fs, fc = fresnel_sc(sigma * self._scale)
-        fc, fs = (self._a * fc)[:, None], (self._a * fs)[:, None]
-        p1 = self.start + (fc * self.u1 + fs * self.n)
-        p2 = self.end + (fc * -self.u2 + fs * self.m)
-        return np.where(first[:, None], p1, p2)
+        fc, fs = self._a * fc, self._a * fs
+        p1 = self.start[:, None] + (self.u1[:, None] * fc + self.n[:, None] * fs)       # (3, n): axis rows
+        p2 = self.end[:, None] + (-self.u2[:, None] * fc + self.m[:, None] * fs)
+        return _points(np.where(first, p1, p2))
 
     def tangent(self, s: np.ndarray | float) -> np.ndarray:
         """Unit tangents (n, 3): cos(theta) u1 + sin(theta) n on the first half, cos(theta) u2 - sin(theta) m
         on the second (theta measured from the nearer end)."""
         s, first, sigma = self._halves(s)
         theta = 0.5 * self.deflection * (sigma / self.half) ** 2
-        c, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]
-        return np.where(first[:, None], c * self.u1 + sn * self.n, c * self.u2 - sn * self.m)
+        c, sn = np.cos(theta), np.sin(theta)
+        return _points(np.where(first, self.u1[:, None] * c + self.n[:, None] * sn,
+                                self.u2[:, None] * c - self.m[:, None] * sn))
 
     def curvature(self, s: np.ndarray | float) -> np.ndarray:
         """Curvature (n,) 1/mm: D sigma / L^2, sigma the distance (mm) from the nearer end."""
@@ -138,14 +140,15 @@ class Clothoid:
         curve, no torsion); N is the unit normal towards the inside of the corner (the tangent turned by
         +90 degrees in the plane of u1, n)."""
         s, first, sigma = self._halves(s)
-        theta = (0.5 * self.deflection * (sigma / self.half) ** 2)[:, None]
+        theta = 0.5 * self.deflection * (sigma / self.half) ** 2
         c, sn = np.cos(theta), np.sin(theta)
-        f = first[:, None]
-        t = np.where(f, c * self.u1 + sn * self.n, c * self.u2 - sn * self.m)
-        normal = np.where(f, -sn * self.u1 + c * self.n, sn * self.u2 + c * self.m)
-        k = self.curvature(s)[:, None]
-        dk = self.curvature_derivative(s)[:, None]
-        return t, k * normal, dk * normal - k * k * t
+        u1, n, u2, m = self.u1[:, None], self.n[:, None], self.u2[:, None], self.m[:, None]
+        t = np.where(first, u1 * c + n * sn, u2 * c - m * sn)                    # (3, n): axis rows
+        normal = np.where(first, -u1 * sn + n * c, u2 * sn + m * c)
+        k = self.deflection * sigma / (self.half * self.half)                   # ``curvature``
+        k1 = self.deflection / (self.half * self.half)
+        dk = np.where(first, k1, -k1)                                           # ``curvature_derivative``
+        return _points(t), _points(k * normal), _points(dk * normal - k * k * t)
 
     def curvature_maxima(self) -> np.ndarray:
         """The one interior curvature maximum: the middle, s = L (mm)."""
@@ -154,6 +157,11 @@ class Clothoid:
     def __repr__(self) -> str:
         return (f"Clothoid(corner {self.vertex.tolist()}, deflection={math.degrees(self.deflection):.6g} deg, "
                 f"length={self.length:.6g} mm, deviation={self.deviation:.3g} mm, line={self.line})")
+
+
+def _points(rows: np.ndarray) -> np.ndarray:
+    """The (n, 3) C-ordered array of the axis rows ``rows`` (3, n) (the layout the rest of the path reads)."""
+    return np.ascontiguousarray(rows.T)
 
 
 class ClothoidTable:

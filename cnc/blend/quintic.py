@@ -202,10 +202,12 @@ class Quintic(ArcLengthCurve):
             raise ValueError(f"a quintic transition needs 6 finite control points (X, Y, Z mm), got {ctrl.shape}")
         self.control_points, self.tolerance = ctrl, float(tolerance)
         self.start, self.end = ctrl[0].copy(), ctrl[-1].copy()
+        self._origin = self.start[:, None]
         self.feed, self.rapid, self.blend, self.line = float(feed), bool(rapid), blend, int(line)
         self.deviation = float(deviation)
         a = _TO_POWER @ (ctrl - ctrl[0])                      # a_0 .. a_5 (a_0 = 0)
-        self._coef = (a, _DIFF[1][:, None] * a[1:], _DIFF[2][:, None] * a[2:], _DIFF[3][:, None] * a[3:])
+        self._coef = tuple(c[:, :, None] for c in (a, _DIFF[1][:, None] * a[1:], _DIFF[2][:, None] * a[2:],
+                                                    _DIFF[3][:, None] * a[3:]))
         self._table = ArcLengthTable.build(self.speed, np.array(self.domain), self.tolerance, DS_MAX_MM)
         if not self._table.length > 0:
             raise ValueError("a quintic transition has zero length (all control points coincide)")
@@ -217,8 +219,8 @@ class Quintic(ArcLengthCurve):
         """(C, C', ..., C^(order)) at parameters ``u`` (clipped to [0, 1]), each (n, 3): mm, mm/u, ... (order
         <= 3)."""
         u = np.minimum(np.maximum(np.asarray(u, dtype=np.float64).reshape(-1), 0.0), 1.0)
-        return (self.start + _horner(self._coef[0], u),) + tuple(_horner(self._coef[k], u)
-                                                               for k in range(1, order + 1))
+        return (_horner(self._coef[0], u, self._origin),) + tuple(_horner(self._coef[k], u)
+                                                                 for k in range(1, order + 1))
 
     def evaluate(self, u: np.ndarray | float) -> np.ndarray:
         """Curve points C(u) (n, 3) mm."""
@@ -264,15 +266,18 @@ class Quintic(ArcLengthCurve):
                 f"deviation={self.deviation:.3g} mm, feed={self.feed:g} mm/s, line={self.line})")
 
 
-def _horner(coef: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """sum_k coef[k] u^k (n, 3) for the (m, 3) power-basis coefficients ``coef`` at parameters ``u`` (n,)."""
-    u = u[:, None]
-    out = u * coef[-1]
+def _horner(coef: np.ndarray, u: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
+    """origin + sum_k coef[k] u^k (n, 3) for the power-basis coefficients ``coef`` (m, 3, 1: one column per
+    axis) at parameters ``u`` (n,); ``origin`` (3, 1) or None (0). Evaluated axis by axis on (3, n) rows (long
+    inner loops), returned C-ordered."""
+    out = coef[-1] * u
     out += coef[-2]
     for c in coef[-3::-1]:
         out *= u
         out += c
-    return out
+    if origin is not None:
+        out += origin
+    return np.ascontiguousarray(out.T)
 
 
 def _power_matrix() -> np.ndarray:
