@@ -68,13 +68,19 @@ def _distance(q: np.ndarray, seg_of: np.ndarray, pts: np.ndarray) -> np.ndarray:
     a_all, d_all = pts[:-1], np.diff(pts, axis=0)
     dd_all = np.einsum("ij,ij->i", d_all, d_all)
     inv_all = 1.0 / np.where(dd_all > 0, dd_all, 1.0)
+    # the segments padded with WINDOW copies of the first and last one: row seg + WINDOW + off is segment
+    # seg + off clamped to the polyline, for every offset within the window
+    pad = np.concatenate([np.zeros(WINDOW, dtype=np.intp), np.arange(len(d_all)), np.full(WINDOW, len(d_all) - 1)])
+    a_all, d_all, inv_all = a_all[pad], d_all[pad], inv_all[pad]
     best = np.full(len(q), np.inf)                     # squared distances, the root taken once at the end
-    m = len(d_all)
-    for off in range(-WINDOW, WINDOW + 1):
-        j = np.minimum(np.maximum(seg_of + off, 0), m - 1)
+    for off in range(2 * WINDOW + 1):
+        j = seg_of + off
         d = d_all[j]
         w = q - a_all[j]
-        t = np.minimum(np.maximum(np.einsum("ij,ij->i", w, d) * inv_all[j], 0.0), 1.0)
+        t = np.einsum("ij,ij->i", w, d)
+        t *= inv_all[j]
+        np.maximum(t, 0.0, out=t)
+        np.minimum(t, 1.0, out=t)
         w -= t[:, None] * d
         np.minimum(best, np.einsum("ij,ij->i", w, w), out=best)
     return np.sqrt(best)
@@ -127,8 +133,9 @@ def _within(t: np.ndarray, ctrl: np.ndarray, pts: np.ndarray, u: np.ndarray, gri
     whose bound exceeds the tolerance are split REFINE ways, up to REFINE_LEVELS times; a sample outside
     the tolerance, or an interval still over it after the last level, fails the fit."""
     m = len(pts)
+    spline = _bspline()(t, ctrl, DEGREE)
     for _ in range(REFINE_LEVELS):
-        q = _evaluate(t, ctrl, grid)
+        q = spline(grid)
         seg = u.searchsorted(grid, side="right") - 1
         np.maximum(seg, 0, out=seg)
         np.minimum(seg, m - 2, out=seg)
@@ -146,9 +153,10 @@ def _within(t: np.ndarray, ctrl: np.ndarray, pts: np.ndarray, u: np.ndarray, gri
     return False
 
 
-def _evaluate(t: np.ndarray, ctrl: np.ndarray, u: np.ndarray) -> np.ndarray:
+@functools.cache
+def _bspline():
     from scipy.interpolate import BSpline
-    return BSpline(t, ctrl, DEGREE)(u)
+    return BSpline
 
 
 def fit_polylines(items: Iterable, tolerance_default: float) -> Iterator:

@@ -73,11 +73,16 @@ def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
     i = np.concatenate([j - 1, j])
     np.maximum(i, 0, out=i)
     np.minimum(i, len(pts) - 2, out=i)
-    a, d = pts[i], pts[i + 1] - pts[i]
-    w = np.concatenate([p, p]) - a
-    dd = np.einsum("ij,ij->i", d, d)
-    t = np.clip(np.einsum("ij,ij->i", w, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-    dist = row_norms(w - t[:, None] * d)
+    seg = pts[1:] - pts[:-1]                             # each polyline segment once, then the candidates'
+    dd = np.einsum("ij,ij->i", seg, seg)
+    dd[~(dd > 0)] = 1.0                                  # a repeated vertex (or NaN): no division by 0
+    d = seg[i]
+    w = np.concatenate([p, p]) - pts[i]
+    t = np.einsum("ij,ij->i", w, d) / dd[i]
+    np.maximum(t, 0.0, out=t)
+    np.minimum(t, 1.0, out=t)
+    w -= t[:, None] * d
+    dist = row_norms(w)
     return np.minimum(dist[:n], dist[n:])
 
 
