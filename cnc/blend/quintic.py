@@ -58,7 +58,8 @@ _B4 = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) * _U[:, None] ** np.arange(5) * (1.0 -
 
 def control_points(p0, t0, k0, p5, t5, k5) -> np.ndarray:
     """The (6, 3) control points of the G2 quintic from P0 (T0, K0) to P5 (T5, K5) (module docstring)."""
-    lam = float(np.linalg.norm(p5 - p0))
+    d = p5 - p0
+    lam = math.sqrt(d @ d)                                # np.linalg.norm's arithmetic
     return np.array([p0, p0 + lam / 5 * t0, p0 + 2 * lam / 5 * t0 + lam * lam / 20 * k0,
                      p5 - 2 * lam / 5 * t5 + lam * lam / 20 * k5, p5 - lam / 5 * t5, p5])
 
@@ -150,7 +151,8 @@ def _between(ctrl: np.ndarray, q: np.ndarray) -> float:
 
 def _speed_ok(ctrl: np.ndarray) -> bool:
     """The quintic's parametric speed stays above MIN_SPEED lambda (no cusp or loop from a reversal)."""
-    lam = float(np.linalg.norm(ctrl[-1] - ctrl[0]))
+    d = ctrl[-1] - ctrl[0]
+    lam = math.sqrt(d @ d)                                # np.linalg.norm's arithmetic
     return lam > 0 and float(_speeds(ctrl).min()) >= MIN_SPEED * lam
 
 

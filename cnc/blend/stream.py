@@ -119,8 +119,12 @@ def _curvature_continuous(a_end: tuple, b_start: tuple) -> bool:
             and np.all(np.isfinite(kb))):
         return False
     scale = max(1.0, float(np.linalg.norm(ka)), float(np.linalg.norm(kb)))
-    return float(np.linalg.norm(ta - tb)) <= _G2_TANGENT and \
-        float(np.linalg.norm(ka - kb)) <= _G2_CURVATURE * scale
+    return _norm(ta - tb) <= _G2_TANGENT and _norm(ka - kb) <= _G2_CURVATURE * scale
+
+
+def _norm(v: np.ndarray) -> float:
+    """Length of the 3-vector ``v`` (a fresh array): np.linalg.norm's arithmetic, the root of v . v."""
+    return math.sqrt(v @ v)
 
 
 def _ends(a, b) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
@@ -232,7 +236,7 @@ class _Blender:
             self._take(seg, None)
             return
         tol = _fit_tolerance(a, seg, corner_tolerance(a.blend, seg.blend, self.tolerance))
-        tangent = float(np.linalg.norm(ta - tb)) <= _G2_TANGENT
+        tangent = _norm(ta - tb) <= _G2_TANGENT
         found = fit(a, self.head_trim, seg, tol, self.share, MAX_TRIM * seg.length, tangent) if tol > 0 else None
         if found is None:
             self.stats.kept += 1
