@@ -102,8 +102,8 @@ class Clothoid:
     def _halves(self, s: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(arc lengths clipped, first-half mask, distance from the nearer end) for ``s`` mm."""
         s = clip_lengths(s, self.length)
-        first = s <= self.half
-        return s, first, np.where(first, s, self.length - s)
+        # the nearer end's distance: s itself on the first half (there 2L - s >= L >= s, also when rounded)
+        return s, s <= self.half, np.minimum(s, self.length - s)
 
     def point(self, s: np.ndarray | float) -> np.ndarray:
         """Positions (n, 3) mm at arc lengths ``s``; point(0) is start and point(length) is end exactly."""
