@@ -153,6 +153,7 @@ class _Blender:
         self.head_trim = 0.0                 # mm of the pending segment before ``head``
         self.share = 0.0                     # what the pending segment's next junction may trim (mm)
         self.middle = None                   # a short arc after the pending segment, held for absorption
+        self.middle_ends: tuple | None = None    # ``_ends`` of the pending segment and the held arc
 
     def _emit_pending(self, end: tuple[float, float, float] | None, cut: float = 0.0) -> Iterator:
         """The pending segment from ``head`` to ``end`` (``cut`` mm before its end; its own end if None)."""
@@ -226,11 +227,12 @@ class _Blender:
         self.pending, self.head, self.head_trim = seg, head, trimmed
         self.share = seg.length - trimmed if type(seg) is Line and trimmed > 0 else MAX_TRIM * seg.length
 
-    def _junction(self, seg) -> Iterator:
+    def _junction(self, seg, ends: tuple | None = None) -> Iterator:
         """The junction of the pending segment and ``seg`` when one of them is no line: kept if already
-        curvature-continuous, else a G2 quintic within the tolerance (``cnc.blend.quintic``), else counted."""
+        curvature-continuous, else a G2 quintic within the tolerance (``cnc.blend.quintic``), else counted.
+        ``ends``: their ``_ends`` when already known."""
         a = self.pending
-        (ta, ka), (tb, kb) = _ends(a, seg)
+        (ta, ka), (tb, kb) = _ends(a, seg) if ends is None else ends
         if _curvature_continuous((ta, ka), (tb, kb)):
             yield from self._emit_pending(None)
             self._take(seg, None)
@@ -279,7 +281,8 @@ class _Blender:
         theta, r = arc.sweep, max(arc.radius, arc.radius_end)
         if not (tol > 0 and 0 < theta < ABSORB_MAX_SWEEP and r * (1.0 / math.cos(0.5 * theta) - 1.0) <= ABSORB_REACH * tol):
             return False
-        return not _curvature_continuous(*_ends(a, arc))
+        self.middle_ends = _ends(a, arc)
+        return not _curvature_continuous(*self.middle_ends)
 
     def _across(self, seg) -> Iterator:
         """``seg`` follows a held arc: one G2 quintic from the pending segment to ``seg`` replacing the arc
@@ -298,7 +301,7 @@ class _Blender:
                            line=arc.line, tolerance=1e-6, deviation=dev)
         # a transition whose curvature rises well above the arc's would be crossed slower than the arc
         if q is None or float(q.curvature_at(_KAPPA_U).max()) > ABSORB_CURVATURE / min(arc.radius, arc.radius_end):
-            yield from self._junction(arc)
+            yield from self._junction(arc, self.middle_ends)
             yield from (self.line(seg) if type(seg) is Line else self.other(seg))
             return
         self.stats.blended += 2
@@ -311,7 +314,7 @@ class _Blender:
     def flush(self) -> Iterator:
         if self.middle is not None:
             arc, self.middle = self.middle, None
-            yield from self._junction(arc)
+            yield from self._junction(arc, self.middle_ends)
         if self.pending is not None:
             yield from self._emit_pending(None)
 
