@@ -97,12 +97,14 @@ def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float, tuple]:
     p = seg.point(s)
     with np.errstate(divide="ignore", invalid="ignore"):
         frame = frenet(seg, s)
-    kappa = np.sqrt(np.einsum("ij,ij->i", frame[1], frame[1]))
-    k = float(np.max(np.where(np.isnan(kappa), np.inf, kappa), initial=0.0))
+    k = float(np.sqrt(np.einsum("ij,ij->i", frame[1], frame[1])).max())
+    if k != k:                                  # a sample without a defined curvature: no finite bound
+        k = math.inf
     m = np.asarray(seg.curvature_maxima(), dtype=np.float64)
-    m = m[(m > s0) & (m < s1)]
     if m.size:
-        k = max(k, float(np.max(seg.curvature(m))))
+        m = m[(m > s0) & (m < s1)]
+        if m.size:
+            k = max(k, float(np.max(seg.curvature(m))))
     h = (s1 - s0) / (PATH_SAMPLES - 1)
     return p, k * h * h / 8.0, frame
 
