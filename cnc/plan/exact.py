@@ -43,7 +43,6 @@ Units: mm, s, mm/s, mm/s^2, mm/s^3.
 from __future__ import annotations
 
 import math
-from bisect import bisect_left
 from typing import NamedTuple
 
 import numpy as np
@@ -64,54 +63,93 @@ LADDER = np.array([2, 3, 4, 6, 8, 11, 16, 22, 32, 45, 64, 90, 128])  # dips/bump
 def capacity(d: np.ndarray, lim: Limits, ts: float) -> np.ndarray:
     """Largest |velocity change| (mm/s) a ramp of d periods (n1 up, n2 flat, n1 down) can make within
     j_max and a_max; 0 for d < 2. The optimum n1 is floor/ceil of a_max / (j_max Ts), clipped."""
-    d = np.asarray(d)
-    half = np.maximum(d // 2, 1)
     n_star = math.floor(lim.a_max / (lim.j_max * ts))
-    best = np.zeros(d.shape)
-    for n in (n_star, n_star + 1):
-        n1 = np.minimum(max(n, 1), half)             # n clipped to [1, half] (integers)
-        cap = np.minimum(lim.j_max * n1 * (d - n1) * ts * ts, lim.a_max * (d - n1) * ts)
-        best = np.maximum(best, cap)
-    return np.where(d >= 2, best, 0.0)
+    return _capacity_of(_ramp_splits(np.asarray(d), n_star), lim, ts)
+
+
+def _ramp_splits(d: np.ndarray, n_star: int) -> tuple[np.ndarray, ...]:
+    """(n1, d - n1, d >= 2) with rows n1 = n_star and n_star + 1, each clipped to [1, max(d // 2, 1)]: the
+    integer part of ``capacity`` (it depends on the limits through n_star alone)."""
+    half = np.maximum(d // 2, 1)
+    n1 = np.minimum(np.maximum(np.array([n_star, n_star + 1]), 1).reshape((2,) + (1,) * d.ndim), half)
+    return n1, d - n1, d >= 2                        # d - n1 >= 1 where d >= 2: both terms > 0 there
+
+
+def _capacity_of(splits: tuple[np.ndarray, ...], lim: Limits, ts: float) -> np.ndarray:
+    """``capacity`` from its integer part ``_ramp_splits``: the better of the two splits, 0 for d < 2."""
+    n1, rest, ramp = splits
+    cap = np.minimum(lim.j_max * n1 * rest * ts * ts, lim.a_max * rest * ts)
+    return np.where(ramp, np.maximum(cap[0], cap[1]), 0.0)
+
+
+def _table(n: int, lim: Limits, ts: float) -> np.ndarray:
+    """capacity(0 .. n-1) with SLACK (the integer parts shared by all limits with the same n_star)."""
+    n_star = math.floor(lim.a_max / (lim.j_max * ts))
+    key = (n_star, n)
+    splits = _SPLITS.get(key)
+    if splits is None:
+        if len(_SPLITS) >= 64:
+            _SPLITS.clear()
+        splits = _SPLITS[key] = _ramp_splits(np.arange(n), n_star)
+    return _capacity_of(splits, lim, ts) * (1.0 + SLACK)
+
+
+_SPLITS: dict = {}
 
 
 _CAP_CACHE: dict[tuple[float, float, float], list] = {}
 
 
 def _cap_entry(size: int, lim: Limits, ts: float) -> list:
-    """The cache entry [length, list | None, array | None] of (a_max, j_max, Ts), its length grown to at
-    least ``size`` (to max(size, twice the old length), at first 2048) and its table then made afresh.
+    """The table length [n] of (a_max, j_max, Ts), grown to at least ``size`` (to max(size, twice the old
+    length), at first 2048); at most 65 sets of limits are tracked (all forgotten when more come).
 
-    The length follows the requests alone, whether or not the table itself is read: ``_as_pairs`` only
-    grows it (its capacities are computed for its own candidates, the same values elementwise), so the
-    tables that are read have the lengths they would have had if every request had made one."""
+    The off-grid bound reads the capacities up to this length: it follows every request (``_as_pairs``,
+    ``_one_sided``, the bound itself), so it is the same however the values are stored."""
     key = (lim.a_max, lim.j_max, ts)
     hit = _CAP_CACHE.get(key)
     if hit is None or hit[0] < size:
         n = max(size, 2 * (hit[0] if hit is not None else 1024))
         if len(_CAP_CACHE) > 64:
             _CAP_CACHE.clear()
-        hit = _CAP_CACHE[key] = [n, None, None]
+        hit = _CAP_CACHE[key] = [n]
     return hit
 
 
-def _capacities(size: int, lim: Limits, ts: float) -> tuple[list[float], np.ndarray]:
-    """capacity(0 .. n-1) with SLACK (n >= size, ``_cap_entry``), as a list and as an array, cached per
+_CAP_VALUES: dict = {}          # (a_max, j_max, Ts) -> capacities with SLACK, C(0 .. n-1) (read-only array)
+_CAP_VALUES_MAX = 1 << 21       # values held at most (16 MiB; all dropped when more are needed)
+_cap_held = [0]
+
+
+def _cap_values(size: int, lim: Limits, ts: float) -> np.ndarray:
+    """capacity(0 .. n-1) with SLACK as a read-only array (n >= size: a power of two >= 256), cached per
     (a_max, j_max, Ts). Non-decreasing in d (more periods never change the velocity less): the off-grid
-    bound's bisections rely on it, so it is checked once per table."""
-    hit = _cap_entry(size, lim, ts)
-    if hit[1] is None:
-        arr = capacity(np.arange(hit[0]), lim, ts) * (1.0 + SLACK)
-        if (np.diff(arr) < 0).any():
+    bound's bisection relies on it, so it is checked once per array. The values are capacity's
+    elementwise, whatever the array's length."""
+    key = (lim.a_max, lim.j_max, ts)
+    hit = _CAP_VALUES.get(key)
+    if hit is None or hit.size < size:
+        n = 256
+        while n < size:
+            n *= 2
+        if _cap_held[0] + n > _CAP_VALUES_MAX:
+            _CAP_VALUES.clear()
+            _cap_held[0] = 0
+        old = _CAP_VALUES.pop(key, None)
+        _cap_held[0] += n - (0 if old is None else old.size)
+        hit = _table(n, lim, ts)
+        if (hit[1:] < hit[:-1]).any():
             raise AssertionError(f"ramp capacity not monotone for {lim}, Ts={ts}")
-        arr.flags.writeable = False
-        hit[1], hit[2] = arr.tolist(), arr
-    return hit[1], hit[2]
+        hit.flags.writeable = False
+        _CAP_VALUES[key] = hit
+    return hit
 
 
 def capacity_table(size: int, lim: Limits, ts: float) -> list[float]:
-    """capacity(0 .. size-1) with SLACK as a list of floats (the search reads single entries)."""
-    return _capacities(size, lim, ts)[0]
+    """capacity(0 .. size-1) with SLACK as a list of floats (the search reads single entries);
+    ``_cap_entry`` records the request."""
+    _cap_entry(size, lim, ts)
+    return _cap_values(size, lim, ts)[:size].tolist()
 
 
 def split(d: int, dv: float, lim: Limits, ts: float) -> int:
@@ -145,6 +183,36 @@ _OFF_A, _OFF_D, _BLOCK = _block_offsets()
 _LADDER_A, _LADDER_D = (x.ravel() for x in np.meshgrid(LADDER, LADDER, indexing="ij"))
 
 
+def _layout(k: int, ladder: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(offsets, positions), both (2, n) int, of the candidates of k centres (and the ladder): row 0 is Da,
+    row 1 Dd, and the part lengths are offsets + values[positions] with values = (a, d, m, s) of each
+    centre in turn, then 0 (``_part_grid``). Centre c's blocks start their Da at (a, d, m, s) and their Dd
+    at (d, a, s, m); the ladder's lengths are its offsets alone."""
+    key = (k, ladder)
+    hit = _LAYOUTS.get(key)
+    if hit is None:
+        off_a, off_d, pos_a, pos_d = [], [], [], []
+        for c in range(k):
+            off_a.append(_OFF_A)
+            off_d.append(_OFF_D)
+            pos_a.append(4 * c + np.array([0, 1, 2, 3])[_BLOCK])
+            pos_d.append(4 * c + np.array([1, 0, 3, 2])[_BLOCK])
+        if ladder:
+            off_a.append(_LADDER_A)
+            off_d.append(_LADDER_D)
+            pos_a.append(np.full(_LADDER_A.size, 4 * k))
+            pos_d.append(np.full(_LADDER_D.size, 4 * k))
+        hit = np.stack([np.concatenate(off_a), np.concatenate(off_d)]), \
+            np.stack([np.concatenate(pos_a), np.concatenate(pos_d)])
+        for a in hit:
+            a.flags.writeable = False
+        _LAYOUTS[key] = hit
+    return hit
+
+
+_LAYOUTS: dict = {}
+
+
 class Pairs(NamedTuple):
     """Candidate part lengths (Da, Dd) in periods with what the search computes from them alone, for one
     set of limits and Ts: ints to index the capacity table, the same values as floats for the arithmetic
@@ -162,23 +230,25 @@ class Pairs(NamedTuple):
     dm: np.ndarray          # Dd + Da + Dd
 
 
-def _candidates(da: np.ndarray, dd: np.ndarray) -> tuple[np.ndarray, ...]:
-    """(da, dd, fa, fd, base, tie, dm) of ``Pairs``: what depends on the part lengths alone."""
-    fa, fd = da.astype(float), dd.astype(float)
+def _candidates(parts: np.ndarray) -> tuple:
+    """(parts, da, dd, fa, fd, base, tie, dm, size) of the (2, n) part lengths (rows Da, Dd): what depends
+    on the part lengths alone (``Pairs``' fields, the parts themselves first; size = 1 + the longest part)."""
+    f = parts.astype(float)
+    fa, fd = f[0], f[1]
     base = fa + fd
-    return da, dd, fa, fd, base, (1.0 - 1e-7) * base, fd + base
+    return parts, parts[0], parts[1], fa, fd, base, (1.0 - 1e-7) * base, fd + base, 1 + int(parts.max())
 
 
-def _as_pairs(da: np.ndarray, dd: np.ndarray, lim: Limits, ts: float,
-              candidates: tuple[np.ndarray, ...] | None = None) -> Pairs:
-    """``Pairs`` of the part lengths da, dd (``candidates``: their ``_candidates``, if already made)."""
-    da, dd, fa, fd, base, tie, dm = candidates or _candidates(da, dd)
-    _cap_entry(1 + max(int(da.max()), int(dd.max())), lim, ts)
-    cap = capacity(np.concatenate([da, dd]), lim, ts) * (1.0 + SLACK)      # the table's values, elementwise
-    c1, c2 = cap[:da.size], cap[da.size:]
-    out = Pairs(da, dd, fa, fd, base, c1, c2, tie, c2 * fd, dm)
-    for a in out:
-        a.flags.writeable = False
+def _as_pairs(parts: np.ndarray, lim: Limits, ts: float,
+              candidates: tuple | None = None) -> Pairs:
+    """``Pairs`` of the (2, n) part lengths (rows Da, Dd; ``candidates``: their ``_candidates``, if made)."""
+    parts, da, dd, fa, fd, base, tie, dm, size = candidates or _candidates(parts)
+    _cap_entry(size, lim, ts)                    # the capacity table's length follows every request
+    cap = _cap_values(size, lim, ts)[parts]
+    c1, c2 = cap[0], cap[1]
+    c2d = c2 * fd
+    out = Pairs(da, dd, fa, fd, base, c1, c2, tie, c2d, dm)
+    cap.flags.writeable = c2d.flags.writeable = False
     return out
 
 
@@ -187,7 +257,7 @@ def _ladder_pairs(lim: Limits, ts: float) -> Pairs:
     key = ("ladder", lim.a_max, lim.j_max, ts)
     hit = _PAIR_CACHE.get(key)
     if hit is None:
-        hit = _PAIR_CACHE[key] = _as_pairs(_LADDER_A, _LADDER_D, lim, ts)
+        hit = _PAIR_CACHE[key] = _as_pairs(np.stack([_LADDER_A, _LADDER_D]), lim, ts)
     return hit
 
 
@@ -229,24 +299,17 @@ def _build_pairs(starts, ladder: bool, lim: Limits, ts: float) -> Pairs:
     if cand is None:
         if len(_CANDIDATES) >= _CACHE_SIZE:
             _CANDIDATES.clear()
-        cand = _CANDIDATES[key] = _candidates(*_part_grid(starts, ladder))
-        for a in cand:
+        cand = _CANDIDATES[key] = _candidates(_part_grid(starts, ladder))
+        for a in cand[:-1]:
             a.flags.writeable = False
-    return _as_pairs(cand[0], cand[1], lim, ts, cand)
+    return _as_pairs(cand[0], lim, ts, cand)
 
 
-def _part_grid(starts, ladder: bool) -> tuple[np.ndarray, np.ndarray]:
-    """The (Da, Dd) candidates of ``_pairs`` for these part starts, in their order."""
-    s, out_a, out_d = int(SMALL[0]), [], []
-    for a, d, m in starts:
-        out_a.append(_OFF_A + np.array([a, d, m, s])[_BLOCK])
-        out_d.append(_OFF_D + np.array([d, a, s, m])[_BLOCK])
-    if ladder:
-        out_a.append(_LADDER_A)
-        out_d.append(_LADDER_D)
-    if len(out_a) == 1:
-        return out_a[0], out_d[0]
-    return np.concatenate(out_a), np.concatenate(out_d)
+def _part_grid(starts, ladder: bool) -> np.ndarray:
+    """The (Da, Dd) candidates of ``_pairs`` for these part starts, in their order: (2, n) int."""
+    offsets, positions = _layout(len(starts), ladder)
+    s = int(SMALL[0])
+    return offsets + np.array([x for a, d, m in starts for x in (a, d, m, s)] + [0])[positions]
 
 
 def _wide_pairs(centers, total: float, lim: Limits, ts: float) -> Pairs:
@@ -261,27 +324,40 @@ def _wide_pairs(centers, total: float, lim: Limits, ts: float) -> Pairs:
     big = np.arange(max(2, int(total) - 8), int(total) + 17)
     a = np.concatenate([np.repeat(big, short.size), np.tile(short, big.size), _LADDER_A])
     d = np.concatenate([np.tile(short, big.size), np.repeat(big, short.size), _LADDER_D])
-    return _as_pairs(a, d, lim, ts)
-
-
-def _min_cruise(q: np.ndarray, base: np.ndarray, hi: np.ndarray):
-    """Fewest n4 >= 0 with vc = q / (base + 2 n4) <= hi (hi > 0; q = 2S/Ts - vs Da - ve Dd, mm/s periods).
-
-    Returns (n4, vc). Float noise at the bound can leave vc a hair above hi; the caller rejects it."""
-    n4 = np.maximum(np.ceil((q / hi - base) * 0.5 - 1e-9), 0.0)
-    return n4, q / (base + (n4 + n4))
+    return _as_pairs(np.stack([a, d]), lim, ts)
 
 
 def _two_sided(S, vs, ve, lim, ts, pairs):
     """Best (Da, Dd, n4, vc) reaching ve exactly (fewest periods; tie: longest ramps, least jerk), or None.
 
-    Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (compact form of Eq. 12)."""
+    Per pair, in period units: vc = (2S/Ts - vs Da - ve Dd) / (Da + Dd + 2 n4)   (compact form of Eq. 12),
+    with the fewest n4 >= 0 that keep vc <= hi: n4 = ceil((q / hi - base) / 2) (float noise at the bound can
+    leave vc a hair above hi: such a pair is rejected). Every array is computed in place (the candidate
+    sets are small: the cost is the number of numpy calls, not their size)."""
     DA, DD, FA, FD, base, c1, c2, tie = pairs[:8]
-    lo = np.maximum(np.maximum(vs - c1, ve - c2) - SLACK * lim.v_max, 0.0)
-    hi = np.minimum(np.minimum(vs + c1, ve + c2), lim.v_max * (1 + SLACK))
-    q = (2.0 * S / ts) - (vs * FA + ve * FD)
-    n4, vc = _min_cruise(q, base, hi)
-    key = np.where((vc >= lo) & (vc <= hi), n4 + tie, np.inf)   # periods, tie: long ramps
+    lo = np.subtract(vs, c1)
+    np.maximum(lo, np.subtract(ve, c2), out=lo)
+    lo -= SLACK * lim.v_max
+    np.maximum(lo, 0.0, out=lo)
+    hi = np.add(vs, c1)
+    np.minimum(hi, np.add(ve, c2), out=hi)
+    np.minimum(hi, lim.v_max * (1 + SLACK), out=hi)
+    q = np.multiply(vs, FA)
+    q += np.multiply(ve, FD)
+    np.subtract(2.0 * S / ts, q, out=q)
+    n4 = np.divide(q, hi)
+    n4 -= base
+    n4 *= 0.5
+    n4 -= 1e-9
+    np.ceil(n4, out=n4)
+    np.maximum(n4, 0.0, out=n4)
+    vc = np.add(n4, n4)
+    np.add(base, vc, out=vc)
+    np.divide(q, vc, out=vc)
+    ok = np.greater_equal(vc, lo)
+    ok &= np.less_equal(vc, hi)
+    key = np.add(n4, tie)
+    key[~ok] = np.inf                                            # periods, tie: long ramps
     i = int(key.argmin())
     if key[i] == np.inf:
         return None
@@ -296,11 +372,31 @@ def _free_end(S, vs, ve, lim, ts, pairs):
     only lower w (a span too short to reach ve gains nothing from cruising). ``pairs``: ``_pairs`` of
     the centres without the ladder (the search's)."""
     DA, DD, FA, FD, m, c1, c2, _, c2d, dm = pairs
-    q = (2.0 * S / ts) - vs * FA
-    lo = np.maximum(np.maximum(vs - c1, 0.0), np.maximum((q - c2d) / dm, (q - ve * FD) / m))
-    hi = np.minimum(np.minimum(vs + c1, lim.v_max * (1 + SLACK)), (q + c2d) / dm)
-    w = (q - lo * m) / FD
-    key = np.where((lo <= hi * (1 + SLACK)) & (lo * m <= q), w - 1e-12 * lim.v_max * m, -np.inf)
+    q = np.multiply(vs, FA)
+    np.subtract(2.0 * S / ts, q, out=q)
+    lo = np.subtract(vs, c1)
+    np.maximum(lo, 0.0, out=lo)
+    x = np.subtract(q, c2d)
+    x /= dm
+    y = np.multiply(ve, FD)
+    np.subtract(q, y, out=y)
+    y /= m
+    np.maximum(x, y, out=x)
+    np.maximum(lo, x, out=lo)
+    hi = np.add(vs, c1)
+    np.minimum(hi, lim.v_max * (1 + SLACK), out=hi)
+    np.add(q, c2d, out=x)
+    x /= dm
+    np.minimum(hi, x, out=hi)
+    lm = np.multiply(lo, m)
+    w = np.subtract(q, lm)
+    w /= FD
+    hi *= 1 + SLACK
+    ok = np.less_equal(lo, hi)
+    ok &= np.less_equal(lm, q)
+    np.multiply(1e-12 * lim.v_max, m, out=x)
+    key = np.subtract(w, x, out=x)
+    key[~ok] = -np.inf
     i = int(key.argmax())
     if key[i] == -np.inf:
         return None
@@ -326,7 +422,7 @@ def _one_sided(S, vs, ve, lim, ts, sums):
     vs (DEC). Ramp lengths: ``one_sided_lengths(sums)``, all ACC first, then all DEC; the best v_end' wins
     (tie: fewer periods; exact tie: the first). A length is skipped when its bound v_end' <= (2S/Ts - vs D)
     / D (n4 >= 0) cannot beat the best so far."""
-    lengths = one_sided_lengths(sums)
+    lengths = list(dict.fromkeys(one_sided_lengths(sums)))     # a repeated length never wins (strict >)
     vmax = lim.v_max
     size = 1 + max(lengths)
     cap = capacity_table(size, lim, ts)
@@ -410,9 +506,13 @@ def _off_grid_check(S: float, vs: float, lim: Limits, ts: float) -> bool:
     slack = S * (1 + 1e-12)
     if vs <= 0.0 or ramp_distance(vs, 0.0, lim) <= slack:
         return False                                   # long enough to stop: some large N may work
-    cap = capacity_table(4096, lim, ts)
-    n0 = bisect_left(cap, 0.5 * vs)
-    if n0 >= len(cap) or ramp_distance(vs, min(vs, S / (n0 * ts)), lim) <= slack:
+    length = _cap_entry(4096, lim, ts)[0]           # the capacities read: C(0 .. length - 1)
+    half_vs, arr = 0.5 * vs, _cap_values(1, lim, ts)
+    while arr.size < length and arr[-1] < half_vs:     # too short to hold n0 (C is non-decreasing)
+        arr = _cap_values(2 * arr.size, lim, ts)
+    n0 = int(arr[:length].searchsorted(half_vs))      # bisect_left: the first n with C(n) >= vs / 2
+    cap = arr[:n0 + 1].tolist()
+    if n0 >= length or ramp_distance(vs, min(vs, S / (n0 * ts)), lim) <= slack:
         return False                                   # some N >= n0 may work
     lo, hi = 2, n0 + 1                    # the first n in [2, n0] with S <= n Ts min(...) (or n0 + 1)
     while lo < hi:
