@@ -58,7 +58,8 @@ _B4 = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) * _U[:, None] ** np.arange(5) * (1.0 -
 
 def control_points(p0, t0, k0, p5, t5, k5) -> np.ndarray:
     """The (6, 3) control points of the G2 quintic from P0 (T0, K0) to P5 (T5, K5) (module docstring)."""
-    lam = float(np.linalg.norm(p5 - p0))
+    d = p5 - p0
+    lam = math.sqrt(d @ d)                                # np.linalg.norm's arithmetic
     return np.array([p0, p0 + lam / 5 * t0, p0 + 2 * lam / 5 * t0 + lam * lam / 20 * k0,
                      p5 - 2 * lam / 5 * t5 + lam * lam / 20 * k5, p5 - lam / 5 * t5, p5])
 
@@ -73,11 +74,16 @@ def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
     i = np.concatenate([j - 1, j])
     np.maximum(i, 0, out=i)
     np.minimum(i, len(pts) - 2, out=i)
-    a, d = pts[i], pts[i + 1] - pts[i]
-    w = np.concatenate([p, p]) - a
-    dd = np.einsum("ij,ij->i", d, d)
-    t = np.clip(np.einsum("ij,ij->i", w, d) / np.where(dd > 0, dd, 1.0), 0.0, 1.0)
-    dist = row_norms(w - t[:, None] * d)
+    seg = pts[1:] - pts[:-1]                             # each polyline segment once, then the candidates'
+    dd = np.einsum("ij,ij->i", seg, seg)
+    dd[~(dd > 0)] = 1.0                                  # a repeated vertex (or NaN): no division by 0
+    d = seg[i]
+    w = np.concatenate([p, p]) - pts[i]
+    t = np.einsum("ij,ij->i", w, d) / dd[i]
+    np.maximum(t, 0.0, out=t)
+    np.minimum(t, 1.0, out=t)
+    w -= t[:, None] * d
+    dist = row_norms(w)
     return np.minimum(dist[:n], dist[n:])
 
 
@@ -91,12 +97,14 @@ def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float, tuple]:
     p = seg.point(s)
     with np.errstate(divide="ignore", invalid="ignore"):
         frame = frenet(seg, s)
-    kappa = np.sqrt(np.einsum("ij,ij->i", frame[1], frame[1]))
-    k = float(np.max(np.where(np.isnan(kappa), np.inf, kappa), initial=0.0))
+    k = float(np.sqrt(np.einsum("ij,ij->i", frame[1], frame[1])).max())
+    if k != k:                                  # a sample without a defined curvature: no finite bound
+        k = math.inf
     m = np.asarray(seg.curvature_maxima(), dtype=np.float64)
-    m = m[(m > s0) & (m < s1)]
     if m.size:
-        k = max(k, float(np.max(seg.curvature(m))))
+        m = m[(m > s0) & (m < s1)]
+        if m.size:
+            k = max(k, float(np.max(seg.curvature(m))))
     h = (s1 - s0) / (PATH_SAMPLES - 1)
     return p, k * h * h / 8.0, frame
 
@@ -145,7 +153,8 @@ def _between(ctrl: np.ndarray, q: np.ndarray) -> float:
 
 def _speed_ok(ctrl: np.ndarray) -> bool:
     """The quintic's parametric speed stays above MIN_SPEED lambda (no cusp or loop from a reversal)."""
-    lam = float(np.linalg.norm(ctrl[-1] - ctrl[0]))
+    d = ctrl[-1] - ctrl[0]
+    lam = math.sqrt(d @ d)                                # np.linalg.norm's arithmetic
     return lam > 0 and float(_speeds(ctrl).min()) >= MIN_SPEED * lam
 
 
@@ -202,10 +211,12 @@ class Quintic(ArcLengthCurve):
             raise ValueError(f"a quintic transition needs 6 finite control points (X, Y, Z mm), got {ctrl.shape}")
         self.control_points, self.tolerance = ctrl, float(tolerance)
         self.start, self.end = ctrl[0].copy(), ctrl[-1].copy()
+        self._origin = self.start[:, None]
         self.feed, self.rapid, self.blend, self.line = float(feed), bool(rapid), blend, int(line)
         self.deviation = float(deviation)
         a = _TO_POWER @ (ctrl - ctrl[0])                      # a_0 .. a_5 (a_0 = 0)
-        self._coef = (a, _DIFF[1][:, None] * a[1:], _DIFF[2][:, None] * a[2:], _DIFF[3][:, None] * a[3:])
+        self._coef = tuple(c[:, :, None] for c in (a, _DIFF[1][:, None] * a[1:], _DIFF[2][:, None] * a[2:],
+                                                    _DIFF[3][:, None] * a[3:]))
         self._table = ArcLengthTable.build(self.speed, np.array(self.domain), self.tolerance, DS_MAX_MM)
         if not self._table.length > 0:
             raise ValueError("a quintic transition has zero length (all control points coincide)")
@@ -217,8 +228,8 @@ class Quintic(ArcLengthCurve):
         """(C, C', ..., C^(order)) at parameters ``u`` (clipped to [0, 1]), each (n, 3): mm, mm/u, ... (order
         <= 3)."""
         u = np.minimum(np.maximum(np.asarray(u, dtype=np.float64).reshape(-1), 0.0), 1.0)
-        return (self.start + _horner(self._coef[0], u),) + tuple(_horner(self._coef[k], u)
-                                                               for k in range(1, order + 1))
+        return (_horner(self._coef[0], u, self._origin),) + tuple(_horner(self._coef[k], u)
+                                                                 for k in range(1, order + 1))
 
     def evaluate(self, u: np.ndarray | float) -> np.ndarray:
         """Curve points C(u) (n, 3) mm."""
@@ -264,15 +275,18 @@ class Quintic(ArcLengthCurve):
                 f"deviation={self.deviation:.3g} mm, feed={self.feed:g} mm/s, line={self.line})")
 
 
-def _horner(coef: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """sum_k coef[k] u^k (n, 3) for the (m, 3) power-basis coefficients ``coef`` at parameters ``u`` (n,)."""
-    u = u[:, None]
-    out = u * coef[-1]
+def _horner(coef: np.ndarray, u: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
+    """origin + sum_k coef[k] u^k (n, 3) for the power-basis coefficients ``coef`` (m, 3, 1: one column per
+    axis) at parameters ``u`` (n,); ``origin`` (3, 1) or None (0). Evaluated axis by axis on (3, n) rows (long
+    inner loops), returned C-ordered."""
+    out = coef[-1] * u
     out += coef[-2]
     for c in coef[-3::-1]:
         out *= u
         out += c
-    return out
+    if origin is not None:
+        out += origin
+    return np.ascontiguousarray(out.T)
 
 
 def _power_matrix() -> np.ndarray:
