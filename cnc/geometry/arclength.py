@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -57,17 +58,31 @@ def _hermite(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, du: 
     Falls back to linear where the cubic would not be monotone (Fritsch-Carlson: both end slopes within
     3x the secant) or a speed is zero; the result is clipped to [u0, u0 + du].
     """
-    t = np.divide(s - s0, ds, out=np.full_like(s, 0.5), where=ds > 0)
+    m0, m1 = _hermite_slopes(ds, du, f0, f1)
+    return _hermite_at(s, s0, ds, u0, du, m0, m1, u0 + du)
+
+
+def _hermite_slopes(ds: np.ndarray, du: np.ndarray, f0: np.ndarray, f1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The end slopes (m0, m1) of ``_hermite`` on intervals of lengths ``ds`` (mm), parameter widths ``du``
+    and end speeds f0, f1 (mm per unit parameter): du over the interval from each end's slope, or the
+    secant ``du`` where the cubic would not be monotone or a speed is zero."""
     with np.errstate(divide="ignore", invalid="ignore"):
         m0, m1 = ds / f0, ds / f1                      # du over the interval, from the end slopes
     du3 = 3.0 * du
     ok = (f0 > 0) & (f1 > 0) & (m0 <= du3) & (m1 <= du3)
-    m0, m1 = np.where(ok, m0, du), np.where(ok, m1, du)
+    return np.where(ok, m0, du), np.where(ok, m1, du)
+
+
+def _hermite_at(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, du: np.ndarray,
+                m0: np.ndarray, m1: np.ndarray, u1: np.ndarray) -> np.ndarray:
+    """``_hermite`` at arc lengths ``s`` with its end slopes m0, m1 (``_hermite_slopes``), clipped to
+    [u0, u1], u1 = u0 + du."""
+    t = np.divide(s - s0, ds, out=np.full_like(s, 0.5), where=ds > 0)
     t2 = t * t
     t3 = t2 * t
     u = u0 + (t3 - 2 * t2 + t) * m0 + (-2 * t3 + 3 * t2) * du + (t3 - t2) * m1
     np.maximum(u, u0, out=u)
-    return np.minimum(u, u0 + du, out=u)
+    return np.minimum(u, u1, out=u)
 
 
 def _level(speed: Speed, a: np.ndarray, m: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -111,7 +126,7 @@ class ArcLengthTable:
         breaks = np.unique(np.asarray(breaks, dtype=np.float64))
         a, b = breaks[:-1], breaks[1:]
         scale = max(abs(breaks[0]), abs(breaks[-1]), breaks[-1] - breaks[0])
-        leaves: list[tuple[np.ndarray, ...]] = []
+        levels: list[tuple[np.ndarray, ...]] = []   # each level's intervals, with which of them are leaves
         for level in range(_MAX_LEVELS + 1):
             if a.size == 0:
                 break
@@ -125,25 +140,35 @@ class ArcLengthTable:
             done &= np.abs(guess - m) * fm <= tolerance / 10.0
             done |= width <= 1e-14 * scale
             if level == _MAX_LEVELS or a.size > _MAX_ACTIVE or done.all():
-                leaves.append((a, m, left, right, fa, fm, fb))
+                levels.append((np.ones(a.size, dtype=bool), a, m, left, right, fa, fm, fb))
                 break
-            leaves.append((a[done], m[done], left[done], right[done], fa[done], fm[done], fb[done]))
+            levels.append((done, a, m, left, right, fa, fm, fb))
             rest = ~done
             a, b = np.concatenate([a[rest], m[rest]]), np.concatenate([m[rest], b[rest]])
-        if len(leaves) == 1:                       # one level: its intervals are the breaks', in order
-            la, lm, ll, lr, fa, fm, fb = leaves[0]
-            order = slice(None)
-        else:
-            la, lm, ll, lr, fa, fm, fb = (np.concatenate(col) for col in zip(*leaves))
-            order = np.argsort(la)
+        if len(levels) == 1:                       # one level: its intervals are the breaks', in order
+            la, lm, ll, lr, fa, fm, fb = levels[0][1:]
+        else:                                      # the leaves of every level, in order of their starts
+            done, la, lm, ll, lr, fa, fm, fb = (np.concatenate(col) for col in zip(*levels))
+            pick = np.flatnonzero(done)
+            pick = pick[np.argsort(la[pick])]
+            la, lm, ll, lr, fa, fm, fb = (x[pick] for x in (la, lm, ll, lr, fa, fm, fb))
         u = np.empty(2 * la.size + 1)
-        u[0:-1:2], u[1:-1:2], u[-1] = la[order], lm[order], breaks[-1]
+        u[0:-1:2], u[1:-1:2], u[-1] = la, lm, breaks[-1]
         f = np.empty(2 * la.size + 1)              # the speeds at the nodes, from the levels' own calls
-        f[0:-1:2], f[1:-1:2], f[-1] = fa[order], fm[order], fb[order][-1]
+        f[0:-1:2], f[1:-1:2], f[-1] = fa, fm, fb[-1]
         ds = np.empty(2 * la.size)
-        ds[0::2], ds[1::2] = ll[order], lr[order]
+        ds[0::2], ds[1::2] = ll, lr
         s = np.concatenate([[0.0], np.cumsum(ds)])
         return cls(u=u, s=s, speed=f)
+
+    @cached_property
+    def _intervals(self) -> np.ndarray:
+        """(k, 8) rows (u0, u1, s0, ds, du, m0, m1, u0 + du) of the k table intervals: the per-interval part
+        of ``_hermite`` (``_hermite_slopes``) and the ends ``param`` clips to, made once for all its calls and
+        gathered in one step (mm, units of u)."""
+        ds, du = self.s[1:] - self.s[:-1], self.u[1:] - self.u[:-1]
+        m0, m1 = _hermite_slopes(ds, du, self.speed[:-1], self.speed[1:])
+        return np.column_stack([self.u[:-1], self.u[1:], self.s[:-1], ds, du, m0, m1, self.u[:-1] + du])
 
     def length_at(self, u: np.ndarray | float, speed: Speed) -> np.ndarray:
         """Arc length S(u) from the start to parameter ``u`` (mm), vectorized."""
@@ -159,9 +184,8 @@ class ArcLengthTable:
         j -= 1
         np.maximum(j, 0, out=j)
         np.minimum(j, self.s.size - 2, out=j)
-        j1 = j + 1
-        u0, u1, s0 = self.u[j], self.u[j1], self.s[j]
-        u = _hermite(s, s0, self.s[j1] - s0, u0, u1 - u0, self.speed[j], self.speed[j1])    # first guess
+        u0, u1, s0, ds, du, m0, m1, top = self._intervals[j].T
+        u = _hermite_at(s, s0, ds, u0, du, m0, m1, top)    # first guess
         x, w = _RULES[_NEWTON_ORDER]
         n = u.size
         for _ in range(newton_steps):
