@@ -35,6 +35,7 @@ from cnc.lookahead import Lookahead
 from cnc.report import Report, StreamStats, build
 from cnc.setpoints import SetpointChunk, SetpointHeader
 from cnc.blend import blend_segments, default_tolerance
+from cnc.blend.stoptime import CornerLimits
 from cnc.spans import Hold, iter_spans
 
 
@@ -111,7 +112,8 @@ class Pipeline:
         """The setpoint stream (parse, cut, plan and interpolate lazily)."""
         items = iter_items(self._source_lines(), self.machine, file=self.file, lenient=self.lenient,
                            diagnostics=self.diagnostics)
-        items = blend_segments(items, default_tolerance(self.machine), warnings=self.warnings)
+        items = blend_segments(items, default_tolerance(self.machine), warnings=self.warnings,
+                               limits=CornerLimits.of_machine(self.machine))
         spans = iter_spans(items, self.machine, self.warnings)
         yield from self.interpolator.run(self._count_holds(self.lookahead.run(spans)))
         self.warnings.extend(str(w) for w in self.diagnostics.warnings)

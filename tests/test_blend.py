@@ -24,6 +24,7 @@ from cnc.geometry import Arc, Blend, Dwell, Line, Stop
 from cnc.post import Pipeline
 from cnc import audit
 import cnc.blend.stream as blend_stream
+from cnc.blend.stoptime import CornerLimits
 
 M = Machine()
 SHARED = Path(__file__).resolve().parent.parent / ".." / "shared"
@@ -297,7 +298,7 @@ def setpoints(lines: list[str]) -> np.ndarray:
     return np.concatenate([c.position for c in pipe.chunks()]), pipe
 
 
-@pytest.mark.parametrize("tol", [0.01, 0.1])
+@pytest.mark.parametrize("tol", [0.5, 1.0])
 def test_post_of_a_square_follows_the_corner_within_tolerance(tol):
     sq = np.array([[0, 0, 0], [20, 0, 0], [20, 20, 0], [0, 20, 0], [0, 0, 0]], dtype=float)
     lines = ["G21 G90 G64 P%g G1 F3000" % tol] + [f"X{x:g} Y{y:g}" for x, y, _ in sq[1:]] + ["M2"]
@@ -395,3 +396,39 @@ def test_a_fillet_is_absorbed_and_the_post_holds_every_limit(monkeypatch):
     monkeypatch.setattr(blend_stream, "ABSORB_MAX_SWEEP", 0.0)
     slow = np.concatenate([k.position for k in Pipeline(lines, M).chunks()])
     assert len(slow) > len(pos)
+
+
+def _cycle(lines: list[str]) -> float:
+    return (len(setpoints(lines)[0]) - 1) * M.motion.period_s
+
+
+@pytest.mark.parametrize("leg,tol", [(20, 0.01), (20, 0.1), (20, 1.0), (5, 0.01), (5, 0.5)])
+def test_square_corners_take_the_faster_of_pair_and_stop(leg, tol, monkeypatch):
+    """The post's cycle is that of the faster of two independent posts: every corner stopped at (G61) and
+    every corner blended (the stop-time choice switched off)."""
+    sq = [(leg, 0), (leg, leg), (0, leg), (0, 0)] * 2
+    prog = lambda mode: [f"G21 G90 {mode} G1 F3000"] + [f"X{x:g} Y{y:g}" for x, y in sq] + ["M2"]
+    chosen, stop = _cycle(prog(f"G64 P{tol}")), _cycle(prog("G61"))
+    monkeypatch.setattr(CornerLimits, "of_machine", classmethod(lambda cls, machine: None))
+    blend = _cycle(prog(f"G64 P{tol}"))
+    assert chosen == pytest.approx(min(stop, blend), abs=1.5 * M.motion.period_s)
+
+
+def test_corner_limits_closed_forms():
+    lim = CornerLimits(100.0, 1000.0, 30000.0)
+    for x in (1e-4, 0.01, 0.1, 1.0, 10.0):            # both branches of the S-curve from rest
+        v = lim.reach(x)
+        assert 0.5 * v * lim.ramp_time(v) == pytest.approx(x, rel=1e-12)
+    for dv in (1.0, 33.0, 34.0, 90.0):                 # T from the phases: jerk to A, constant A, jerk down
+        a_peak = min(1000.0, math.sqrt(dv * 30000.0))
+        assert lim.ramp_time(dv) == pytest.approx(2 * a_peak / 30000.0 + (dv - a_peak ** 2 / 30000.0) / a_peak)
+    # the crossing bound is at least the cutter's cap of the same pair (any share)
+    from cnc.spans.cut import _clothoid_cap
+    from cnc.spans.limits import Budget
+    for deg, tol in ((45, 0.01), (90, 0.01), (135, 0.1), (179, 0.01)):
+        d = math.radians(deg)
+        half = corner_half(d, tol, 10.0)
+        budget = Budget.of(M)
+        v = lim.crossing(d, half)
+        for share in (1e-3, 0.5):
+            assert v >= _clothoid_cap(d / half, d / half ** 2, budget.shared((share, share))) > 0

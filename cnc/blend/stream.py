@@ -34,6 +34,7 @@ import numpy as np
 from cnc.blend.clothoid import Clothoid, shape_ratios
 from cnc.blend.polyline import FIT_SHARE, fit_polylines
 from cnc.blend.quintic import fit, part, transition
+from cnc.blend.stoptime import CornerLimits
 from cnc.geometry.frenet import frenet
 from cnc.geometry.base import Blend, Dwell, Stop
 from cnc.geometry.line import Line
@@ -69,6 +70,7 @@ class BlendStats:
     kept: int = 0
     fitted: int = 0             # runs of CAM polylines replaced by a fitted spline
     absorbed: int = 0           # short arcs taken whole into the transition across the corner they round
+    stopped: int = 0            # line corners stopped at because their pair would be slower than the stop
     max_deviation_mm: float = 0.0
 
 
@@ -149,8 +151,8 @@ class _Blender:
     """The stream's state: the last segment (``pending``), not yet emitted, with the part already taken at its
     start by the junction before (``head_trim`` mm; ``head`` its new start point)."""
 
-    def __init__(self, tolerance: float, stats: BlendStats) -> None:
-        self.tolerance, self.stats = tolerance, stats
+    def __init__(self, tolerance: float, stats: BlendStats, limits: CornerLimits | None = None) -> None:
+        self.tolerance, self.stats, self.limits = tolerance, stats, limits
         self.pending = None
         self.head: tuple[float, float, float] | None = None
         self.head_trim = 0.0                 # mm of the pending segment before ``head``
@@ -206,8 +208,12 @@ class _Blender:
                 half = (a.length - self.head_trim) / d_ratio
             elif rem < MIN_REMAINDER_MM and limit - (MIN_REMAINDER_MM - rem) > 0.5 * limit:
                 half = corner_half(deflection, tol, limit - (MIN_REMAINDER_MM - rem))    # a line, not a sliver
+        if half > 0.0 and self.limits is not None and self.limits.pair_slower(
+                deflection, half, d_ratio * half, min(a.feed, seg.feed), min(a.length, seg.length)):
+            self.stats.stopped += 1
+            half = -1.0
         if half <= 0.0:
-            self.stats.kept += 1
+            self.stats.kept += half == 0.0
             yield from self._emit_pending(None)
             self._take(seg, seg.coords[0])
             return
@@ -327,14 +333,17 @@ class _Blender:
 
 
 def blend_segments(items: Iterable, tolerance_default: float = DEFAULT_TOLERANCE_MM,
-                   stats: BlendStats | None = None, warnings: list[str] | None = None) -> Iterator:
+                   stats: BlendStats | None = None, warnings: list[str] | None = None,
+                   limits: CornerLimits | None = None) -> Iterator:
     """The item stream with its line corners blended (see the module docstring); streaming, one item late.
 
     ``tolerance_default``: the G64 tolerance without P (mm). ``stats`` (if given) receives the counts; when
     the stream ends, a warning goes to ``warnings`` if corners were kept (the motion stops at each).
+    ``limits`` (if given): a line corner whose clothoid pair would be crossed slower than a stop there is
+    stopped at instead (``cnc.blend.stoptime``; ``BlendStats.stopped``).
     """
     stats = BlendStats() if stats is None else stats
-    b = _Blender(float(tolerance_default), stats)
+    b = _Blender(float(tolerance_default), stats, limits)
     for item in fit_polylines(items, float(tolerance_default)):
         if getattr(item, "fitted", False):
             stats.fitted += 1
