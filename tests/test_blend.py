@@ -408,6 +408,21 @@ def test_square_corners_take_the_faster_of_pair_and_stop(leg, tol, monkeypatch):
     every corner blended (the stop-time choice switched off)."""
     sq = [(leg, 0), (leg, leg), (0, leg), (0, 0)] * 2
     prog = lambda mode: [f"G21 G90 {mode} G1 F3000"] + [f"X{x:g} Y{y:g}" for x, y in sq] + ["M2"]
+    _faster_of_pair_and_stop(prog, tol, monkeypatch)
+
+
+@pytest.mark.parametrize("step", [0.025, 0.2])
+def test_runs_of_short_collinear_lines_take_the_faster_at_their_corner(step, monkeypatch):
+    """A corner between two runs of short collinear lines is approached at the runs' speed, not a line's."""
+    n = int(round(2.0 / step))
+    run = lambda dy: [f"X{step * i:.4f} Y0" for i in range(1, n + 1)]
+    # the stop at the corner alone: a dwell of no time there, the runs still blended (G61 would not be)
+    prog = lambda mode: (["G21 G90 G64 P0.01 G1 F6000"] + run(0) + (["G4 P0"] if mode == "G61" else [])
+                         + [f"X2 Y{step * i:.4f}" for i in range(1, n + 1)] + ["M2"])
+    _faster_of_pair_and_stop(prog, 0.01, monkeypatch)
+
+
+def _faster_of_pair_and_stop(prog, tol: float, monkeypatch) -> None:
     chosen, stop = _cycle(prog(f"G64 P{tol}")), _cycle(prog("G61"))
     monkeypatch.setattr(CornerLimits, "of_machine", classmethod(lambda cls, machine: None))
     blend = _cycle(prog(f"G64 P{tol}"))

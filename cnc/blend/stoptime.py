@@ -10,8 +10,9 @@ symmetric S-curve from the approach velocity V (jerk J, acceleration A): slowing
 T(V - v_e) = (V - v_e)/A + A/J (or 2 sqrt((V - v_e)/J) without reaching A) over (V + v_e) T / 2 mm. The
 pair costs, against a stop, L/v_c + T(V - v_c) - T(V) + (D(V, 0) - D(V, v_c) - d)/V seconds, the time from
 the same point at V to the vertex either way. v_c is an upper bound of the cutter's cap (the axis bounds
-at the pair's middle with no tangential share) and V a lower bound of the approach (what the shorter
-line allows from rest at its middle), so a corner is stopped at only when its pair would surely be slower.
+at the pair's middle with no tangential share) and V a lower bound of the approach on each side (what the
+straight run before or after the vertex allows from rest at its middle: the collinear lines of one feed before
+it, the next line after it), so a corner is stopped at only when its pair would surely be slower.
 
 Units: mm, s, rad.
 """
@@ -56,13 +57,18 @@ class CornerLimits:
         k, dk = deflection / half, deflection / (half * half)
         return min(self.v, math.sqrt(self.a / k), (self.j / math.sqrt(dk * dk + k ** 4)) ** (1.0 / 3.0))
 
-    def pair_slower(self, deflection: float, half: float, trim: float, feed: float, line_mm: float) -> bool:
+    def pair_slower(self, deflection: float, half: float, trim: float, feed: float, run_in: float,
+                    run_out: float) -> bool:
         """True when the pair (``deflection`` rad, ``half`` and ``trim`` mm) takes longer than a stop at the
-        vertex, approached at the velocity ``feed`` (mm/s) or what ``line_mm`` / 2 of line allows from rest."""
+        vertex: the two sides' costs summed, each approached at the velocity ``feed`` (mm/s) or what half
+        of its straight run (``run_in`` before the vertex, ``run_out`` after it, mm) allows from rest."""
         vc = self.crossing(deflection, half)
-        v = min(feed, self.v, self.reach(0.5 * line_mm))
-        if not (0.0 < vc < v):
-            return False
-        t_stop, t_pair = self.ramp_time(v), self.ramp_time(v - vc)
-        d_stop, d_pair = 0.5 * v * t_stop, 0.5 * (v + vc) * t_pair
-        return half / vc + t_pair - t_stop + (d_stop - d_pair - trim) / v > 0.0
+        cost = 0.0
+        for run in (run_in, run_out):
+            v = min(feed, self.v, self.reach(0.5 * run))
+            if not (0.0 < vc < v):
+                return False                     # not slowed down for the pair on that side: no estimate
+            t_stop, t_pair = self.ramp_time(v), self.ramp_time(v - vc)
+            d_stop, d_pair = 0.5 * v * t_stop, 0.5 * (v + vc) * t_pair
+            cost += half / vc + t_pair - t_stop + (d_stop - d_pair - trim) / v
+        return cost > 0.0

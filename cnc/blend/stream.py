@@ -157,6 +157,7 @@ class _Blender:
         self.head: tuple[float, float, float] | None = None
         self.head_trim = 0.0                 # mm of the pending segment before ``head``
         self.share = 0.0                     # what the pending segment's next junction may trim (mm)
+        self.run = 0.0                       # mm of straight line (one feed) ending at the pending one's end
         self.middle = None                   # a short arc after the pending segment, held for absorption
         self.middle_ends: tuple | None = None    # ``_ends`` of the pending segment and the held arc
 
@@ -191,8 +192,10 @@ class _Blender:
         u1, u2 = _direction(a), _direction(seg)
         deflection = _deflection(u1, u2)
         if deflection <= COLLINEAR_RAD:
+            run = self.run if (a.feed, a.rapid) == (seg.feed, seg.rapid) else 0.0
             yield from self._emit_pending(None)
             self._take(seg, seg.coords[0])
+            self.run += run
             return
         tol = corner_tolerance(a.blend, seg.blend, self.tolerance)
         limit = min(self.share, MAX_TRIM * seg.length)
@@ -209,7 +212,7 @@ class _Blender:
             elif rem < MIN_REMAINDER_MM and limit - (MIN_REMAINDER_MM - rem) > 0.5 * limit:
                 half = corner_half(deflection, tol, limit - (MIN_REMAINDER_MM - rem))    # a line, not a sliver
         if half > 0.0 and self.limits is not None and self.limits.pair_slower(
-                deflection, half, d_ratio * half, min(a.feed, seg.feed), min(a.length, seg.length)):
+                deflection, half, d_ratio * half, min(a.feed, seg.feed), self.run, seg.length):
             self.stats.stopped += 1
             half = -1.0
         if half <= 0.0:
@@ -235,6 +238,7 @@ class _Blender:
         if head is None and type(seg) is Line:
             head = seg.coords[0]
         self.pending, self.head, self.head_trim = seg, head, trimmed
+        self.run = seg.length - trimmed if type(seg) is Line else 0.0
         if type(seg) is not Line:
             self.share = MAX_TRIM * seg.length
         else:
