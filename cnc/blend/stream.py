@@ -18,7 +18,8 @@ A move that turns rotary axes passes unchanged, and so do its junctions (the loo
 transition would change the move's length and so its rotary rates). A junction is left as it is (and
 counted in ``BlendStats.kept``) under G61 / G61.1, G64 P0, or when no transition fits (too short, or no
 quintic within the tolerance): the motion must stop there (the cutter's
-business).
+business). So is a line corner whose clothoid pair would be crossed slower than a stop there
+(``cnc.blend.stoptime``, counted in ``BlendStats.stopped``) when ``blend_segments`` is given the limits.
 
 Units: mm, rad.
 """
@@ -211,12 +212,13 @@ class _Blender:
                 half = (a.length - self.head_trim) / d_ratio
             elif rem < MIN_REMAINDER_MM and limit - (MIN_REMAINDER_MM - rem) > 0.5 * limit:
                 half = corner_half(deflection, tol, limit - (MIN_REMAINDER_MM - rem))    # a line, not a sliver
-        if half > 0.0 and self.limits is not None and self.limits.pair_slower(
-                deflection, half, d_ratio * half, min(a.feed, seg.feed), self.run, seg.length):
-            self.stats.stopped += 1
-            half = -1.0
-        if half <= 0.0:
-            self.stats.kept += half == 0.0
+        slower = half > 0.0 and self.limits is not None and self.limits.pair_slower(
+            deflection, half, d_ratio * half, min(a.feed, seg.feed), self.run, seg.length)
+        if half <= 0.0 or slower:              # no pair fits, or stopping is faster: the corner is kept
+            if slower:
+                self.stats.stopped += 1
+            else:
+                self.stats.kept += 1
             yield from self._emit_pending(None)
             self._take(seg, seg.coords[0])
             return
