@@ -115,12 +115,13 @@ def test_budget_bounds_hold_on_a_circle_against_exact_axis_derivatives():
 
 def test_cnc_audit_command_on_a_post(tmp_path, capsys):
     prog = tmp_path / "sq.ngc"
-    prog.write_text("G21 G90 G1 X10 F3000\nY10\nX0\nY0\nM2\n")
+    prog.write_text("G21 G90 G64 P0.5 G1 X10 F3000\nY10\nX0\nY0\nM2\n")
     out = tmp_path / "sq.post"
     assert main(["post", str(prog), "-o", str(out)]) == 0
     rep = json.loads((out / "report.json").read_text())
-    # the corners are blended within the machine's G64 tolerance (0.01 mm): that is the contour deviation
-    assert rep["limits_held"] and 0.0 < rep["contour_deviation_mm"] <= 0.01 * (1 + 1e-9)
+    # the corners are blended within the G64 tolerance (0.5 mm; within 0.01 mm a stop would be faster):
+    # that is the contour deviation
+    assert rep["limits_held"] and 0.0 < rep["contour_deviation_mm"] <= 0.5 * (1 + 1e-9)
     assert main(["audit", str(out)]) == 0
     text = capsys.readouterr().out
     assert "limits held    yes" in text

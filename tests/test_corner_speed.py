@@ -18,6 +18,7 @@ import pytest
 from scipy.special import fresnel
 
 from cnc.audit import audit_arrays, axis_limits, path_limits
+from cnc.blend.stoptime import CornerLimits
 from cnc.config import Machine
 from cnc.post import Pipeline
 
@@ -48,8 +49,14 @@ def corner_speed(deg: float, tol: float) -> tuple[float, np.ndarray, np.ndarray,
     return float(v[inner].min()), s, pos, (float(f"{x:.9f}"), float(f"{y:.9f}"), 0.0)
 
 
+@pytest.fixture
+def pairs_always(monkeypatch):
+    """Every corner blended: the stage's choice of a stop where that is faster switched off."""
+    monkeypatch.setattr(CornerLimits, "of_machine", classmethod(lambda cls, machine: None))
+
+
 @pytest.mark.parametrize("deg", [60.0, 90.0, 135.0, 179.0])
-def test_blended_corner_is_crossed_near_its_clothoid_bound(deg):
+def test_blended_corner_is_crossed_near_its_clothoid_bound(deg, pairs_always):
     v_min, s, pos, end = corner_speed(deg, 0.01)
     bound = clothoid_bound(math.radians(deg), 0.01)
     assert v_min >= 0.9 * bound, (v_min, bound)
@@ -58,7 +65,7 @@ def test_blended_corner_is_crossed_near_its_clothoid_bound(deg):
     assert np.allclose(pos[-1], end, rtol=0, atol=1e-12)
 
 
-def test_ninety_degree_corner_at_a_hundredth_beats_the_junction_model():
+def test_ninety_degree_corner_at_a_hundredth_beats_the_junction_model(pairs_always):
     # the junction model turns the velocity by A Ts per period: a 90 degree corner at A Ts / |t2 - t1| =
     # 1000 * 0.001 / sqrt(2) = 0.71 mm/s; the blended corner at 0.01 mm allows about 2.6 mm/s
     v_min = corner_speed(90.0, 0.01)[0]
