@@ -34,7 +34,7 @@ from cnc import audit
 from cnc.lookahead import Lookahead
 from cnc.report import Report, StreamStats, build
 from cnc.setpoints import SetpointChunk, SetpointHeader
-from cnc.blend import blend_segments, default_tolerance
+from cnc.blend import BlendStats, blend_segments, default_tolerance
 from cnc.blend.stoptime import CornerLimits
 from cnc.spans import Hold, iter_spans
 
@@ -54,6 +54,7 @@ class Pipeline:
         self.machine, self.method, self.lenient = machine, method, lenient
         self.diagnostics = Diagnostics()
         self.warnings: list[str] = []
+        self.blend_stats = BlendStats()
         self.lookahead = Lookahead(machine, method)
         self.holds = 0
         self._progress = progress
@@ -112,8 +113,8 @@ class Pipeline:
         """The setpoint stream (parse, cut, plan and interpolate lazily)."""
         items = iter_items(self._source_lines(), self.machine, file=self.file, lenient=self.lenient,
                            diagnostics=self.diagnostics)
-        items = blend_segments(items, default_tolerance(self.machine), warnings=self.warnings,
-                               limits=CornerLimits.of_machine(self.machine))
+        items = blend_segments(items, default_tolerance(self.machine), stats=self.blend_stats,
+                               warnings=self.warnings, limits=CornerLimits.of_machine(self.machine))
         spans = iter_spans(items, self.machine, self.warnings)
         yield from self.interpolator.run(self._count_holds(self.lookahead.run(spans)))
         self.warnings.extend(str(w) for w in self.diagnostics.warnings)
@@ -346,7 +347,14 @@ def _report(pipe: Pipeline, stats: StreamStats, elapsed: float) -> Report:
                  holds=pipe.holds, max_chord_error=ip.max_chord_error_mm, elapsed=elapsed,
                  warnings=pipe.warnings, repairs=pipe.lookahead.repairs,
                  contour_deviation=ip.contour_deviation_mm, contour_tolerance=ip.contour_tolerance_mm,
-                 rotary=ip.rotary, synchronized_moves=pipe.diagnostics.synchronized_moves)
+                 rotary=ip.rotary, synchronized_moves=pipe.diagnostics.synchronized_moves,
+                 corners=corner_counts(pipe.blend_stats))
+
+
+def corner_counts(stats: BlendStats) -> dict[str, int]:
+    """report.json's ``corners``: what the blending stage did with the program's corners."""
+    return {"blended": stats.blended, "stopped": stats.stopped, "not_blended": stats.kept,
+            "arcs_absorbed": stats.absorbed, "polylines_fitted": stats.fitted}
 
 
 def post_program(path: str | os.PathLike, outdir: str | os.PathLike | None, machine: Machine,

@@ -38,6 +38,11 @@ KEYS = {
     "path_length_mm": "mm, sum of span lengths",
     "spans": "number of spans",
     "holds": "dwells and stops (rest points between spans)",
+    "corners": "blended: corners replaced by a curvature-continuous transition within the G64 tolerance; "
+               "stopped: line corners stopped at because a stop is faster than the transition the tolerance "
+               "allows; not_blended: corners the motion stops at (G61/G61.1, G64 P0, too short to blend, at "
+               "an arc or NURBS); arcs_absorbed: corner-rounding arcs taken whole into a transition; "
+               "polylines_fitted: runs of CAM polyline followed as the curve they approximate",
     "synchronized_moves": "G33/G33.1/G76 moves following the simulated spindle (feed K*S, at rest at both ends)",
     "rounding_error_mm": "mm, max |s[span_end] - cumulative span length| incl. the program end",
     "max_feedrate_mm_s": "mm/s, max of (s[k+1]-s[k])/Ts",
@@ -142,6 +147,9 @@ class Report:
             f"path           {d['path_length_mm']:.4f} mm in {d['spans']} spans, {d['holds']} holds",
             *([f"synchronized   {d['synchronized_moves']} moves at K*S (simulated spindle)"]
               if d.get("synchronized_moves") else []),
+            *([f"corners        {c['blended']} blended, {c['stopped']} stopped at (faster than blending), "
+               f"{c['not_blended']} not blended"]
+              if (c := d.get("corners")) and c["blended"] + c["stopped"] + c["not_blended"] else []),
             f"cycle time     {d['cycle_time_s']:.4f} s ({d['periods']} periods)",
             f"rounding error {d['rounding_error_mm']:.3e} mm",
             f"max feedrate   {d['max_feedrate_mm_s']:.3f} mm/s      (limit {lim['max_feed_mm_s']:g})",
@@ -199,7 +207,7 @@ def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end:
           span_length: np.ndarray, holds: int, max_chord_error: float, elapsed: float,
           warnings: list[str], repairs: int, contour_deviation: float = 0.0,
           contour_tolerance: float = float("inf"), rotary: tuple[str, ...] = (),
-          synchronized_moves: int = 0) -> Report:
+          synchronized_moves: int = 0, corners: dict[str, int] | None = None) -> Report:
     """Assemble report.json's figures (see ``KEYS``); ``rotary``: the extra axes posted after X, Y, Z (A, B,
     C's figures under ``rotary_*`` keys, in degrees; U, V, W's with X, Y, Z's under ``axis_*``, in mm)."""
     m, axes = machine.motion, machine.axes
@@ -226,7 +234,7 @@ def build(*, program: str, method: str, machine, stats: StreamStats, span_s_end:
         "counts_per_mm": list(axes.counts_per_mm) + [machine.uvw.counts_per_mm[machine.uvw.names.index(a)]
                                                      for a in uvw], "periods": int(periods), "cycle_time_s": cycle,
         "path_length_mm": float(np.sum(span_length)), "spans": int(span_length.size), "holds": int(holds),
-        "synchronized_moves": int(synchronized_moves),
+        "synchronized_moves": int(synchronized_moves), "corners": dict(corners or {}),
         "rounding_error_mm": rounding_error(span_s_end, span_length, stats.last_s),
         "max_feedrate_mm_s": stats.v_max, "min_feedrate_mm_s": stats.v_min,
         "max_acceleration_mm_s2": stats.a_max, "max_jerk_mm_s3": stats.j_max,

@@ -226,3 +226,23 @@ def test_bench_tool_runs_a_post_in_a_subprocess(tmp_path):
     same = bench.bench_program(prog, tmp_path, repeat=1, reference=bench.ROOT)    # this tree as its own reference
     assert same["machine_s"] == r["machine_s"] and same["ref_cpu_s"] > 0
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("mode, feed, key", [("G61", 3000, "not_blended"), ("G64 P0", 3000, "not_blended"),
+                                             ("G64 P0.5", 600, "blended")])
+def test_report_counts_every_corner_of_a_square(mode, feed, key):
+    """A closed square of 4 lines has 3 interior corners (the last line ends the program): each is counted
+    once, under the rule the mode selects; a stop where the program holds leaves v = 0 in the setpoints."""
+    from cnc.post import post_stats
+    lines = ["G21 G90 " + mode, f"G1 F{feed} X20", "Y20", "X0", "Y0", "M2"]
+    report = post_stats(lines, Machine())
+    corners = report.data["corners"]
+    assert corners["blended"] + corners["stopped"] + corners["not_blended"] == 3
+    assert corners[key] == 3
+    assert report.data["limits_held"]
+
+
+def test_summary_names_the_corner_counts():
+    from cnc.post import post_stats
+    text = post_stats(["G21 G90 G61", "G1 F3000 X20", "Y20", "M2"], Machine()).summary()
+    assert "corners        0 blended, 0 stopped at (faster than blending), 1 not blended" in text
