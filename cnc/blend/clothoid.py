@@ -32,6 +32,7 @@ import numpy as np
 
 from cnc.geometry.arclength import clip_lengths
 from cnc.geometry.base import Blend
+from cnc.geometry.frenet import vector_norm
 
 
 @functools.cache
@@ -72,14 +73,14 @@ class Clothoid:
         u1, u2 = np.asarray(u1, dtype=np.float64), np.asarray(u2, dtype=np.float64)
         c = min(max(float(u1 @ u2), -1.0), 1.0)
         n, m = u2 - c * u1, -u1 + c * u2
-        n_norm = math.sqrt(n @ n)                       # np.linalg.norm's arithmetic (the root of the dot)
+        n_norm = vector_norm(n)
         self.deflection = math.atan2(n_norm, c)
         if not (0.0 < self.deflection < math.pi) or not half > 0:
             raise ValueError(f"clothoid corner needs 0 < deflection < pi and half length > 0, "
                              f"got {self.deflection!r} rad and {half!r} mm")
         self.half = float(half)
         self.u1, self.u2 = u1, u2
-        self.n, self.m = n / n_norm, m / math.sqrt(m @ m)
+        self.n, self.m = n / n_norm, m / vector_norm(m)
         d_ratio, dev_ratio = shape_ratios(self.deflection)
         self.trim = d_ratio * self.half                 # d, mm
         self.deviation = dev_ratio * self.half          # mm

@@ -32,7 +32,7 @@ import numpy as np
 from cnc.geometry.arc import Arc
 from cnc.geometry.arclength import ArcLengthTable, clip_lengths
 from cnc.geometry.base import Blend
-from cnc.geometry.frenet import frenet, row_norms
+from cnc.geometry.frenet import frenet, row_norms, vector_norm
 from cnc.geometry.line import Line
 from cnc.geometry.nurbs import Nurbs, curvature_of, dcurvature_of, find_curvature_maxima
 from cnc.geometry.parametric import ArcLengthCurve
@@ -62,7 +62,7 @@ def control_points(p0, t0, k0, p5, t5, k5, c: float = 1.0) -> np.ndarray:
     end speed |r'| = c lambda (``end_speed``; c = 1: lambda): r'(0) = c lambda T0, r''(0) = (c lambda)^2 K0,
     so the curvature vector at each end is K whatever c > 0."""
     d = p5 - p0
-    lam = c * math.sqrt(d @ d)                            # np.linalg.norm's arithmetic
+    lam = c * vector_norm(d)
     return np.array([p0, p0 + lam / 5 * t0, p0 + 2 * lam / 5 * t0 + lam * lam / 20 * k0,
                      p5 - 2 * lam / 5 * t5 + lam * lam / 20 * k5, p5 - lam / 5 * t5, p5])
 
@@ -174,7 +174,7 @@ def _between(ctrl: np.ndarray, q: np.ndarray) -> float:
 def _speed_ok(ctrl: np.ndarray) -> bool:
     """The quintic's parametric speed stays above MIN_SPEED lambda (no cusp or loop from a reversal)."""
     d = ctrl[-1] - ctrl[0]
-    lam = math.sqrt(d @ d)                                # np.linalg.norm's arithmetic
+    lam = vector_norm(d)
     return lam > 0 and float(_speeds(ctrl).min()) >= MIN_SPEED * lam
 
 

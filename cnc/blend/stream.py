@@ -7,7 +7,8 @@ for G64 without P. Between two lines: a symmetric clothoid pair (``cnc.blend.clo
 a G2 quintic (``cnc.blend.quintic``); runs of CAM polylines are first fitted by a spline
 (``cnc.blend.polyline``). The neighbours are trimmed to meet the transition: the junction at a line's start
 takes at most half of it (``MAX_TRIM``), the one at its end the rest (``FREE_TRIM`` of a line whose start no
-corner took); arcs and NURBS give at most half at each end. A line that two corners would leave as a sliver is taken by them (the two pairs meet).
+corner took); arcs and NURBS give at most half at each end. A line that two corners would leave as a sliver
+is taken by them (the two pairs meet).
 
 A short arc that rounds a corner (its deviation from the corner of its tangents within the tolerance, as CAM
 output's fillets between lines) is not blended at each end but taken whole into one quintic from the segment
@@ -36,7 +37,7 @@ from cnc.blend.clothoid import Clothoid, shape_ratios
 from cnc.blend.polyline import FIT_SHARE, fit_polylines
 from cnc.blend.quintic import fit, part, transition
 from cnc.blend.stoptime import CornerLimits
-from cnc.geometry.frenet import frenet
+from cnc.geometry.frenet import frenet, vector_norm
 from cnc.geometry.base import Blend, Dwell, Stop
 from cnc.geometry.line import Line
 
@@ -125,12 +126,7 @@ def _curvature_continuous(a_end: tuple, b_start: tuple) -> bool:
             and np.all(np.isfinite(kb))):
         return False
     scale = max(1.0, float(np.linalg.norm(ka)), float(np.linalg.norm(kb)))
-    return _norm(ta - tb) <= _G2_TANGENT and _norm(ka - kb) <= _G2_CURVATURE * scale
-
-
-def _norm(v: np.ndarray) -> float:
-    """Length of the 3-vector ``v`` (a fresh array): np.linalg.norm's arithmetic, the root of v . v."""
-    return math.sqrt(v @ v)
+    return vector_norm(ta - tb) <= _G2_TANGENT and vector_norm(ka - kb) <= _G2_CURVATURE * scale
 
 
 def _ends(a, b) -> tuple[tuple[np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]]:
@@ -257,7 +253,7 @@ class _Blender:
             self._take(seg, None)
             return
         tol = _fit_tolerance(a, seg, corner_tolerance(a.blend, seg.blend, self.tolerance))
-        tangent = _norm(ta - tb) <= _G2_TANGENT
+        tangent = vector_norm(ta - tb) <= _G2_TANGENT
         found = fit(a, self.head_trim, seg, tol, self.share, MAX_TRIM * seg.length, tangent) if tol > 0 else None
         if found is None:
             self.stats.kept += 1

@@ -13,7 +13,15 @@ arcs, the NURBS's parametric derivatives), else finite differences of its tangen
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+
+def vector_norm(v: np.ndarray) -> float:
+    """Euclidean length of the vector ``v`` (k,): ``np.linalg.norm(v)``'s own arithmetic (the root of
+    v . v), without its per-call dispatch."""
+    return math.sqrt(v @ v)
 
 
 def row_norms(x: np.ndarray) -> np.ndarray:

@@ -495,8 +495,8 @@ def _chained(a, va: float, b, vb: float) -> bool:
     span of v_max va, both within CHAIN_RATIO: the corners of a CAM polyline, one span at the lower cap
     (breaks between them would leave spans of a few periods, which the short-span merge caps at the
     slowest of a whole chain). A corner slower than CHAIN_LOWER va is not chained: it would cap every
-    corner before it in the chain (a zig-zag of 2000 corners at 2.0 mm/s ran at the 1.2 mm/s of its last
-    one); as a span of its own it slows the motion only near it."""
+    corner before it in the chain (a zig-zag of 2000 corners at 2.0 mm/s would cross them all at the 1.2 mm/s
+    of its last one); as a span of its own it slows the motion only near it."""
     return getattr(a, "kind", "") == "clothoid" == getattr(b, "kind", "") and bool(a.rapid) == bool(b.rapid) \
         and min(va, vb) >= CHAIN_RATIO * max(va, vb) and vb >= CHAIN_LOWER * va
 
