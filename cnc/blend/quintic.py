@@ -107,21 +107,33 @@ def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return np.minimum(dist[:n], dist[n:])
 
 
+_ARANGE = np.arange(PATH_SAMPLES, dtype=np.float64)
+
+
+def _samples(s0: float, s1: float) -> np.ndarray:
+    """PATH_SAMPLES arc lengths evenly spaced on [s0, s1] mm: ``np.linspace(s0, s1, PATH_SAMPLES)``'s own
+    arithmetic (i * step + s0, the last exactly s1) without its per-call overhead."""
+    s = _ARANGE * ((s1 - s0) / (PATH_SAMPLES - 1))
+    s += s0
+    s[-1] = s1
+    return s
+
+
 def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float, tuple]:
     """Dense points of ``seg`` on [s0, s1] mm (the first at s0, the last at s1 exactly), the sag bound (mm)
     of that polyline and the Frenet derivatives (r', r'', r''') there (their first and last rows: the cut
     points' tangent and curvature vector). The sag: kappa_max h^2 / 8 with kappa_max the largest curvature on
     [s0, s1], taken at the samples and at the segment's interior curvature maxima in between (a line's is 0,
     a circle's constant, a spiral's monotone: at an end; a NURBS's at a sample or at one of its maxima)."""
-    s = np.linspace(s0, s1, PATH_SAMPLES)
+    s = _samples(s0, s1)
     p = seg.point(s)
     with np.errstate(divide="ignore", invalid="ignore"):
         frame = frenet(seg, s)
-    k = float(np.sqrt(np.einsum("ij,ij->i", frame[1], frame[1])).max())
+    k = math.sqrt(float(np.einsum("ij,ij->i", frame[1], frame[1]).max()))    # the root of the largest: the largest
     if k != k:                                  # a sample without a defined curvature: no finite bound
         k = math.inf
-    m = np.asarray(seg.curvature_maxima(), dtype=np.float64)
-    if m.size:
+    m = seg.curvature_maxima()
+    if len(m):
         m = m[(m > s0) & (m < s1)]
         if m.size:
             k = max(k, float(np.max(seg.curvature(m))))
@@ -132,12 +144,13 @@ def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float, tuple]:
 def _speeds(ctrl: np.ndarray) -> np.ndarray:
     """The quintic's parametric speed |C'(u)| (SAMPLES,) at the samples, from its hodograph: the degree-4
     Bezier curve of the control points 5 (P_{i+1} - P_i)."""
-    return row_norms(_B4 @ (5.0 * np.diff(ctrl, axis=0)))
+    return row_norms(_B4 @ (5.0 * (ctrl[1:] - ctrl[:-1])))
 
 
-def deviation(ctrl: np.ndarray, *removed: tuple) -> float:
+def deviation(ctrl: np.ndarray, *removed: tuple, speeds: np.ndarray | None = None) -> float:
     """Bound (mm) on the largest distance of the quintic ``ctrl`` from the programmed parts it replaces,
-    given as their ``_removed`` samples in path order (a[sa:], any segment taken whole, and b[:sb]).
+    given as their ``_removed`` samples in path order (a[sa:], any segment taken whole, and b[:sb]);
+    ``speeds``: its ``_speeds`` when already known.
 
     Three terms: (1) the largest distance of the quintic's samples C(u_i) from the polyline of the removed
     parts (each at most its distance to the two polyline segments at its nearest vertex); (2) how far a point
@@ -147,35 +160,35 @@ def deviation(ctrl: np.ndarray, *removed: tuple) -> float:
     """
     q = _B @ ctrl
     path = np.concatenate([r[0] for r in removed])
-    between = _between(ctrl, q)
+    between = _between(ctrl, q, _speeds(ctrl) if speeds is None else speeds)
     return float(_distance_to_polyline(q, path).max()) + between + max(r[1] for r in removed)
 
 
-def _between(ctrl: np.ndarray, q: np.ndarray) -> float:
+def _between(ctrl: np.ndarray, q: np.ndarray, speed: np.ndarray) -> float:
     """Half the longest arc (mm) of the quintic between consecutive samples q (SAMPLES, 3), bounded from
-    their chords c_i: with du = 1/(SAMPLES - 1), |C''| <= M (the largest control point of the second
-    hodograph 20 (P_{i+2} - 2 P_{i+1} + P_i), the convex hull property) and the sampled speeds, an arc is at
-    most l = du (max |C'(u_i)| + M du / 2) long and its curvature at most k = M / m^2, m = min |C'(u_i)| -
-    M du / 2; by Schur's comparison theorem (k l <= pi) its chord is at least the chord 2 sin(k l / 2) / k of a
-    circle arc of that length, so arc - chord <= l - 2 sin(k l / 2) / k <= k^2 l^3 / 24."""
+    their chords c_i and its sampled speeds ``speed`` (``_speeds``): with du = 1/(SAMPLES - 1), |C''| <= M
+    (the largest control point of the second hodograph 20 (P_{i+2} - 2 P_{i+1} + P_i), the convex hull
+    property), an arc is at most l = du (max |C'(u_i)| + M du / 2) long and its curvature at most k = M / m^2,
+    m = min |C'(u_i)| - M du / 2; by Schur's comparison theorem (k l <= pi) its chord is at least the chord
+    2 sin(k l / 2) / k of a circle arc of that length, so arc - chord <= l - 2 sin(k l / 2) / k <= k^2 l^3 / 24."""
     du = 1.0 / (SAMPLES - 1)
-    speed = _speeds(ctrl)
-    m2 = float(row_norms(20.0 * np.diff(ctrl, 2, axis=0)).max())
+    d1 = ctrl[1:] - ctrl[:-1]
+    m2 = float(row_norms(20.0 * (d1[1:] - d1[:-1])).max())
     arc = du * (float(speed.max()) + 0.5 * du * m2)            # l: no arc between samples is longer
     low = float(speed.min()) - 0.5 * du * m2
-    chord = float(row_norms(np.diff(q, axis=0)).max())
     if low > 0.0:
         k = m2 / (low * low)
         if k * arc <= math.pi:
+            chord = math.sqrt(float(np.add.reduce((c := q[1:] - q[:-1]) * c, axis=1).max()))
             arc = min(arc, chord + k * k * arc ** 3 / 24.0)
     return 0.5 * arc
 
 
-def _speed_ok(ctrl: np.ndarray) -> bool:
-    """The quintic's parametric speed stays above MIN_SPEED lambda (no cusp or loop from a reversal)."""
-    d = ctrl[-1] - ctrl[0]
-    lam = vector_norm(d)
-    return lam > 0 and float(_speeds(ctrl).min()) >= MIN_SPEED * lam
+def _speed_ok(ctrl: np.ndarray, speeds: np.ndarray) -> bool:
+    """The quintic's parametric speed (``speeds``, ``_speeds``) stays above MIN_SPEED lambda (no cusp or loop
+    from a reversal)."""
+    lam = vector_norm(ctrl[-1] - ctrl[0])
+    return lam > 0 and float(speeds.min()) >= MIN_SPEED * lam
 
 
 def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, tangent: bool, middle=None):
@@ -198,8 +211,9 @@ def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, t
         (pa, _, (ta, ka, _)), (pb, _, (tb, kb, _)) = removed_a, removed_b
         ctrl = control_points(pa[0], ta[0], ka[0], pb[-1], tb[-1], kb[-1],       # at a(sa) and b(sb)
                               end_speed(ta[0], tb[-1]))
-        if np.all(np.isfinite(ctrl)) and _speed_ok(ctrl):
-            dev = deviation(ctrl, removed_a, *whole, removed_b)
+        speeds = _speeds(ctrl)
+        if np.isfinite(ctrl).all() and _speed_ok(ctrl, speeds):
+            dev = deviation(ctrl, removed_a, *whole, removed_b, speeds=speeds)
             if dev <= tolerance:
                 return d, ctrl, dev
             ratio = (tolerance / dev) ** (0.5 if tangent else 1.0)
