@@ -8,9 +8,9 @@ the corner's bisector. On the first one (0 <= s <= L, s the arc length from its 
     P(s) = P0 + a (C(t) u1 + S(t) n),   t = (s / L) sqrt(D / pi),   a = L sqrt(pi / D),
 
 with the Fresnel integrals C(t) = int_0^t cos(pi x^2 / 2) dx, S(t) = int_0^t sin(pi x^2 / 2) dx
-(``scipy.special.fresnel``) and n the unit normal of u1 in the corner's plane, towards u2. The second clothoid
-is the first one seen backwards from the end P3 = V + d u2 (direction -u2, normal m towards -u1). So the
-curvature rises linearly from 0 to D / L at the middle and falls back to 0: kappa' = +-D / L^2 is constant,
+(``fresnel_sc``: their power series, t <= 1 here) and n the unit normal of u1 in the corner's plane, towards
+u2. The second clothoid is the first one seen backwards from the end P3 = V + d u2 (direction -u2, normal m
+towards -u1). So the curvature rises linearly from 0 to D / L at the middle and falls back to 0: kappa' = +-D / L^2 is constant,
 tangent and curvature match both lines (kappa = 0) exactly, and s is the exact arc length.
 
 With t1 = sqrt(D / pi) (the middle), the trim distance from V along each line and the deviation from the
@@ -35,16 +35,32 @@ from cnc.geometry.base import Blend
 from cnc.geometry.frenet import vector_norm
 
 
-@functools.cache
-def _fresnel():
-    """scipy.special.fresnel, imported on the first corner (it returns (S, C))."""
-    from scipy.special import fresnel
-    return fresnel
+FRESNEL_MAX_T = 1.0          # fresnel_sc's argument bound: a pair's t never exceeds sqrt(D / pi) < 1
+_FRESNEL_TERMS = 13          # terms of each series: the first left out is below 6e-24 at t = 1
+# C(t) = t sum_n c_n y^n, S(t) = t^3 sum_n s_n y^n, y = t^4 (highest power first, for Horner's rule)
+_C_SERIES = tuple((-1) ** n * (0.5 * math.pi) ** (2 * n) / (math.factorial(2 * n) * (4 * n + 1))
+                  for n in reversed(range(_FRESNEL_TERMS)))
+_S_SERIES = tuple((-1) ** n * (0.5 * math.pi) ** (2 * n + 1) / (math.factorial(2 * n + 1) * (4 * n + 3))
+                  for n in reversed(range(_FRESNEL_TERMS)))
 
 
-def fresnel_sc(t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
-    """(S(t), C(t)): the Fresnel integrals of ``t`` (scipy's convention, argument pi x^2 / 2)."""
-    return _fresnel()(t)
+def fresnel_sc(t):
+    """(S(t), C(t)): the Fresnel integrals int_0^t sin(pi x^2 / 2) dx and int_0^t cos(pi x^2 / 2) dx of ``t``
+    (a float or an array), 0 <= t <= FRESNEL_MAX_T.
+
+    Their power series C(t) = sum_n (-1)^n (pi/2)^(2n) t^(4n+1) / ((2n)! (4n+1)), S(t) = sum_n (-1)^n
+    (pi/2)^(2n+1) t^(4n+3) / ((2n+1)! (4n+3)), the first 13 terms by Horner's rule in t^4. The series
+    alternate with falling terms for t <= 1, so the truncation error is below the first term left out,
+    (pi/2)^26 / (26! 53) < 6e-24 at t = 1; the rounding error of the evaluation is a few units in the last
+    place (below 1e-15 relative; the terms' magnitudes sum to at most 1.3 times the result). Floats give
+    floats and arrays arrays, by the same arithmetic."""
+    t2 = t * t
+    y = t2 * t2
+    c = s = 0.0
+    for cn, sn in zip(_C_SERIES, _S_SERIES):
+        c = c * y + cn
+        s = s * y + sn
+    return s * (t2 * t), c * t
 
 
 @functools.lru_cache(maxsize=4096)
