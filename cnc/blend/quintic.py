@@ -271,9 +271,15 @@ class Quintic(ArcLengthCurve):
         return self.derivatives(u, order=0)[0]
 
     def speed(self, u: np.ndarray) -> np.ndarray:
-        """|C'(u)| (n,), mm per unit parameter."""
-        d = _horner(self._coef[1], np.asarray(u, dtype=np.float64).reshape(-1))
-        return np.sqrt(np.einsum("ij,ij->i", d, d))
+        """|C'(u)| (n,), mm per unit parameter: the root of the sum of the squared axis rows of C' (no
+        transposed copy)."""
+        x, y, z = _rows(self._coef[1], np.asarray(u, dtype=np.float64).reshape(-1))
+        x *= x
+        y *= y
+        z *= z
+        x += y
+        x += z
+        return np.sqrt(x, out=x)
 
     def curvature_at(self, u: np.ndarray | float) -> np.ndarray:
         """Curvature (n,) 1/mm at parameters ``u``."""
@@ -310,15 +316,20 @@ class Quintic(ArcLengthCurve):
                 f"deviation={self.deviation:.3g} mm, feed={self.feed:g} mm/s, line={self.line})")
 
 
-def _horner(coef: np.ndarray, u: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
-    """origin + sum_k coef[k] u^k (n, 3) for the power-basis coefficients ``coef`` (m, 3, 1: one column per
-    axis) at parameters ``u`` (n,); ``origin`` (3, 1) or None (0). Evaluated axis by axis on (3, n) rows (long
-    inner loops), returned C-ordered."""
+def _rows(coef: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """sum_k coef[k] u^k as axis rows (3, n) for the power-basis coefficients ``coef`` (m, 3, 1: one column
+    per axis) at parameters ``u`` (n,), by Horner's rule (long inner loops)."""
     out = coef[-1] * u
     out += coef[-2]
     for c in coef[-3::-1]:
         out *= u
         out += c
+    return out
+
+
+def _horner(coef: np.ndarray, u: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
+    """origin + sum_k coef[k] u^k (n, 3) (``_rows``, C-ordered); ``origin`` (3, 1) or None (0)."""
+    out = _rows(coef, u)
     if origin is not None:
         out += origin
     return np.ascontiguousarray(out.T)
