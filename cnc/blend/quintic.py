@@ -26,6 +26,7 @@ Units: mm, 1/mm.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -87,13 +88,23 @@ def end_speed(t0: np.ndarray, t5: np.ndarray) -> float:
 def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Upper bound (n,) on the distance of points p (n, 3) from the polyline through pts (m, 3): the distance
     to the two segments at each point's nearest vertex (exact on a dense smooth polyline; never below), both
-    candidates in one pass."""
-    from scipy.spatial import cKDTree
-    _, j = cKDTree(pts).query(p)
-    n = len(p)
+    candidates in one pass.
+
+    The nearest vertex (the first of equals) by comparing every one: |v|^2 - 2 p . v (|p - v|^2 less |p|^2)
+    for all points and vertices in one matrix product, coordinates taken from the first vertex (so the terms
+    are of the polyline's size, not of its coordinates: a rounding error near 1e-16 of its square)."""
+    n, m = len(p), len(pts)
+    v = pts - pts[0]
+    vt = np.empty((4, m))
+    vt[:3] = -2.0 * v.T
+    vt[3] = np.add.reduce(v * v, axis=1)
+    x = np.empty((n, 4))
+    np.subtract(p, pts[0], out=x[:, :3])
+    x[:, 3] = 1.0
+    j = (x @ vt).argmin(axis=1)
     i = np.concatenate([j - 1, j])
     np.maximum(i, 0, out=i)
-    np.minimum(i, len(pts) - 2, out=i)
+    np.minimum(i, m - 2, out=i)
     seg = pts[1:] - pts[:-1]                             # each polyline segment once, then the candidates'
     dd = np.einsum("ij,ij->i", seg, seg)
     dd[~(dd > 0)] = 1.0                                  # a repeated vertex (or NaN): no division by 0
@@ -105,6 +116,15 @@ def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
     w -= t[:, None] * d
     dist = row_norms(w)
     return np.minimum(dist[:n], dist[n:])
+
+
+def _path(parts) -> np.ndarray:
+    """The vertices (m, 3) of the polyline of the removed parts in path order, a joint that ends one part and
+    starts the next (the same point) once: the two segments at it are the parts' own."""
+    pieces = [parts[0].points]
+    for r in parts[1:]:
+        pieces.append(r.points[1:] if np.array_equal(r.points[0], pieces[-1][-1]) else r.points)
+    return np.concatenate(pieces)
 
 
 _ARANGE = np.arange(PATH_SAMPLES, dtype=np.float64)
@@ -119,7 +139,15 @@ def _samples(s0: float, s1: float) -> np.ndarray:
     return s
 
 
-def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float, tuple]:
+class Removed(NamedTuple):
+    """The samples of a programmed part a transition replaces (``_removed``)."""
+
+    points: np.ndarray          # (PATH_SAMPLES, 3) mm, the first at its start, the last at its end exactly
+    sag: float                  # mm, how far the polyline of the points may be from the part
+    frame: tuple                # (r', r'', r''') (PATH_SAMPLES, 3) at the points
+
+
+def _removed(seg, s0: float, s1: float) -> Removed:
     """Dense points of ``seg`` on [s0, s1] mm (the first at s0, the last at s1 exactly), the sag bound (mm)
     of that polyline and the Frenet derivatives (r', r'', r''') there (their first and last rows: the cut
     points' tangent and curvature vector). The sag: kappa_max h^2 / 8 with kappa_max the largest curvature on
@@ -138,7 +166,7 @@ def _removed(seg, s0: float, s1: float) -> tuple[np.ndarray, float, tuple]:
         if m.size:
             k = max(k, float(np.max(seg.curvature(m))))
     h = (s1 - s0) / (PATH_SAMPLES - 1)
-    return p, k * h * h / 8.0, frame
+    return Removed(p, k * h * h / 8.0, frame)
 
 
 def _speeds(ctrl: np.ndarray) -> np.ndarray:
@@ -159,9 +187,8 @@ def deviation(ctrl: np.ndarray, *removed: tuple, speeds: np.ndarray | None = Non
     is 1-Lipschitz, so the sum bounds the distance of every point of the quintic from the programmed path.
     """
     q = _B @ ctrl
-    path = np.concatenate([r[0] for r in removed])
     between = _between(ctrl, q, _speeds(ctrl) if speeds is None else speeds)
-    return float(_distance_to_polyline(q, path).max()) + between + max(r[1] for r in removed)
+    return float(_distance_to_polyline(q, _path(removed)).max()) + between + max(r.sag for r in removed)
 
 
 def _between(ctrl: np.ndarray, q: np.ndarray, speed: np.ndarray) -> float:
@@ -208,9 +235,9 @@ def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, t
             d = 0.5 * d
             continue
         removed_a, removed_b = _removed(a, sa, a.length), _removed(b, 0.0, sb)
-        (pa, _, (ta, ka, _)), (pb, _, (tb, kb, _)) = removed_a, removed_b
-        ctrl = control_points(pa[0], ta[0], ka[0], pb[-1], tb[-1], kb[-1],       # at a(sa) and b(sb)
-                              end_speed(ta[0], tb[-1]))
+        (ta, ka, _), (tb, kb, _) = removed_a.frame, removed_b.frame
+        ctrl = control_points(removed_a.points[0], ta[0], ka[0], removed_b.points[-1], tb[-1], kb[-1],
+                              end_speed(ta[0], tb[-1]))                      # at a(sa) and b(sb)
         speeds = _speeds(ctrl)
         if np.isfinite(ctrl).all() and _speed_ok(ctrl, speeds):
             dev = deviation(ctrl, removed_a, *whole, removed_b, speeds=speeds)
