@@ -16,6 +16,7 @@ from scipy.integrate import quad
 from scipy.special import ellipe
 
 from cnc.geometry import Nurbs, Segment
+from cnc.geometry.nurbs import bspline_derivatives
 
 BUTTERFLY = Path(__file__).resolve().parents[2] / "shared" / "data" / "butterfly.json"
 QUARTER = dict(degree=2, control_points=[[10, 0, 0], [10, 10, 0], [0, 10, 0]],
@@ -316,3 +317,78 @@ def test_bench_script_runs():
     out = subprocess.run([sys.executable, str(bench), "--n", "1000", "--repeat", "1"], capture_output=True,
                          text=True, timeout=60, check=True).stdout
     assert "Line.point" in out and "Arc.point" in out
+
+
+# ------------------------------------------------------------------ the B-spline evaluator itself
+
+def random_bspline(rng, degree: int, n: int, dim: int, repeat: bool):
+    inner = np.sort(rng.uniform(0.0, 1.0, n - degree - 1))
+    if repeat and inner.size >= 2:
+        inner[1] = inner[0]                                   # a double interior knot
+    knots = np.concatenate([[0.0] * (degree + 1), inner, [1.0] * (degree + 1)]) * rng.uniform(0.1, 10.0) \
+        + rng.uniform(-5.0, 5.0)
+    return knots, rng.normal(size=(n, dim)) * 10.0
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), degree=st.integers(1, 5), extra=st.integers(0, 12),
+       dim=st.integers(1, 4), repeat=st.booleans(), count=st.sampled_from([1, 7, 300, 2500]))
+def test_bspline_derivatives_match_scipy(seed, degree, extra, dim, repeat, count):
+    """Values and derivatives up to degree + 1 against scipy.interpolate.BSpline on random clamped knot
+    vectors, at random parameters and at the knots themselves (the interval to the right is taken)."""
+    from scipy.interpolate import BSpline
+    rng = np.random.default_rng(seed)
+    knots, coefficients = random_bspline(rng, degree, degree + 1 + extra, dim, repeat)
+    u = np.concatenate([rng.uniform(knots[0], knots[-1], count), knots])
+    orders = tuple(range(degree + 2))
+    got = bspline_derivatives(knots, np.ascontiguousarray(coefficients.T), degree, u, orders)
+    reference = BSpline(knots, coefficients, degree)
+    for nu, values in zip(orders, got):
+        expected = reference(u, nu)
+        scale = np.abs(expected).max() + 1e-300
+        np.testing.assert_allclose(values.T, expected, rtol=0, atol=1e-12 * scale, err_msg=f"order {nu}")
+
+
+@pytest.mark.parametrize("degree", [1, 2, 3, 5])
+def test_bspline_derivatives_are_the_slopes_of_the_lower_orders(degree):
+    """Invariant: each derivative is the central difference of the order below, inside the knot intervals."""
+    rng = np.random.default_rng(degree)
+    knots, coefficients = random_bspline(rng, degree, degree + 9, 3, False)
+    inner = np.unique(knots)
+    mid = 0.5 * (inner[:-1] + inner[1:])
+    half = 0.25 * (inner[1:] - inner[:-1])
+    u = (mid[:, None] + half[:, None] * np.linspace(-1.0, 1.0, 9)).reshape(-1)
+    h = 1e-6 * (knots[-1] - knots[0])
+    c = np.ascontiguousarray(coefficients.T)
+    orders = tuple(range(min(degree, 3) + 1))
+    at = bspline_derivatives(knots, c, degree, u, orders)
+    up = bspline_derivatives(knots, c, degree, u + h, orders)
+    down = bspline_derivatives(knots, c, degree, u - h, orders)
+    for nu in orders[1:]:
+        slope = (up[nu - 1] - down[nu - 1]) / (2 * h)
+        np.testing.assert_allclose(at[nu], slope, rtol=0, atol=1e-6 * np.abs(at[nu]).max())
+
+
+def test_rational_derivatives_match_scipy_homogeneous_quotient():
+    """Nurbs.derivatives (the quotient rule on the homogeneous spline) against the same rule applied to
+    scipy.interpolate.BSpline's homogeneous derivatives."""
+    from scipy.interpolate import BSpline
+    nurbs = random_nurbs(11)
+    w = nurbs.weights[:, None]
+    spline = BSpline(nurbs.knots, np.column_stack([nurbs.control_points * w, w]), nurbs.degree)
+    u = np.random.default_rng(5).uniform(1.0, 4.0, 400)
+    h = [spline(u, nu) for nu in range(4)]
+    c = h[0][:, :3] / h[0][:, 3:]
+    c1 = (h[1][:, :3] - h[1][:, 3:] * c) / h[0][:, 3:]
+    c2 = (h[2][:, :3] - 2 * h[1][:, 3:] * c1 - h[2][:, 3:] * c) / h[0][:, 3:]
+    c3 = (h[3][:, :3] - 3 * h[1][:, 3:] * c2 - 3 * h[2][:, 3:] * c1 - h[3][:, 3:] * c) / h[0][:, 3:]
+    for got, expected in zip(nurbs.derivatives(u, 3), (c, c1, c2, c3)):
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-11 * np.abs(expected).max())
+    np.testing.assert_allclose(nurbs.speed(u), np.linalg.norm(c1, axis=1), rtol=1e-12)
+
+
+def test_end_knots_repeated_beyond_the_degree_are_refused():
+    with pytest.raises(ValueError, match="repeated more than degree \\+ 1"):
+        Nurbs(2, [[0, 0, 0], [1, 0, 0], [1, 1, 0], [2, 1, 0]], [1, 1, 1, 1], [0, 0, 0, 1, 1, 1, 1], feed=1.0)
+    with pytest.raises(ValueError, match="repeated more than degree \\+ 1"):
+        Nurbs(1, [[0, 0, 0], [1, 0, 0], [1, 1, 0]], [1, 1, 1], [0, 0, 0, 1, 1], feed=1.0)

@@ -140,7 +140,7 @@ def test_g20_scales_points_not_knots_or_weights():
 
 
 def test_g91_points_accumulate_from_the_previous_control_point():
-    text = "G0 X1 Y1\nG91\nG06.2 P2 K0 F60\nK0 X1 Y0\nK0 X0 Y2\nK1\nK1\n"
+    text = "G0 X1 Y1\nG91\nG06.2 P2 K0 F60\nK0 X1 Y0\nK0.5 X0 Y2\nK1\nK1\n"
     c = nurbs_of(text)
     assert c.control_points[:, :2].tolist() == [[1, 1], [2, 1], [2, 3]]
 

@@ -82,8 +82,11 @@ def main() -> None:
           f"curvature_maxima {t_max * 1e3:.1f} ms, length {curve.length:.9f} mm")
     s = np.sort(rng.uniform(0, curve.length, n))
     u = curve.param(s)
-    ref = median_time(lambda: curve._spline(u), rep)
-    report("reference raw BSpline (homogeneous)", ref, n)
+    from scipy.interpolate import BSpline
+    w = curve.weights[:, None]
+    spline = BSpline(curve.knots, np.column_stack([curve.control_points * w, w]), curve.degree)
+    ref = median_time(lambda: spline(u), rep)
+    report("reference scipy BSpline (homogeneous)", ref, n)
     report("Nurbs.evaluate(u)", median_time(lambda: curve.evaluate(u), rep), n, ref)
     report("Nurbs.param(s)", median_time(lambda: curve.param(s), rep), n, ref)
     report("Nurbs.point(s)", median_time(lambda: curve.point(s), rep), n, ref)

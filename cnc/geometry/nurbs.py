@@ -1,7 +1,8 @@
 """Exact NURBS segment (G06.2, G5.2): rational B-spline evaluated in homogeneous coordinates (mm).
 
-One scipy ``BSpline`` carries the 4-column coefficients [w*x, w*y, w*z, w]; the curve and its rational
-derivatives follow from the quotient rule (A = homogeneous xyz part, w = weight part):
+One B-spline carries the 4 coefficient rows [w*x, w*y, w*z, w] (``bspline_derivatives``: de Boor's
+recurrence, vectorized over the parameters, numpy only); the curve and its rational derivatives follow from
+the quotient rule (A = homogeneous xyz part, w = weight part):
 
     C   = A / w
     C'  = (A'  - w' C) / w
@@ -9,15 +10,13 @@ derivatives follow from the quotient rule (A = homogeneous xyz part, w = weight 
     C''' = (A''' - 3 w' C'' - 3 w'' C' - w''' C) / w          (for d kappa / du)
 
 With all weights 1 (a polynomial B-spline, e.g. a fitted CAM polyline) w = 1 and w' = w'' = 0: the spline
-carries the 3 columns [x, y, z] and C^(k) = A^(k) directly.
+carries the 3 rows [x, y, z] and C^(k) = A^(k) directly.
 
 curvature kappa = |C' x C''| / |C'|^3 (1/mm). Arc length and the arc-length-to-parameter map come from
 an adaptive Gauss-Legendre table over the knot spans plus Newton refinement (cnc.geometry.arclength).
 """
 
 from __future__ import annotations
-
-import functools
 
 import numpy as np
 
@@ -27,17 +26,79 @@ from cnc.geometry.parametric import ArcLengthCurve
 
 _DS_MAX = 2.0               # mm, longest table interval
 _GRID_PER_SPAN = 64         # samples of d kappa / du per knot span when bracketing curvature maxima
+_CHUNK = 1024               # parameters per pass of bspline_derivatives (its temporaries stay in cache)
 
 
 ROOT_STEPS = 40             # regula falsi steps refining the curvature maxima (all of a curve's at once)
 
 
-@functools.cache
-def _scipy():
-    """scipy.interpolate.BSpline, imported on the first NURBS: importing it costs ~0.3 s, which a program
-    without NURBS should not pay."""
-    from scipy.interpolate import BSpline
-    return BSpline
+def bspline_derivatives(knots: np.ndarray, coefficients: np.ndarray, degree: int, u: np.ndarray,
+                        orders: tuple[int, ...]) -> list[np.ndarray]:
+    """The derivatives d^nu/du^nu (nu in ``orders``; 0 is the value) of the B-spline sum_i c_i N_i(u) of
+    ``degree`` on ``knots``, at the parameters ``u`` (m,): one (dim, m) array per order for (dim, n)
+    ``coefficients`` (c_i is column i).
+
+    Each u is taken on its knot interval t[l] <= u < t[l+1] (at and beyond the end of the range, the last
+    one). Cox-de Boor's recurrence builds the degree + 1 non-zero basis functions there degree by degree, all
+    parameters at once; the nu-th derivative applies nu steps of
+    N_{i,j}' = j (N_{i,j-1} / (t[i+j] - t[i]) - N_{i+1,j-1} / (t[i+j+1] - t[i+1])) to the basis of degree
+    ``degree - nu``, so one pass of the recurrence serves every order. The intervals used must not be empty:
+    end knots repeated at most degree + 1 times (``Nurbs`` checks it). Long ``u`` go _CHUNK parameters at a
+    time, so that the temporaries stay small.
+    """
+    if u.size <= _CHUNK:
+        return _derivatives(knots, coefficients, degree, u, orders)
+    out = [np.empty((coefficients.shape[0], u.size)) for _ in orders]
+    for i in range(0, u.size, _CHUNK):
+        for whole, part in zip(out, _derivatives(knots, coefficients, degree, u[i:i + _CHUNK], orders)):
+            whole[:, i:i + _CHUNK] = part
+    return out
+
+
+def _derivatives(knots: np.ndarray, coefficients: np.ndarray, degree: int, u: np.ndarray,
+                 orders: tuple[int, ...]) -> list[np.ndarray]:
+    """``bspline_derivatives`` in one pass."""
+    k = degree
+    dim, n = coefficients.shape
+    m = u.size
+    ell = knots.searchsorted(u, side="right")
+    ell -= 1
+    np.maximum(ell, k, out=ell)
+    np.minimum(ell, n - 1, out=ell)
+    t = knots.take(np.arange(1 - k, k + 1)[:, None] + ell)      # row q: t[l + 1 - k + q]
+    right, left = t[k:] - u, u - t[:k]                            # t[l + i] - u (row i - 1), u - t[l + 1 - k + q]
+    widths = [t[k:k + j] - t[k - j:k] for j in range(k + 1)]      # row i - 1: t[l + i] - t[l + i - j]
+    basis = [np.ones((1, m))]                                     # basis[j]: the j + 1 of degree j at u
+    for j in range(1, k + 1):
+        w = basis[-1] / widths[j]
+        h = np.empty((j + 1, m))
+        np.multiply(w, right[:j], out=h[:j])                      # h[i] = w[i] right[i] + w[i - 1] left[..]
+        h[j] = 0.0
+        w *= left[k - j:]
+        h[1:] += w
+        basis.append(h)
+    ctrl = coefficients.take(np.arange(-k, 1)[:, None] + ell, axis=1)     # (dim, k + 1, m): c[l - k + a]
+    out = []
+    for nu in orders:
+        if nu > k:
+            out.append(np.zeros((dim, m)))
+            continue
+        h = basis[k - nu]
+        for j in range(k - nu + 1, k + 1):
+            w = (j * h) / widths[j]
+            h = np.empty((j + 1, m))
+            np.subtract(0.0, w[0], out=h[0])
+            np.subtract(w[:-1], w[1:], out=h[1:j])
+            h[j] = w[-1]
+        ctrl_h = ctrl * h
+        out.append(np.add.reduce(ctrl_h, axis=1))
+    return out
+
+
+def _row_norms(d: np.ndarray) -> np.ndarray:
+    """Euclidean norms (m,) of the columns of d (3, m)."""
+    d = np.ascontiguousarray(d.T)
+    return np.sqrt(np.einsum("ij,ij->i", d, d))
 
 
 def falling_roots(f, lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.ndarray,
@@ -147,6 +208,9 @@ def _validate(degree: int, points: np.ndarray, weights: np.ndarray, knots: np.nd
         raise ValueError(f"NURBS knots must be clamped: the first and last {k} knots (degree + 1) must be equal")
     if knots[-1] <= knots[0]:
         raise ValueError("NURBS knot vector spans no parameter range (first knot == last knot)")
+    if knots[k] == knots[0] or knots[-k - 1] == knots[-1]:
+        raise ValueError(f"NURBS first and last knots repeated more than degree + 1 ({k}) times: the curve "
+                         "would not start and end at its first and last control points")
     _, counts = np.unique(knots[k:-k], return_counts=True)
     if counts.size and counts.max() > degree:
         raise ValueError(f"NURBS interior knot repeated more than degree ({degree}) times: the curve would break")
@@ -172,10 +236,9 @@ class Nurbs(ArcLengthCurve):
         self.degree, self.control_points, self.weights, self.knots = int(degree), points, weights, knots
         self.feed, self.blend, self.line, self.tolerance = float(feed), blend, int(line), float(tolerance)
         self.start, self.end = points[0].copy(), points[-1].copy()     # clamped: the curve ends there
-        bspline = _scipy()
         self._rational = bool(np.any(weights != 1.0))
-        self._spline = bspline(knots, np.column_stack([points * weights[:, None], weights]) if self._rational
-                               else points, self.degree)
+        coefficients = np.vstack([points.T * weights, weights]) if self._rational else points.T
+        self._coefficients = coefficients                 # (3 or 4, n): [x, y, z] or [w x, w y, w z, w]
         self.domain = (float(knots[0]), float(knots[-1]))
         self._table = ArcLengthTable.build(self.speed, np.unique(knots), self.tolerance, _DS_MAX)
         if not self._table.length > 0:
@@ -185,50 +248,53 @@ class Nurbs(ArcLengthCurve):
 
     # -- parameter space ---------------------------------------------------------------------------
 
-    def _homogeneous(self, u: np.ndarray, nu: int) -> np.ndarray:
-        if nu > self.degree:
-            return np.zeros((u.size, 4 if self._rational else 3))
-        return self._spline(u, nu)
+    def _homogeneous(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
+        """A^(nu) (and w^(nu) in row 3 when rational), (3 or 4, n), for nu in ``orders``."""
+        return bspline_derivatives(self.knots, self._coefficients, self.degree, u, orders)
 
     def _u(self, u: np.ndarray | float) -> np.ndarray:
         return np.clip(np.asarray(u, dtype=np.float64).reshape(-1), *self.domain)
 
+    def _rows(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
+        """C^(nu) (3, n) for nu in ``orders``: consecutive, from 0 for a rational spline (the quotient rule
+        needs the lower orders), from any order for a polynomial one."""
+        hs = self._homogeneous(u, orders)
+        if not self._rational:
+            return hs
+        w = [h[3] for h in hs]
+        binom = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
+        out: list[np.ndarray] = []
+        for k in orders:                    # Leibniz rule on A = w C, solved for C^(k)
+            acc = hs[k][:3].copy()
+            for i in range(1, k + 1):
+                acc -= binom[k][i] * w[i] * out[k - i]
+            acc /= w[0]
+            out.append(acc)
+        return out
+
     def evaluate(self, u: np.ndarray | float) -> np.ndarray:
         """Curve points C(u) (n, 3) mm at parameters ``u`` (clipped to the knot range)."""
-        h = self._homogeneous(self._u(u), 0)
-        return h[:, :3] / h[:, 3:] if self._rational else h
+        return np.ascontiguousarray(self._rows(self._u(u), (0,))[0].T)
 
     def derivatives(self, u: np.ndarray | float, order: int = 2) -> tuple[np.ndarray, ...]:
         """(C, C', ..., C^(order)) at parameters ``u``, each (n, 3): mm, mm/u, mm/u^2, mm/u^3 (order <= 3)."""
-        u = self._u(u)
-        hs = [self._homogeneous(u, nu) for nu in range(order + 1)]
-        if not self._rational:
-            return tuple(hs)
-        w = [h[:, 3:] for h in hs]
-        binom = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
-        out: list[np.ndarray] = []
-        for k in range(order + 1):          # Leibniz rule on A = w C, solved for C^(k)
-            acc = hs[k][:, :3].copy()
-            for i in range(1, k + 1):
-                acc -= binom[k][i] * w[i] * out[k - i]
-            out.append(acc / w[0])
-        return tuple(out)
+        return tuple(np.ascontiguousarray(r.T) for r in self._rows(self._u(u), tuple(range(order + 1))))
 
     def parametric_derivatives(self, u: np.ndarray | float, order: int) -> tuple[np.ndarray, ...]:
         """(C', ..., C^(order)) at parameters ``u``: a polynomial spline does not evaluate C for them."""
-        if self._rational:
-            return self.derivatives(u, order)[1:]
-        u = self._u(u)
-        return tuple(self._homogeneous(u, nu) for nu in range(1, order + 1))
+        orders = tuple(range(1 if not self._rational else 0, order + 1))
+        rows = self._rows(self._u(u), orders)
+        return tuple(np.ascontiguousarray(r.T) for r in rows[-order:])
 
     def speed(self, u: np.ndarray) -> np.ndarray:
         """|C'(u)| (n,), mm per unit parameter."""
         if not self._rational:
-            d = self._spline(u, 1)
-            return np.sqrt(np.einsum("ij,ij->i", d, d))
-        h, h1 = self._spline(u), self._spline(u, 1)
-        d = h1[:, :3] * h[:, 3:] - h1[:, 3:] * h[:, :3]           # C' = (A' w - w' A) / w^2
-        return np.sqrt(np.einsum("ij,ij->i", d, d)) / (h[:, 3] * h[:, 3])
+            d, = self._homogeneous(u, (1,))
+            return _row_norms(d)
+        h, h1 = self._homogeneous(u, (0, 1))
+        w = h[3]
+        d = h1[:3] * w - h1[3] * h[:3]                          # C' = (A' w - w' A) / w^2
+        return _row_norms(d) / (w * w)
 
     def curvature_at(self, u: np.ndarray | float) -> np.ndarray:
         """Curvature |C' x C''| / |C'|^3 (n,) 1/mm at parameters ``u`` (inf where C' = 0)."""
