@@ -16,7 +16,7 @@ from scipy.integrate import quad
 from scipy.special import ellipe
 
 from cnc.geometry import Nurbs, Segment
-from cnc.geometry.nurbs import bspline_derivatives
+from cnc.geometry.nurbs import BSpline
 
 BUTTERFLY = Path(__file__).resolve().parents[2] / "shared" / "data" / "butterfly.json"
 QUARTER = dict(degree=2, control_points=[[10, 0, 0], [10, 10, 0], [0, 10, 0]],
@@ -333,16 +333,16 @@ def random_bspline(rng, degree: int, n: int, dim: int, repeat: bool):
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), degree=st.integers(1, 5), extra=st.integers(0, 12),
        dim=st.integers(1, 4), repeat=st.booleans(), count=st.sampled_from([1, 7, 300, 2500]))
-def test_bspline_derivatives_match_scipy(seed, degree, extra, dim, repeat, count):
+def test_bspline_matches_scipy(seed, degree, extra, dim, repeat, count):
     """Values and derivatives up to degree + 1 against scipy.interpolate.BSpline on random clamped knot
     vectors, at random parameters and at the knots themselves (the interval to the right is taken)."""
-    from scipy.interpolate import BSpline
+    from scipy.interpolate import BSpline as ScipyBSpline
     rng = np.random.default_rng(seed)
     knots, coefficients = random_bspline(rng, degree, degree + 1 + extra, dim, repeat)
     u = np.concatenate([rng.uniform(knots[0], knots[-1], count), knots])
     orders = tuple(range(degree + 2))
-    got = bspline_derivatives(knots, np.ascontiguousarray(coefficients.T), degree, u, orders)
-    reference = BSpline(knots, coefficients, degree)
+    got = BSpline(knots, np.ascontiguousarray(coefficients.T), degree).derivatives(u, orders)
+    reference = ScipyBSpline(knots, coefficients, degree)
     for nu, values in zip(orders, got):
         expected = reference(u, nu)
         scale = np.abs(expected).max() + 1e-300
@@ -359,11 +359,9 @@ def test_bspline_derivatives_are_the_slopes_of_the_lower_orders(degree):
     half = 0.25 * (inner[1:] - inner[:-1])
     u = (mid[:, None] + half[:, None] * np.linspace(-1.0, 1.0, 9)).reshape(-1)
     h = 1e-6 * (knots[-1] - knots[0])
-    c = np.ascontiguousarray(coefficients.T)
+    spline = BSpline(knots, np.ascontiguousarray(coefficients.T), degree)
     orders = tuple(range(min(degree, 3) + 1))
-    at = bspline_derivatives(knots, c, degree, u, orders)
-    up = bspline_derivatives(knots, c, degree, u + h, orders)
-    down = bspline_derivatives(knots, c, degree, u - h, orders)
+    at, up, down = (spline.derivatives(x, orders) for x in (u, u + h, u - h))
     for nu in orders[1:]:
         slope = (up[nu - 1] - down[nu - 1]) / (2 * h)
         np.testing.assert_allclose(at[nu], slope, rtol=0, atol=1e-6 * np.abs(at[nu]).max())
@@ -372,10 +370,10 @@ def test_bspline_derivatives_are_the_slopes_of_the_lower_orders(degree):
 def test_rational_derivatives_match_scipy_homogeneous_quotient():
     """Nurbs.derivatives (the quotient rule on the homogeneous spline) against the same rule applied to
     scipy.interpolate.BSpline's homogeneous derivatives."""
-    from scipy.interpolate import BSpline
+    from scipy.interpolate import BSpline as ScipyBSpline
     nurbs = random_nurbs(11)
     w = nurbs.weights[:, None]
-    spline = BSpline(nurbs.knots, np.column_stack([nurbs.control_points * w, w]), nurbs.degree)
+    spline = ScipyBSpline(nurbs.knots, np.column_stack([nurbs.control_points * w, w]), nurbs.degree)
     u = np.random.default_rng(5).uniform(1.0, 4.0, 400)
     h = [spline(u, nu) for nu in range(4)]
     c = h[0][:, :3] / h[0][:, 3:]

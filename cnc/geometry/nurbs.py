@@ -1,6 +1,6 @@
 """Exact NURBS segment (G06.2, G5.2): rational B-spline evaluated in homogeneous coordinates (mm).
 
-One B-spline carries the 4 coefficient rows [w*x, w*y, w*z, w] (``bspline_derivatives``: de Boor's
+One B-spline carries the 4 coefficient rows [w*x, w*y, w*z, w] (``BSpline``: de Boor's
 recurrence, vectorized over the parameters, numpy only); the curve and its rational derivatives follow from
 the quotient rule (A = homogeneous xyz part, w = weight part):
 
@@ -26,73 +26,79 @@ from cnc.geometry.parametric import ArcLengthCurve
 
 _DS_MAX = 2.0               # mm, longest table interval
 _GRID_PER_SPAN = 64         # samples of d kappa / du per knot span when bracketing curvature maxima
-_CHUNK = 1024               # parameters per pass of bspline_derivatives (its temporaries stay in cache)
+_CHUNK = 1024               # parameters per pass of BSpline.derivatives (its temporaries stay in cache)
 
 
 ROOT_STEPS = 40             # regula falsi steps refining the curvature maxima (all of a curve's at once)
 
 
-def bspline_derivatives(knots: np.ndarray, coefficients: np.ndarray, degree: int, u: np.ndarray,
-                        orders: tuple[int, ...]) -> list[np.ndarray]:
-    """The derivatives d^nu/du^nu (nu in ``orders``; 0 is the value) of the B-spline sum_i c_i N_i(u) of
-    ``degree`` on ``knots``, at the parameters ``u`` (m,): one (dim, m) array per order for (dim, n)
-    ``coefficients`` (c_i is column i).
+class BSpline:
+    """The B-spline sum_i c_i N_i(u) of ``degree`` on clamped ``knots`` with (dim, n) ``coefficients``
+    (c_i is column i), evaluated with its derivatives by ``derivatives``.
 
     Each u is taken on its knot interval t[l] <= u < t[l+1] (at and beyond the end of the range, the last
     one). Cox-de Boor's recurrence builds the degree + 1 non-zero basis functions there degree by degree, all
     parameters at once; the nu-th derivative applies nu steps of
     N_{i,j}' = j (N_{i,j-1} / (t[i+j] - t[i]) - N_{i+1,j-1} / (t[i+j+1] - t[i+1])) to the basis of degree
     ``degree - nu``, so one pass of the recurrence serves every order. The intervals used must not be empty:
-    end knots repeated at most degree + 1 times (``Nurbs`` checks it). Long ``u`` go _CHUNK parameters at a
-    time, so that the temporaries stay small.
+    end knots repeated at most degree + 1 times (``Nurbs`` checks it).
     """
-    if u.size <= _CHUNK:
-        return _derivatives(knots, coefficients, degree, u, orders)
-    out = [np.empty((coefficients.shape[0], u.size)) for _ in orders]
-    for i in range(0, u.size, _CHUNK):
-        for whole, part in zip(out, _derivatives(knots, coefficients, degree, u[i:i + _CHUNK], orders)):
-            whole[:, i:i + _CHUNK] = part
-    return out
 
+    def __init__(self, knots: np.ndarray, coefficients: np.ndarray, degree: int) -> None:
+        k = degree
+        dim, n = coefficients.shape
+        self.knots, self.degree, self.dim = knots, k, dim
+        # one column per interval l = k .. n - 1: the knots t[l + 1 - k .. l + k], then c[:, l - k .. l]
+        ls = np.arange(k, n)
+        t = knots[np.arange(1 - k, k + 1)[:, None] + ls]
+        c = coefficients[:, np.arange(-k, 1)[:, None] + ls].reshape(dim * (k + 1), ls.size)
+        self._columns = np.ascontiguousarray(np.vstack([t, c]))
 
-def _derivatives(knots: np.ndarray, coefficients: np.ndarray, degree: int, u: np.ndarray,
-                 orders: tuple[int, ...]) -> list[np.ndarray]:
-    """``bspline_derivatives`` in one pass."""
-    k = degree
-    dim, n = coefficients.shape
-    m = u.size
-    ell = knots.searchsorted(u, side="right")
-    ell -= 1
-    np.maximum(ell, k, out=ell)
-    np.minimum(ell, n - 1, out=ell)
-    t = knots.take(np.arange(1 - k, k + 1)[:, None] + ell)      # row q: t[l + 1 - k + q]
-    right, left = t[k:] - u, u - t[:k]                            # t[l + i] - u (row i - 1), u - t[l + 1 - k + q]
-    widths = [t[k:k + j] - t[k - j:k] for j in range(k + 1)]      # row i - 1: t[l + i] - t[l + i - j]
-    basis = [np.ones((1, m))]                                     # basis[j]: the j + 1 of degree j at u
-    for j in range(1, k + 1):
-        w = basis[-1] / widths[j]
-        h = np.empty((j + 1, m))
-        np.multiply(w, right[:j], out=h[:j])                      # h[i] = w[i] right[i] + w[i - 1] left[..]
-        h[j] = 0.0
-        w *= left[k - j:]
-        h[1:] += w
-        basis.append(h)
-    ctrl = coefficients.take(np.arange(-k, 1)[:, None] + ell, axis=1)     # (dim, k + 1, m): c[l - k + a]
-    out = []
-    for nu in orders:
-        if nu > k:
-            out.append(np.zeros((dim, m)))
-            continue
-        h = basis[k - nu]
-        for j in range(k - nu + 1, k + 1):
-            w = (j * h) / widths[j]
+    def derivatives(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
+        """d^nu/du^nu at the parameters ``u`` (m,) for nu in ``orders`` (0 is the value): one (dim, m)
+        array each. Long ``u`` go _CHUNK parameters at a time, so that the temporaries stay small."""
+        if u.size <= _CHUNK:
+            return self._derivatives(u, orders)
+        out = [np.empty((self.dim, u.size)) for _ in orders]
+        for i in range(0, u.size, _CHUNK):
+            for whole, part in zip(out, self._derivatives(u[i:i + _CHUNK], orders)):
+                whole[:, i:i + _CHUNK] = part
+        return out
+
+    def _derivatives(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
+        k, dim, m = self.degree, self.dim, u.size
+        col = self.knots.searchsorted(u, side="right")
+        col -= k + 1                                                  # interval l = col + k
+        np.maximum(col, 0, out=col)
+        np.minimum(col, self._columns.shape[1] - 1, out=col)
+        g = self._columns.take(col, axis=1)
+        t = g[:2 * k]                                                 # row q: t[l + 1 - k + q]
+        right, left = t[k:] - u, u - t[:k]                            # t[l + i] - u (row i - 1), u - t[l + 1 - k + q]
+        widths = [t[k:k + j] - t[k - j:k] for j in range(k + 1)]      # row i - 1: t[l + i] - t[l + i - j]
+        basis = [np.ones((1, m))]                                     # basis[j]: the j + 1 of degree j at u
+        for j in range(1, k + 1):
+            w = basis[-1] / widths[j]
             h = np.empty((j + 1, m))
-            np.subtract(0.0, w[0], out=h[0])
-            np.subtract(w[:-1], w[1:], out=h[1:j])
-            h[j] = w[-1]
-        ctrl_h = ctrl * h
-        out.append(np.add.reduce(ctrl_h, axis=1))
-    return out
+            np.multiply(w, right[:j], out=h[:j])                      # h[i] = w[i] right[i] + w[i - 1] left[..]
+            h[j] = 0.0
+            w *= left[k - j:]
+            h[1:] += w
+            basis.append(h)
+        ctrl = g[2 * k:].reshape(dim, k + 1, m)                       # c[:, l - k + a]
+        out = []
+        for nu in orders:
+            if nu > k:
+                out.append(np.zeros((dim, m)))
+                continue
+            h = basis[k - nu]
+            for j in range(k - nu + 1, k + 1):
+                w = (j * h) / widths[j]
+                h = np.empty((j + 1, m))
+                np.subtract(0.0, w[0], out=h[0])
+                np.subtract(w[:-1], w[1:], out=h[1:j])
+                h[j] = w[-1]
+            out.append(np.add.reduce(ctrl * h, axis=1))
+        return out
 
 
 def _row_norms(d: np.ndarray) -> np.ndarray:
@@ -238,7 +244,7 @@ class Nurbs(ArcLengthCurve):
         self.start, self.end = points[0].copy(), points[-1].copy()     # clamped: the curve ends there
         self._rational = bool(np.any(weights != 1.0))
         coefficients = np.vstack([points.T * weights, weights]) if self._rational else points.T
-        self._coefficients = coefficients                 # (3 or 4, n): [x, y, z] or [w x, w y, w z, w]
+        self._spline = BSpline(knots, coefficients, self.degree)    # rows [x, y, z] or [w x, w y, w z, w]
         self.domain = (float(knots[0]), float(knots[-1]))
         self._table = ArcLengthTable.build(self.speed, np.unique(knots), self.tolerance, _DS_MAX)
         if not self._table.length > 0:
@@ -250,7 +256,7 @@ class Nurbs(ArcLengthCurve):
 
     def _homogeneous(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
         """A^(nu) (and w^(nu) in row 3 when rational), (3 or 4, n), for nu in ``orders``."""
-        return bspline_derivatives(self.knots, self._coefficients, self.degree, u, orders)
+        return self._spline.derivatives(u, orders)
 
     def _u(self, u: np.ndarray | float) -> np.ndarray:
         return np.clip(np.asarray(u, dtype=np.float64).reshape(-1), *self.domain)
