@@ -85,19 +85,27 @@ def _hermite_at(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, d
     return np.minimum(u, u1, out=u)
 
 
-def _level(speed: Speed, a: np.ndarray, m: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, ...]:
+def _level(speed: Speed, a: np.ndarray, m: np.ndarray, b: np.ndarray,
+           known: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, ...]:
     """(integral over [a, b], over [a, m], over [m, b], speed at a, at m, at b) of every interval of one
-    refinement level, from ONE vectorized call of ``speed`` (the Gauss-Legendre nodes of the three rules
-    and the three points)."""
+    refinement level, from ONE vectorized call of ``speed`` (the Gauss-Legendre nodes of the rules and the
+    points). ``known``: (integral over [a, b], speed at a, at b), already computed for these intervals (the
+    halves of the level above), so only the two halves and the midpoints are evaluated."""
     x, w = _RULES[_GL_ORDER]
     k = a.size
-    lo, hi = np.concatenate([a, a, m]), np.concatenate([b, m, b])
+    if known is None:
+        lo, hi, points = np.concatenate([a, a, m]), np.concatenate([b, m, b]), (a, m, b)
+    else:
+        lo, hi, points = np.concatenate([a, m]), np.concatenate([m, b]), (m,)
     h = hi - lo
     nodes = lo[:, None] + h[:, None] * x[None, :]
-    f = speed(np.concatenate([nodes.reshape(-1), a, m, b]))
+    f = speed(np.concatenate([nodes.reshape(-1), *points]))
     quad = h * (f[:nodes.size].reshape(nodes.shape) @ w)
     ends = f[nodes.size:]
-    return quad[:k], quad[k:2 * k], quad[2 * k:], ends[:k], ends[k:2 * k], ends[2 * k:]
+    if known is None:
+        return quad[:k], quad[k:2 * k], quad[2 * k:], ends[:k], ends[k:2 * k], ends[2 * k:]
+    coarse, fa, fb = known
+    return coarse, quad[:k], quad[k:], fa, ends, fb
 
 
 @dataclass(frozen=True)
@@ -127,11 +135,12 @@ class ArcLengthTable:
         a, b = breaks[:-1], breaks[1:]
         scale = max(abs(breaks[0]), abs(breaks[-1]), breaks[-1] - breaks[0])
         levels: list[tuple[np.ndarray, ...]] = []   # each level's intervals, with which of them are leaves
+        known = None                               # (integral, speed at a, at b) of the level's intervals
         for level in range(_MAX_LEVELS + 1):
             if a.size == 0:
                 break
             m = 0.5 * (a + b)
-            coarse, left, right, fa, fm, fb = _level(speed, a, m, b)
+            coarse, left, right, fa, fm, fb = _level(speed, a, m, b, known)
             fine = left + right
             width = b - a
             done = (np.abs(coarse - fine) <= tolerance / 100.0) & (fine <= ds_max)
@@ -145,6 +154,8 @@ class ArcLengthTable:
             levels.append((done, a, m, left, right, fa, fm, fb))
             rest = ~done
             a, b = np.concatenate([a[rest], m[rest]]), np.concatenate([m[rest], b[rest]])
+            known = (np.concatenate([left[rest], right[rest]]), np.concatenate([fa[rest], fm[rest]]),
+                     np.concatenate([fm[rest], fb[rest]]))
         if len(levels) == 1:                       # one level: its intervals are the breaks', in order
             la, lm, ll, lr, fa, fm, fb = levels[0][1:]
         else:                                      # the leaves of every level, in order of their starts

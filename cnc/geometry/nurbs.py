@@ -26,7 +26,7 @@ from cnc.geometry.parametric import ArcLengthCurve
 
 _DS_MAX = 2.0               # mm, longest table interval
 _GRID_PER_SPAN = 64         # samples of d kappa / du per knot span when bracketing curvature maxima
-_CHUNK = 1024               # parameters per pass of BSpline.derivatives (its temporaries stay in cache)
+_CHUNK = 2048               # parameters per pass of BSpline.derivatives (its temporaries stay in cache)
 
 
 ROOT_STEPS = 40             # regula falsi steps refining the curvature maxima (all of a curve's at once)
