@@ -41,7 +41,9 @@ class BSpline:
     parameters at once; the nu-th derivative applies nu steps of
     N_{i,j}' = j (N_{i,j-1} / (t[i+j] - t[i]) - N_{i+1,j-1} / (t[i+j+1] - t[i+1])) to the basis of degree
     ``degree - nu``, so one pass of the recurrence serves every order. The intervals used must not be empty:
-    end knots repeated at most degree + 1 times (``Nurbs`` checks it).
+    end knots repeated at most degree + 1 times (``Nurbs`` checks it). The arithmetic is scipy's
+    (``_deBoor_D``, then the coefficients summed in order), so the values are scipy.interpolate.BSpline's to the
+    bit: the curvature-maximum search and the polyline fits would turn last-bit changes into other cuts.
     """
 
     def __init__(self, knots: np.ndarray, coefficients: np.ndarray, degree: int) -> None:
@@ -102,7 +104,7 @@ class BSpline:
 
 
 def _row_norms(d: np.ndarray) -> np.ndarray:
-    """Euclidean norms (m,) of the columns of d (3, m)."""
+    """Euclidean norms (m,) of the columns of d (3, m), summed as np.einsum sums an (m, 3) array's rows."""
     d = np.ascontiguousarray(d.T)
     return np.sqrt(np.einsum("ij,ij->i", d, d))
 
