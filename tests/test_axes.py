@@ -245,3 +245,41 @@ def test_straight_transition_with_the_whole_acceleration_share_has_no_limit_from
     s, pos = setpoints(lines)
     a = audit_arrays(s, pos, TS, axis_limits(M), path_limits(M))
     assert a.axes_held and a.path_held and np.allclose(pos[-1], (6.5, 0, 0), atol=1e-9)
+
+
+def test_cubic_root_equals_the_companion_matrix_root_and_its_limits():
+    # second method: the real root of c3 v^3 + c1 v - c0 from the eigenvalues of the companion matrix
+    # (np.roots), over 18 decades of c1 / c3; then the limit cases: no cubic term (linear), no linear term
+    # (a cube root), nothing to solve (c0 = 0) and no bound (c3 = c1 = 0)
+    from cnc.spans.limits import cubic_root
+    rng = np.random.default_rng(11)
+    c3, c1, c0 = (10.0 ** rng.uniform(lo, hi, 300) for lo, hi in ((-9, 3), (-9, 9), (-3, 6)))
+    got = cubic_root(c3, c1, c0)
+    for a, b, c, v in zip(c3, c1, c0, got):
+        roots = np.roots([1.0, 0.0, b / a, -c / a])
+        ref = roots[np.argmin(np.abs(roots.imag))].real
+        assert v == pytest.approx(ref, rel=1e-12)
+        assert abs(a * v ** 3 + b * v - c) <= 1e-13 * c
+    got = cubic_root(np.array([0.0, 8.0, 2.0, 0.0]), np.array([4.0, 0.0, 5.0, 0.0]), np.array([2.0, 27.0, 0.0, 1.0]))
+    assert got.tolist() == [0.5, pytest.approx(1.5, rel=1e-15), 0.0, math.inf]
+
+
+def test_share_of_points_is_the_lowest_share_of_each_point_at_the_velocity_of_the_worst():
+    # the share's velocity v = 0.95 min(sqrt(A / kappa), (J / |r'''|)^(1/3), curvature limits) over the
+    # samples, computed here from the norms; at that v each point alone (v_max = v) gives its acceleration
+    # share, and the samples' share is the lowest of them
+    from cnc.geometry.frenet import frenet
+    from cnc.geometry.nurbs import Nurbs
+    from cnc.spans.limits import SHARE_MAX, SHARE_SPEED, curvature_velocity
+    rng = np.random.default_rng(7)
+    pts = np.column_stack([rng.uniform(-5, 5, 8), rng.uniform(-5, 5, 8), rng.uniform(-1, 1, 8)])
+    g = Nurbs(3, pts, np.ones(8), np.r_[np.zeros(4), np.linspace(0, 1, 6)[1:-1], np.ones(4)], feed=100.0)
+    t, r2, r3 = frenet(g, np.linspace(0.0, g.length, 50))
+    b = Budget.of(M)
+    k, g3 = np.linalg.norm(r2, axis=1), np.linalg.norm(r3, axis=1)
+    v = min(500.0, SHARE_SPEED * float(np.min([np.sqrt(b.a_min / k), np.cbrt(b.j_min / g3),
+                                                curvature_velocity(k, M.motion)])))
+    assert v < 100.0
+    each = min(b.share_at(t[[i]], r2[[i]], r3[[i]], v, floor=1e-6)[0] for i in range(50))
+    whole = b.share_at(t, r2, r3, 500.0, floor=1e-6)[0]
+    assert whole == pytest.approx(min(max(each, 1e-6), SHARE_MAX), rel=1e-12)

@@ -31,7 +31,9 @@ def curvature_velocity(k: np.ndarray | float, motion: Motion) -> np.ndarray:
 
 
 def curvature_velocity_at(k: float, motion: Motion) -> float:
-    """Scalar ``curvature_velocity`` (mm/s) for one curvature k (1/mm); inf for k = 0."""
+    """Scalar ``curvature_velocity`` (mm/s) for one curvature k (1/mm), the same float; inf for k = 0, 0 for
+    nan or inf. Every bound falls as k rises, so it is also the lowest ``curvature_velocity`` of curvatures
+    whose largest is k."""
     if k == 0.0:
         return math.inf
     if not k > 0.0:                                   # nan or inf: singular point
@@ -41,7 +43,7 @@ def curvature_velocity_at(k: float, motion: Motion) -> float:
     arg = 2.0 * rho * d - d * d
     chord = (2.0 / ts) * math.sqrt(arg) if arg > 0 else math.inf
     return min(chord, math.sqrt(motion.normal_acceleration_mm_s2 * rho),
-               (motion.normal_jerk_mm_s3 * rho * rho) ** (1.0 / 3.0))
+               float(np.cbrt(motion.normal_jerk_mm_s3 * rho * rho)))     # numpy's cbrt, as curvature_velocity
 
 
 def critical_curvature(v: float, motion: Motion) -> float:
@@ -207,16 +209,20 @@ class Budget:
         k2 = np.einsum("ij,ij->i", r2, r2)
         k = np.sqrt(k2)
         g = np.sqrt(np.einsum("ij,ij->i", r3, r3))          # |r'''|^2 = kappa^4 + kappa'^2 + (kappa tau)^2
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dk = np.where(k > 0, np.einsum("ij,ij->i", r3, r2) / k, 0.0)
-            kt2 = np.maximum(g * g - k2 * k2 - dk * dk, 0.0)
-            v0 = np.minimum(np.sqrt(A / k), np.cbrt(J / g))
-            vc = curvature_velocity(k, self.motion)
-        v = min(float(v_max), SHARE_SPEED * min(float(np.where(np.isnan(v0), 0.0, v0).min()), float(vc.min())))
+        # v_0 and the curvature limits fall as kappa and |r'''| rise: their lowest are at the largest of each
+        k_top, g_top = float(k.max()), float(g.max())      # (nan if any is: then v_0 = 0)
+        v0 = 0.0
+        if k_top == k_top and g_top == g_top:
+            v0 = min(math.sqrt(A / k_top) if k_top > 0.0 else math.inf,
+                     float(np.cbrt(J / g_top)) if g_top > 0.0 else math.inf)
+        v = min(float(v_max), SHARE_SPEED * min(v0, curvature_velocity_at(k_top, self.motion)))
         if not v > 0.0:
             return floor, floor
         if not math.isfinite(v):
             return SHARE_MAX, SHARE_MAX
+        with np.errstate(divide="ignore", invalid="ignore"):
+            dk = np.where(k > 0, np.einsum("ij,ij->i", r3, r2) / k, 0.0)
+        kt2 = np.maximum(g * g - k2 * k2 - dk * dk, 0.0)
         v3 = v ** 3
         c1, c2, c3 = k2 * v3, np.abs(dk) * v3, np.sqrt(kt2) * v3
         b = 3.0 * k * v * A
@@ -328,9 +334,10 @@ def _bound_roots(t: np.ndarray, r2: np.ndarray, r3: np.ndarray, budget: Budget, 
 
     Jerk: polynomials with non-negative coefficients but the constant, hence convex and rising for v > 0:
     c6 v^6 + c4 v^4 + c3 v^3 + c2 v^2 + (j_t^2 - J_i^2) (the vector form, expanded) and
-    |r'''_i| v^3 + 3 a_t |r''_i| v + (j_t |T_i| - J_i); Newton's steps from an upper bound (where the
-    leading term alone reaches the limit) fall monotonically to the root and stay above it, and the result
-    is ROOT_MARGIN below (``axis_velocity`` checks it and bisects below where it is not yet admissible)."""
+    |r'''_i| v^3 + 3 a_t |r''_i| v + (j_t |T_i| - J_i). The first by Newton's steps from an upper bound (where
+    the leading term alone reaches the limit), which fall monotonically to the root and stay above it; the
+    second, a depressed cubic, in closed form (``cubic_root``). The result is ROOT_MARGIN below
+    (``axis_velocity`` checks it and bisects below where it is not yet admissible)."""
     return _bound_roots_of(_point_terms(t, r2, r3), budget, per_axis)
 
 
@@ -370,18 +377,30 @@ def _bound_roots_of(terms: tuple, budget: Budget, per_axis: bool) -> np.ndarray:
         jer = _newton_down(vec, np.cbrt(J / np.sqrt(c6)) + np.zeros(shape))
         if per_axis:
             acc = np.maximum(acc, np.where(a2 > 0, np.sqrt(np.maximum(A - at * ta, 0.0) / a2), np.inf))
-            room = np.maximum(J - jt * ta, 0.0)
-            b = 3.0 * at * a2
-
-            a3x3 = 3.0 * a3
-
-            def comp(v):
-                return (a3 * v * v + b) * v - room, a3x3 * v * v + b
-
-            start = np.where(a3 > 0, np.cbrt(room / a3), np.where(b > 0, room / b, np.inf))
-            jer = np.maximum(jer, _newton_down(comp, start))
+            jer = np.maximum(jer, cubic_root(a3, 3.0 * at * a2, np.maximum(J - jt * ta, 0.0)))
         out = np.minimum(np.minimum(vel, acc), jer).min(axis=1)
     return np.where(np.isnan(out), 0.0, out) * (1.0 - ROOT_MARGIN)
+
+
+def cubic_root(c3: np.ndarray, c1: np.ndarray, c0: np.ndarray) -> np.ndarray:
+    """The root v >= 0 of c3 v^3 + c1 v = c0 for c3, c1, c0 >= 0 (elementwise; inf where c3 = c1 = 0 < c0, 0
+    where c0 = 0): the per-component jerk bound of ``Budget``, |r'''_i| v^3 + 3 a_t |r''_i| v = J_i - j_t |T_i|.
+
+    The depressed cubic v^3 + p v = q (p = c1 / c3, q = c0 / c3) has one real root, in the hyperbolic form
+    v = 2 w sinh(asinh(3 q / (2 p w)) / 3), w = sqrt(p / 3), free of cancellation for every p > 0 (a relative
+    error of a few ulp, which one Newton step takes to about one); p = 0 gives cbrt(q), c3 = 0 the linear
+    root c0 / c1."""
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        p, q = c1 / c3, c0 / c3
+        w = np.sqrt(p * (1.0 / 3.0))
+        pw = p * (w + w)
+        v = (w + w) * np.sinh(np.arcsinh(q / pw * 3.0) * (1.0 / 3.0))
+        v = np.where(pw > 0, v, np.cbrt(q))              # p = 0 (or p^1.5 below the float range)
+        v = np.where(c3 > 0, v, c0 / c1)
+        v2 = v * v
+        step = ((c3 * v2 + c1) * v - c0) / (3.0 * c3 * v2 + c1)     # one Newton step: to about 1 ulp
+        v = np.where(np.isfinite(step), v - step, v)
+    return np.where(c0 > 0, v, 0.0)
 
 
 _ONE_SIX, _ONE_FOUR, _ONE_THREE = (np.array([1.0, x]).reshape(2, 1, 1) for x in (6.0, 4.0, 3.0))
