@@ -6,7 +6,7 @@
   evaluated here (numpy norm of the tangent change);
 - spans built from arrays (line geometry from the cutter) evaluate exactly as spans built from pieces;
 - the possessive PLAIN_RE matches exactly what the plain greedy pattern matches (fuzzed), and lexes as
-  ``lex_line``; ``Line.following`` is ``Line.of_floats``; plain lines equal the general path's lines;
+  ``lex_line``; a ``Line`` of float tuples is the ``Line`` of validated points; plain lines equal the general path's lines;
 - ``read_lines`` (block decoding) gives the lines of a per-line decode and reports a bad byte far into
   the file at its line and column;
 - ``StreamStats`` equals whole-array finite differences exactly; the chord error of a line-only program
@@ -241,18 +241,27 @@ def test_possessive_plain_pattern_matches_the_greedy_pattern():
     assert matched > 5000
 
 
-def test_line_following_is_of_floats():
+def test_line_of_float_tuples_equals_line_of_validated_points():
+    # the tuples kept as they are give the line that numpy arrays and lists (validated, copied) give; anything
+    # that is not three finite numbers is refused whatever its type
     rng = random.Random(3)
     blend = Blend()
     for _ in range(200):
         p0 = tuple(rng.uniform(-100, 100) for _ in range(3))
         p1 = tuple(rng.uniform(-100, 100) for _ in range(3))
-        a = Line.following(p0, p1, 12.5, True, blend, 9)
-        b = Line.of_floats(p0, p1, 12.5, True, blend, 9)
+        a = Line(p0, p1, feed=12.5, rapid=True, blend=blend, line=9)
+        b = Line(np.array(p0), list(p1), feed=np.float64(12.5), rapid=1, blend=blend, line=np.int64(9))
+        assert a.coords[0] is p0 and a.coords[1] is p1
         assert (a.coords, a.length, a.feed, a.rapid, a.blend, a.line) == (b.coords, b.length, b.feed, b.rapid,
                                                                            b.blend, b.line)
-    assert Line.following((0.0, 0.0, 0.0), (math.inf, 0.0, 0.0), 1.0, False, blend, 1) is None
-    assert Line.following((0.0, 0.0, 0.0), (np.float64(1.0), 0.0, 0.0), 1.0, False, blend, 1) is None
+        assert (type(b.feed), type(b.rapid), type(b.line)) == (float, bool, int)
+        assert a.length == pytest.approx(math.sqrt(sum((x - y) ** 2 for x, y in zip(p0, p1))), rel=1e-15)
+    for bad in ((math.inf, 0.0, 0.0), (0.0, math.nan, 0.0), (0.0, 0.0), (1.0, 2.0, "x"), (1e308, 1e308, 0.0)):
+        for start, end in ((bad, (0.0, 0.0, 0.0)), ((0.0, 0.0, 0.0), bad)):
+            with pytest.raises(ValueError):
+                Line(start, end, feed=1.0)
+    c = Line((0.0, 0.0, 0.0), (np.float64(3.0), 4, 0.0), feed=1.0)
+    assert c.coords[1] == (3.0, 4.0, 0.0) and all(type(v) is float for v in c.coords[1]) and c.length == 5.0
 
 
 def test_plain_lines_equal_general_path_lines():

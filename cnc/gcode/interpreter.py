@@ -52,7 +52,6 @@ _ALWAYS_USED = {"F", "S", "T", "X", "Y", "Z", "A", "B", "C", "U", "V", "W"}
 _FAST_WORDS = {"X", "Y", "Z", "F"}
 _FAST_G = {"0": "0", "00": "0", "1": "1", "01": "1"}
 _PLAIN = PLAIN_RE.fullmatch
-_following = Line.following
 _GKEYS: dict[str, str] = {}
 _MKEYS: dict[str, str] = {}
 _NGC = re.compile(r"[#\[\]oO@^]").search
@@ -478,15 +477,10 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
     def _make_line(self, start: list[float], end: list[float], rapid: bool):
         """Build the Line segment of a straight move (the one place segments of straight moves are made).
 
-        ``end`` becomes the new position: its tuple is kept so the next Line shares it as its start (the usual
-        case: ``Line.following``, which need not check that start again)."""
+        ``end`` becomes the new position: its tuple is kept so the next Line shares it as its start."""
         p1 = (end[0], end[1], end[2])
-        feed = self.rapid_feed if rapid else self.feed
-        seg = _following(self._pos_tuple, p1, feed, rapid, self.blend, self.lineno) \
-            if start is self._pos_list else None
-        if seg is None:
-            p0 = self._pos_tuple if start is self._pos_list else tuple(start)
-            seg = Line.of_floats(p0, p1, feed, rapid, self.blend, self.lineno)
+        seg = Line(self._pos_tuple if start is self._pos_list else tuple(start), p1,
+                   feed=self.rapid_feed if rapid else self.feed, rapid=rapid, blend=self.blend, line=self.lineno)
         if not rapid:
             self.feeds.add(self.feed)
         self._pos_list, self._pos_tuple = end, p1

@@ -10,6 +10,8 @@ import numpy as np
 from cnc.geometry.arclength import clip_lengths
 from cnc.geometry.base import Blend
 
+_G64 = Blend()
+
 
 def as_coords(p, name: str) -> tuple[float, float, float]:
     """A machine point (mm) as three finite floats; ValueError otherwise."""
@@ -38,53 +40,30 @@ class Line:
     rotary = None            # no rotary axis moves (cnc.geometry.rotary.RotaryLine carries a Turn)
     __slots__ = ("_p0", "_p1", "_start", "_end", "feed", "rapid", "blend", "line", "_length")
 
-    def __init__(self, start, end, *, feed: float, rapid: bool = False, blend: Blend = Blend(),
+    def __init__(self, start, end, *, feed: float, rapid: bool = False, blend: Blend = _G64,
                  line: int = 0) -> None:
-        # the end points are kept as validated float tuples; their numpy arrays are made on first use
-        self._p0 = as_coords(start, "line start")
-        self._p1 = as_coords(end, "line end")
+        # the end points are kept as float tuples (a 3-tuple of finite Python floats as it is, anything else
+        # validated and copied by ``as_coords``); their numpy arrays are made on first use
+        if not (type(start) is tuple and len(start) == 3 and type(start[0]) is float and type(start[1]) is float
+                and type(start[2]) is float and math.isfinite(start[0] + start[1] + start[2])):
+            start = as_coords(start, "line start")
+        if not (type(end) is tuple and len(end) == 3 and type(end[0]) is float and type(end[1]) is float
+                and type(end[2]) is float and math.isfinite(end[0] + end[1] + end[2])):
+            end = as_coords(end, "line end")
+        self._p0 = start
+        self._p1 = end
         self._start = self._end = None
-        self.feed = float(feed)
-        self.rapid = bool(rapid)
+        self.feed = feed if type(feed) is float else float(feed)
+        self.rapid = rapid if rapid is False or rapid is True else bool(rapid)
         self.blend = blend
-        self.line = int(line)
-        self._length = math.dist(self._p0, self._p1)
+        self.line = line if type(line) is int else int(line)
+        self._length = math.dist(start, end)
 
     @classmethod
     def of_floats(cls, p0: tuple[float, float, float], p1: tuple[float, float, float], feed: float,
                   rapid: bool, blend: Blend, line: int) -> Line:
-        """The constructor for callers that already hold points as 3-tuples of floats (the parser's hot path;
-        the tuples are kept, not copied). The same object as ``Line(list(p0), list(p1), ...)``: anything
-        else (not Python floats, not finite) is handed, as lists, to the validating constructor, which
-        converts or raises."""
-        x0, y0, z0 = p0
-        seg = None
-        if type(x0) is float and type(y0) is float and type(z0) is float and math.isfinite(x0 + y0 + z0):
-            seg = cls.following(p0, p1, feed, bool(rapid), blend, int(line))     # checks p1
-        if seg is None:
-            return cls(list(p0), list(p1), feed=feed, rapid=rapid, blend=blend, line=line)
-        return seg
-
-    @classmethod
-    def following(cls, p0: tuple[float, float, float], p1: tuple[float, float, float], feed: float,
-                  rapid: bool, blend: Blend, line: int) -> Line | None:
-        """``of_floats`` for the parser's hot path, or None if ``p1`` is not three finite Python floats (then
-        ``of_floats`` decides). ``p0`` must be a float tuple already checked (the end point of a Line made
-        before, or the interpreter's float start position), ``rapid`` a bool and ``line`` an int; the
-        tuples are kept. The same object as ``of_floats(p0, p1, ...)``."""
-        x, y, z = p1
-        if not (type(x) is float and type(y) is float and type(z) is float and math.isfinite(x + y + z)):
-            return None
-        self = object.__new__(cls)
-        self._p0 = p0
-        self._p1 = p1
-        self._start = self._end = None
-        self.feed = float(feed)
-        self.rapid = rapid
-        self.blend = blend
-        self.line = line
-        self._length = math.dist(p0, p1)
-        return self
+        """``Line(p0, p1, feed=feed, rapid=rapid, blend=blend, line=line)`` with positional arguments."""
+        return cls(p0, p1, feed=feed, rapid=rapid, blend=blend, line=line)
 
     @property
     def start(self) -> np.ndarray:
