@@ -1,12 +1,11 @@
-"""Fast paths of the post equal their general paths, and both meet an independent truth.
+"""The post's one path per stage meets an independent truth.
 
-- span cutter: runs of Lines cut together with numpy (``_Cutter.add_lines``) give exactly the spans of
-  the line-by-line path, at every batch size, across forced MAX_PIECES breaks, clamped feeds, G61, rapids,
-  zero-length moves, holds and arcs; break limits and in-span junctions checked with the junction model
-  evaluated here (numpy norm of the tangent change);
+- span cutter: the spans of lines follow the junction model evaluated here (numpy norm of the tangent
+  change), across forced MAX_PIECES breaks, clamped feeds, G61, rapids, zero-length moves, holds and arcs;
 - spans built from arrays (line geometry from the cutter) evaluate exactly as spans built from pieces;
 - the possessive PLAIN_RE matches exactly what the plain greedy pattern matches (fuzzed), and lexes as
-  ``lex_line``; a ``Line`` of float tuples is the ``Line`` of validated points; plain lines equal the general path's lines;
+  ``lex_line``; a ``Line`` of float tuples is the ``Line`` of validated points; plain lines equal the
+  general path's lines;
 - ``read_lines`` (block decoding) gives the lines of a per-line decode and reports a bad byte far into
   the file at its line and column;
 - ``StreamStats`` equals whole-array finite differences exactly; the chord error of a line-only program
@@ -34,7 +33,7 @@ from cnc.post import Pipeline, post_stats
 from cnc.report import StreamStats
 from cnc.setpoints import SetpointChunk
 from cnc.spans import MAX_PIECES, Span, iter_spans, junction_velocity
-from cnc.spans.cut import _junction, _line_junction, _line_junctions
+from cnc.spans.cut import _junction
 from cnc.spans.limits import TURN_MERGE
 
 M = Machine()
@@ -82,71 +81,49 @@ def random_items(seed: int, n: int = 700) -> list:
     return items
 
 
-def cut(items, monkeypatch, run: int, run_min: int, max_pieces: int = MAX_PIECES):
-    """(spans and holds of ``_cut``, the clamp's warnings) with these batch sizes and piece limit."""
-    monkeypatch.setattr(spans_mod, "LINE_RUN", run)
-    monkeypatch.setattr(spans_mod, "LINE_RUN_MIN", run_min)
-    monkeypatch.setattr(spans_mod, "MAX_PIECES", max_pieces)
-    warnings: list[str] = []
-    clamp = spans_mod.FeedClamp(M, warnings)
-    out = list(spans_mod._cut(iter(items), M, clamp))
-    clamp.flush()
-    return out, warnings
-
-
-def same_spans(a: tuple, b: tuple) -> None:
-    (a, wa), (b, wb) = a, b
-    assert wa == wb and len(a) == len(b)
-    for x, y in zip(a, b):
-        assert type(x) is type(y)
-        if not isinstance(x, Span):
-            assert x == y
-            continue
-        assert [id(g) for g in x.segments] == [id(g) for g in y.segments]
-        assert np.array_equal(x.s0, y.s0) and np.array_equal(x.lens, y.lens) and np.array_equal(x.cum, y.cum)
-        assert (x.v_max, x.end_limit, x.rapid, x.line, x.curved, x.lines_only) == \
-               (y.v_max, y.end_limit, y.rapid, y.line, y.curved, y.lines_only)
-        s = np.linspace(0.0, x.length, 37)
-        assert np.array_equal(x.point(s), y.point(s))
-
-
-@pytest.mark.parametrize("seed", [1, 2, 3])
-def test_batched_line_cutter_equals_line_by_line(seed, monkeypatch):
-    items = random_items(seed)
-    reference = cut(items, monkeypatch, run=10 ** 9, run_min=10 ** 9)       # every line on its own
-    for run, run_min in ((1024, 16), (7, 1), (1, 1), (64, 2)):
-        same_spans(cut(items, monkeypatch, run, run_min), reference)
-    assert reference[1] and any(isinstance(x, Span) and x.curved is False and not x.lines_only
-                                for x in reference[0])            # clamped feeds, arcs among the spans
-    forced = cut(items, monkeypatch, 10 ** 9, 10 ** 9, max_pieces=5)
-    same_spans(cut(items, monkeypatch, 13, 2, max_pieces=5), forced)
-    assert max(len(s.segments) for s in forced[0] if isinstance(s, Span)) == 5
-
-
 def unit(g) -> np.ndarray:
     d = np.asarray(g.end, float) - np.asarray(g.start, float)
     return d / np.linalg.norm(d)
 
 
-@pytest.mark.parametrize("seed", [4, 5])
-def test_cut_line_spans_follow_the_junction_model(seed):
+@pytest.mark.parametrize("seed, max_pieces", [(4, MAX_PIECES), (5, MAX_PIECES), (6, 5)])
+def test_cut_line_spans_follow_the_junction_model(seed, max_pieces, monkeypatch):
     """Independent check: between two line spans the break limit is min(feeds) where the lines are tangent
-    (|t2 - t1| <= TURN_MERGE), else 0 (a corner; and after G61); inside a span every junction is tangent
-    (the same feed and rapid flag)."""
-    items = [x for x in random_items(seed) if not isinstance(x, (Arc, Dwell, Stop))]
+    (|t2 - t1| <= TURN_MERGE), else 0 (a corner; and after G61), or a forced break of a full span; inside a
+    span every junction is tangent (the same feed and rapid flag); every line of positive length is in one
+    span, in order; with the arcs, dwells and stops left in, the same holds between lines."""
+    monkeypatch.setattr(spans_mod, "MAX_PIECES", max_pieces)
+    items = random_items(seed)
     vmax = MO.max_feed_mm_s
-    raw = list(spans_mod._cut(iter(items), M, spans_mod.FeedClamp(M, None)))   # before short spans merge
-    assert sum(len(s.segments) for s in raw) == sum(1 for g in items if g.length > 1e-9)
-    assert len(raw) > 20
+    warnings: list[str] = []
+    clamp = spans_mod.FeedClamp(M, warnings)
+    out = list(spans_mod._cut(iter(items), M, clamp))             # before short spans merge
+    clamp.flush()
+    raw = [x for x in out if isinstance(x, Span)]
+    moving = [g for g in items if not isinstance(g, (Dwell, Stop)) and g.length > 1e-9]
+    assert [id(g) for s in raw for g in s.segments] == [id(g) for g in moving]
+    assert len(raw) > 20 and warnings                             # feeds above the maximum were clamped
+    assert max(len(s.segments) for s in raw) == max_pieces or max_pieces == MAX_PIECES
+    follows = {id(a): b for a, b in zip(moving, moving[1:])}
+    after_hold, last = set(), None                                 # the moves a dwell or stop follows
+    for g in items:
+        if isinstance(g, (Dwell, Stop)):
+            after_hold.add(id(last))
+        elif g.length > 1e-9:
+            last = g
     for s in raw:
-        assert len(s.segments) <= MAX_PIECES
+        assert len(s.segments) <= max_pieces
+        assert s.lines_only == all(isinstance(g, Line) for g in s.segments)
         for a, b in zip(s.segments, s.segments[1:]):
             assert not a.blend.exact_stop and a.rapid == b.rapid
             va, vb = min(a.feed, vmax), min(b.feed, vmax)
             assert va == pytest.approx(vb, rel=1e-12)
-            assert np.linalg.norm(unit(b) - unit(a)) <= TURN_MERGE
+            if isinstance(a, Line) and isinstance(b, Line):
+                assert np.linalg.norm(unit(b) - unit(a)) <= TURN_MERGE
     for s, nxt in zip(raw, raw[1:]):
         a, b = s.segments[-1], nxt.segments[0]
+        if not (isinstance(a, Line) and isinstance(b, Line)) or id(a) in after_hold or follows[id(a)] is not b:
+            continue
         va, vb = min(a.feed, vmax), min(b.feed, vmax)
         if a.blend.exact_stop:
             assert s.end_limit == 0.0
@@ -154,9 +131,11 @@ def test_cut_line_spans_follow_the_junction_model(seed):
         dv = np.linalg.norm(unit(b) - unit(a))
         expect = min(va, vb) if dv <= TURN_MERGE else 0.0
         assert s.end_limit == pytest.approx(expect, rel=1e-12)
+        if s.end_limit > 0.0 and len(s.segments) < max_pieces:    # a tangent break: the feeds differ
+            assert a.rapid != b.rapid or va != pytest.approx(vb, rel=1e-12)
 
 
-def test_line_junction_vectorized_equals_scalar_and_general():
+def test_line_junction_equals_the_junction_model():
     rng = np.random.default_rng(7)
     n = 400
     t = rng.normal(size=(n, 3))
@@ -168,18 +147,17 @@ def test_line_junction_vectorized_equals_scalar_and_general():
     feeds = rng.choice([10.0, 50.0, 50.0 * (1 + 1e-13), 100.0], n)
     rapid = rng.random(n) < 0.1
     exact = rng.random(n) < 0.05
-    brk, limit = _line_junctions(t, feeds, rapid, exact)
     g61, g64 = Blend("G61"), Blend()
     for i in range(n - 1):
         a = Line([0, 0, 0], [1, 0, 0], feed=feeds[i], rapid=bool(rapid[i]), blend=g61 if exact[i] else g64)
         b = Line([1, 0, 0], [2, 0, 0], feed=feeds[i + 1], rapid=bool(rapid[i + 1]))
         t1, t2 = tuple(t[i].tolist()), tuple(t[i + 1].tolist())
-        scalar = _line_junction(t1, t2, a, float(feeds[i]), b, float(feeds[i + 1]))
-        general = _junction((np.array(t1), (0, 0, 0), math.inf), (np.array(t2), (0, 0, 0), math.inf), a,
-                            float(feeds[i]), b, float(feeds[i + 1]))
-        assert (bool(brk[i]), float(limit[i])) == scalar == general
-        if not exact[i]:
-            assert float(limit[i]) == min(junction_velocity(t[i], t[i + 1], MO), feeds[i], feeds[i + 1])
+        brk, limit = _junction((t1, (0.0, 0.0, 0.0), math.inf), (t2, (0.0, 0.0, 0.0), math.inf), a,
+                               float(feeds[i]), b, float(feeds[i + 1]))
+        tangent = np.linalg.norm(t[i + 1] - t[i]) <= TURN_MERGE
+        same = rapid[i] == rapid[i + 1] and abs(feeds[i] - feeds[i + 1]) <= 1e-12 * max(feeds[i], feeds[i + 1])
+        assert brk == (bool(exact[i]) or not tangent or not same)
+        assert limit == (0.0 if exact[i] else min(junction_velocity(t[i], t[i + 1], MO), feeds[i], feeds[i + 1]))
 
 
 def test_span_from_arrays_evaluates_as_span_from_pieces():

@@ -1,8 +1,7 @@
 """Cutting the parser's item stream into spans and holds, then merging spans too short for the motion.
 
-Break points and their limits as described in ``cnc.spans``. Runs of consecutive lines take a vectorized
-path (``_Cutter.add_lines``) that does the same float operations in the same order as the scalar one.
-Units: mm, s, mm/s.
+Break points and their limits as described in ``cnc.spans``. Every segment (line, arc, clothoid, NURBS)
+takes the one path ``_Cutter.add_segment``; moves of extra axes take ``_Cutter.add_rotary``. Units: mm, s, mm/s.
 """
 
 from __future__ import annotations
@@ -15,7 +14,7 @@ import numpy as np
 from cnc.config import Machine
 from cnc.errors import InputError
 from cnc.geometry.base import Dwell, Stop
-from cnc.geometry.line import Line, line_arrays
+from cnc.geometry.line import Line
 from cnc.geometry.frenet import frenet
 from cnc.spans.limits import (BISECT_STEPS, CURVE_SHARE_MIN, QUINTIC_SHARE_MIN, TRANSITION_SHARE_MIN, TURN_MERGE,
                               Budget, curvature_velocity_at, joint_is_tangent, velocity_limit)
@@ -185,37 +184,6 @@ def _line_tangent(seg, length: float) -> tuple[float, float, float]:
     return ((x1 - x0) / length, (y1 - y0) / length, (z1 - z0) / length)
 
 
-def _line_junction(t1: tuple, t2: tuple, a, va: float, b, vb: float) -> tuple[bool, float]:
-    """``_junction`` of two lines (curvature 0, unit tangents t1, t2 as 3-tuples): the same result, scalar.
-
-    A turn above TURN_MERGE (or an undefined tangent) is a corner: a stop (limit 0)."""
-    if a.blend.exact_stop:
-        return True, 0.0
-    dx, dy, dz = t2[0] - t1[0], t2[1] - t1[1], t2[2] - t1[2]
-    dv = math.sqrt(dx * dx + dy * dy + dz * dz)
-    if not dv <= TURN_MERGE:
-        return True, 0.0
-    lower = va if va <= vb else vb                  # min(va, vb); feeds are > 0, never nan
-    same = bool(a.rapid) == bool(b.rapid) and (va == vb or abs(va - vb) <= 1e-12 * max(va, vb))
-    return not same, lower
-
-
-def _line_junctions(tan: np.ndarray, feeds: np.ndarray, rapid: np.ndarray,
-                    exact: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """``_line_junction`` at the n - 1 junctions of n consecutive lines, vectorized: (is_break, limit mm/s).
-
-    ``tan`` (n, 3) unit tangents, ``feeds`` (n,) clamped feeds mm/s, ``rapid`` and ``exact`` (G61) (n,)
-    flags; junction i joins line i to line i + 1. The same float operations in the same order as the
-    scalar function, so the same results."""
-    d = tan[1:] - tan[:-1]
-    dv = np.sqrt(d[:, 0] * d[:, 0] + d[:, 1] * d[:, 1] + d[:, 2] * d[:, 2])
-    va, vb = feeds[:-1], feeds[1:]
-    lower = np.minimum(va, vb)
-    same = (rapid[:-1] == rapid[1:]) & ((va == vb) | (np.abs(va - vb) <= 1e-12 * np.maximum(va, vb)))
-    stop = exact[:-1] | ~(dv <= TURN_MERGE)
-    return stop | ~same, np.where(stop, 0.0, lower)
-
-
 def cruise_velocity(length: float, v_max: float, period: float) -> float:
     """The largest velocity <= ``v_max`` (mm/s) at which ``length`` mm take a whole number of periods.
 
@@ -234,10 +202,9 @@ class _Cutter:
 
     The open span: ``segs`` (one entry per piece), its ``v_max``, ``rapid`` and first source ``line``;
     per piece s0 and length (mm) and, while all its pieces are ``Line`` s (``lines``), the start point and
-    unit tangent: pieces added one by one are listed in ``_pending``, runs of lines are kept as arrays in
-    ``_blocks``. ``last`` is the last segment added, ``last_v`` its v_max (mm/s), ``last_end`` its (unit
-    tangent, curvature) at the end, ``last_line`` whether it is a line (its tangent is then a 3-tuple).
-    Every ``add_*`` returns the spans it closed, in order.
+    unit tangent, listed in ``_pending`` (flat lists, made arrays when it closes). ``last`` is the last
+    segment added, ``last_v`` its v_max (mm/s), ``last_end`` its (unit tangent, curvature) at the end,
+    ``last_line`` whether it is a line (its tangent is then a 3-tuple). Every ``add_*`` returns the spans it closed, in order.
     """
 
     def __init__(self, budget: Budget, clamp: FeedClamp) -> None:
@@ -248,175 +215,79 @@ class _Cutter:
         self._open()
 
     def _open(self) -> None:
-        self.segs, self._blocks = [], []
+        self.segs = []
         self._pending = ([], [], [], [])          # s0, lengths, start points and unit tangents (flat)
         self.lines, self.v_max, self.rapid, self.first = True, math.inf, False, 0
         self.share = None                         # the open span's tangential share (lower_share of its pieces)
         self.rot: RotaryRates | None = None       # the open span's rotary rates (None: it turns no rotary axis)
         self.rot_k: np.ndarray | None = None      # ... signed, deg per path unit
 
-    def _seal(self) -> None:
-        """Move the pending one-by-one pieces into a block of arrays."""
-        s0, lens, starts, units = self._pending
-        if s0:
-            lines = self.lines and (np.array(starts, dtype=np.float64).reshape(-1, 3),
-                                    np.array(units, dtype=np.float64).reshape(-1, 3))
-            self._blocks.append((np.array(s0, dtype=np.float64), np.array(lens, dtype=np.float64),
-                                 lines or None))
-            self._pending = ([], [], [], [])
-
     def close(self, limit: float) -> list[Span]:
         """The open span ending with break-point limit ``limit`` (mm/s), if it has pieces."""
         if not self.segs:
             return []
-        self._seal()
-        blocks = self._blocks
-        if len(blocks) == 1:
-            s0, lens, lines = blocks[0]
-        else:
-            s0 = np.concatenate([b[0] for b in blocks])
-            lens = np.concatenate([b[1] for b in blocks])
-            lines = self.lines and (np.concatenate([b[2][0] for b in blocks]),
-                                    np.concatenate([b[2][1] for b in blocks]))
+        s0, lens, starts, units = self._pending
+        s0, lens = np.array(s0, dtype=np.float64), np.array(lens, dtype=np.float64)
+        lines = (np.array(starts, dtype=np.float64).reshape(-1, 3),
+                 np.array(units, dtype=np.float64).reshape(-1, 3)) if self.lines else None
         v_max = self.v_max
         if self.share is not None and self.share[0] < CURVE_SHARE_MIN:
             v_max = cruise_velocity(float(lens.sum()), v_max, self.budget.motion.period_s)
-        span = Span.of_arrays(self.segs, s0, lens, v_max, limit, self.rapid, self.first,
-                              lines if self.lines else None, self.share, self.rot)
+        span = Span.of_arrays(self.segs, s0, lens, v_max, limit, self.rapid, self.first, lines, self.share,
+                              self.rot)
         self._open()
         return [span]
 
     def _feed(self, seg) -> float:
-        feed = seg.feed                             # a float (Line); clamp() for anything unusual
-        return feed if 0.0 < feed <= self.clamp.max else self.clamp(seg)
+        """The segment's feed clamped (``FeedClamp``), mm/s, without a call where it needs no clamping."""
+        feed = seg.feed
+        return feed if type(feed) is float and 0.0 < feed <= self.clamp.max else self.clamp(seg)
 
-    def add_line(self, seg: Line) -> list[Span]:
-        """One ``Line`` (scalar path): constant tangent, k = 0, one piece."""
+    def add_segment(self, seg) -> list[Span]:
+        """Any segment that moves no extra axis: a line (one piece, constant tangent, curvature 0), an arc, a
+        corner's clothoid or quintic, a NURBS (``_pieces``)."""
         length = seg.length
         if not length > ZERO_LENGTH_MM:
             return []
         feed = self._feed(seg)
-        p0 = seg.coords[0]
-        tan = _line_tangent(seg, length)
-        out = []
-        if self.segs:
-            if self.last_line:
-                brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, feed)
-            else:
-                brk, limit = _junction(self.last_end, (tan,) + _LINE_END, self.last, self.last_v, seg, feed)
-            if brk or len(self.segs) >= MAX_PIECES:
-                out = self.close(limit)
-        if not self.segs:
-            self.rapid, self.first = seg.rapid, seg.line
-        self.segs.append(seg)
-        s0, lens, starts, units = self._pending
-        s0.append(0.0)
-        lens.append(length)
-        starts.extend(p0)
-        units.extend(tan)
-        if feed < self.v_max:
-            self.v_max = feed
-        self.last, self.last_v, self.last_end, self.last_line = seg, feed, (tan,) + _LINE_END, True
-        return out
-
-    def add_lines(self, run: list[Line]) -> list[Span]:
-        """A run of consecutive ``Line`` s, vectorized: the same spans as ``add_line`` on each in turn."""
-        ends, lengths = line_arrays(run)
-        keep = lengths > ZERO_LENGTH_MM
-        if not keep.all():
-            run = [g for g, k in zip(run, keep.tolist()) if k]
-            ends, lengths = ends[keep], lengths[keep]
-        if not run:
-            return []
-        n = len(run)
-        f = np.array([g.feed for g in run], dtype=np.float64)
-        clamped = ~((f > 0.0) & (f <= self.clamp.max))
-        for j in np.flatnonzero(clamped).tolist():     # in program order (the clamp's warnings)
-            f[j] = self.clamp(run[j])
-        feeds = f.tolist()
-        tan = (ends[:, 1] - ends[:, 0]) / lengths[:, None]
-        blends = [g.blend for g in run]
-        if blends.count(blends[0]) == n:             # one blend mode for the whole run (the usual case)
-            exact = np.full(n, blends[0].exact_stop)
-        else:
-            exact = np.array([b.exact_stop for b in blends], dtype=bool)
-        brk, limit = _line_junctions(tan, f, np.fromiter((g.rapid for g in run), dtype=bool, count=n), exact)
-        first = tuple(tan[0].tolist())
-        if self.segs:                                # junction 0: with the open span's last segment
-            if self.last_line:
-                b0, l0 = _line_junction(self.last_end[0], first, self.last, self.last_v, run[0], feeds[0])
-            else:
-                b0, l0 = _junction(self.last_end, (first,) + _LINE_END, self.last, self.last_v, run[0], feeds[0])
-        else:
-            b0, l0 = False, 0.0
-        breaks = ([0] if b0 else []) + (np.flatnonzero(brk) + 1).tolist() + [n]
-        out: list[Span] = []
-        i, nb = 0, 0
-        while i < n:                                  # lines i .. k-1 join the open span, then a break
-            if breaks[nb] == i:
-                nb += 1
-                if self.segs:
-                    out += self.close(l0 if i == 0 else float(limit[i - 1]))
-            elif len(self.segs) >= MAX_PIECES:
-                out += self.close(l0 if i == 0 else float(limit[i - 1]))
-            k = min(breaks[nb], i + MAX_PIECES - len(self.segs))
-            self._extend(run, i, k, lengths, ends, tan, feeds)
-            i = k
-        self.last, self.last_v, self.last_line = run[-1], feeds[-1], True
-        self.last_end = (tuple(tan[-1].tolist()),) + _LINE_END
-        return out
-
-    def _extend(self, run: list[Line], i: int, k: int, lengths: np.ndarray, ends: np.ndarray,
-                tan: np.ndarray, feeds: list[float]) -> None:
-        """Lines run[i:k] join the open span (no break between them); ``feeds``: the run's clamped feeds."""
-        if not self.segs:
-            self.rapid, self.first = run[i].rapid, run[i].line
-        self._seal()
-        self.segs.extend(run[i:k])
-        self._blocks.append((np.zeros(k - i), lengths[i:k], (ends[i:k, 0], tan[i:k]) if self.lines else None))
-        v = min(feeds[i:k])
-        if v < self.v_max:
-            self.v_max = v
-
-    def add_segment(self, seg) -> list[Span]:
-        """Any other segment (arc, NURBS, a line-like segment that is no ``Line``)."""
-        length = seg.length
-        if not length > ZERO_LENGTH_MM:
-            return []
-        feed = self.clamp(seg)
         is_line = getattr(seg, "kind", "line") == "line"
         if is_line:
             tan = _line_tangent(seg, length)
             start_end = end_end = (tan,) + _LINE_END
-            pieces, vseg, share = [(0.0, length, math.inf)], feed, None
+            pieces, vseg, share = ((0.0, length, math.inf),), feed, None
         else:
             pieces, vseg, share, frame = _pieces(seg, feed, self.budget)
             start_end, end_end = _ends(seg, self.budget.shared(share), vseg, frame)
         out = []
         if self.segs:
-            if is_line and self.last_line:
-                brk, limit = _line_junction(self.last_end[0], tan, self.last, self.last_v, seg, vseg)
-            else:
-                brk, limit = _junction(self.last_end, start_end, self.last, self.last_v, seg, vseg)
+            brk, limit = _junction(self.last_end, start_end, self.last, self.last_v, seg, vseg)
             if brk and limit > 0 and _chained(self.last, self.v_max, seg, vseg):
                 brk = False
             if brk or len(self.segs) >= MAX_PIECES:
                 out = self.close(limit)
+        # a span of ``Line`` s only keeps each line's start point and unit tangent (``Span.of_arrays``)
+        keep = self.lines and type(seg) is Line
         for a, b, end_limit in pieces:
             if not self.segs:
                 self.rapid, self.first = bool(seg.rapid), int(seg.line)
+                keep = type(seg) is Line
             self.segs.append(seg)
-            self._pending[0].append(a)
-            self._pending[1].append(b - a)
-            self.lines = False
-            self.share = lower_share(self.share, share)
+            s0, lens, starts, units = self._pending
+            s0.append(a)
+            lens.append(b - a)
+            if keep:
+                starts.extend(seg.coords[0])
+                units.extend(tan)
+            else:
+                self.lines = False
+            if share is not None:
+                self.share = lower_share(self.share, share)
             if vseg < self.v_max:
                 self.v_max = vseg
             if end_limit < math.inf:
                 out += self.close(min(end_limit, vseg))
         self.last, self.last_v, self.last_end, self.last_line = seg, vseg, end_end, is_line
         return out
-
 
     def end_rotary(self) -> list[Span]:
         """Close the open span that turns rotary axes before a segment that does not: a stop."""
@@ -501,39 +372,12 @@ def _chained(a, va: float, b, vb: float) -> bool:
         and min(va, vb) >= CHAIN_RATIO * max(va, vb) and vb >= CHAIN_LOWER * va
 
 
-LINE_RUN = 1024        # consecutive Lines cut together (vectorized); shorter runs go line by line
-LINE_RUN_MIN = 16
-
-
 def _cut(items: Iterable, machine: Machine, clamp: FeedClamp,
          warnings: list[str] | None = None) -> Iterator[Span | Hold]:
-    """Spans and holds in program order, before short spans are merged (state: ``_Cutter``).
-
-    Runs of consecutive ``Line`` s are buffered (up to LINE_RUN) and cut together by ``add_lines``; runs
-    shorter than LINE_RUN_MIN take the scalar ``add_line``. Both give the spans the item-by-item rules give."""
+    """Spans and holds in program order, before short spans are merged (state: ``_Cutter``)."""
     ts = machine.motion.period_s
     cut = _Cutter(Budget.of(machine), clamp)
-    run: list = []
-
-    def flush() -> list[Span]:
-        if len(run) >= LINE_RUN_MIN:
-            out = cut.add_lines(run)
-        else:
-            out = [s for g in run for s in cut.add_line(g)]
-        run.clear()
-        return out
-
     for item in items:
-        if type(item) is Line:
-            if cut.rot is not None:
-                yield from flush()
-                yield from cut.end_rotary()
-            run.append(item)
-            if len(run) >= LINE_RUN:
-                yield from flush()
-            continue
-        if run:
-            yield from flush()
         if getattr(item, "rotary", None) is not None:
             yield from cut.add_rotary(item)
             continue
@@ -549,8 +393,6 @@ def _cut(items: Iterable, machine: Machine, clamp: FeedClamp,
                 break
         else:
             yield from cut.add_segment(item)
-    if run:
-        yield from flush()
     yield from cut.close(0.0)
     if cut.rotary_stops and warnings is not None:
         what = ("move extra axes", "rate of an extra axis") if cut.linear_extra else ("turn rotary axes", "rotary rate")
