@@ -206,33 +206,46 @@ class Budget:
         bounds only widen the admissible set, and any share is safe (the span's velocity limits are computed
         with it): the share decides only how fast the span is."""
         A, J = self.a_min, self.j_min
-        k2 = np.einsum("ij,ij->i", r2, r2)
-        k = np.sqrt(k2)
-        g = np.sqrt(np.einsum("ij,ij->i", r3, r3))          # |r'''|^2 = kappa^4 + kappa'^2 + (kappa tau)^2
+        sqrt = math.sqrt
+        # per point, in floats (a handful of points: a corner's transition has one, a curve some 9 to 17)
+        k2 = np.einsum("ij,ij->i", r2, r2).tolist()
+        k = [sqrt(x) for x in k2]
+        g = [sqrt(x) for x in np.einsum("ij,ij->i", r3, r3).tolist()]   # |r'''|^2 = kappa^4 + kappa'^2 + ...
         # v_0 and the curvature limits fall as kappa and |r'''| rise: their lowest are at the largest of each
-        k_top, g_top = float(k.max()), float(g.max())      # (nan if any is: then v_0 = 0)
-        v0 = 0.0
-        if k_top == k_top and g_top == g_top:
-            v0 = min(math.sqrt(A / k_top) if k_top > 0.0 else math.inf,
+        k_top, g_top = max(k), max(g)
+        v0 = 0.0                                            # a singular point (nan): no velocity
+        if k_top == k_top and g_top == g_top and all(x == x for x in k) and all(x == x for x in g):
+            v0 = min(sqrt(A / k_top) if k_top > 0.0 else math.inf,
                      float(np.cbrt(J / g_top)) if g_top > 0.0 else math.inf)
         v = min(float(v_max), SHARE_SPEED * min(v0, curvature_velocity_at(k_top, self.motion)))
         if not v > 0.0:
             return floor, floor
         if not math.isfinite(v):
             return SHARE_MAX, SHARE_MAX
-        with np.errstate(divide="ignore", invalid="ignore"):
-            dk = np.where(k > 0, np.einsum("ij,ij->i", r3, r2) / k, 0.0)
-        kt2 = np.maximum(g * g - k2 * k2 - dk * dk, 0.0)
-        v3 = v ** 3
-        c1, c2, c3 = k2 * v3, np.abs(dk) * v3, np.sqrt(kt2) * v3
-        b = 3.0 * k * v * A
-        rest = J * J - c3 * c3
-        qa, qb, qc = J * J + b * b, 2.0 * (J * c1 + b * c2), c1 * c1 + c2 * c2 - rest
-        s = (-qb + np.sqrt(np.maximum(qb * qb - 4.0 * qa * qc, 0.0))) / (2.0 * qa)
-        s_acc = np.sqrt(np.maximum(1.0 - k2 * (v * v / A) ** 2, 0.0))
-        sa = min(max(float(np.minimum(s, s_acc).min()), floor), SHARE_MAX)
-        sj = (np.sqrt(np.maximum(rest - (sa * b + c2) ** 2, 0.0)) - c1) / J
-        return sa, min(max(float(sj.min()), floor), SHARE_MAX)
+        v3, aa = v ** 3, (v * v / A) ** 2
+        jj = J * J
+        points = []
+        sa = math.inf
+        for k2_i, k_i, g_i, d_i in zip(k2, k, g, np.einsum("ij,ij->i", r3, r2).tolist()):
+            dk = d_i / k_i if k_i > 0 else 0.0
+            kt2 = g_i * g_i - k2_i * k2_i - dk * dk
+            c1, c2, c3 = k2_i * v3, abs(dk) * v3, sqrt(kt2 if kt2 > 0.0 else 0.0) * v3
+            b = 3.0 * k_i * v * A
+            rest = jj - c3 * c3
+            qa, qb, qc = jj + b * b, 2.0 * (J * c1 + b * c2), c1 * c1 + c2 * c2 - rest
+            q = qb * qb - 4.0 * qa * qc
+            s = (-qb + sqrt(q if q > 0.0 else 0.0)) / (2.0 * qa)
+            q = 1.0 - k2_i * aa
+            s_acc = sqrt(q if q > 0.0 else 0.0)
+            sa = min(sa, s, s_acc)
+            points.append((b, c1, c2, rest))
+        sa = min(max(sa, floor), SHARE_MAX)
+        sj = math.inf
+        for b, c1, c2, rest in points:
+            q = sa * b + c2
+            q = rest - q * q
+            sj = min(sj, (sqrt(q if q > 0.0 else 0.0) - c1) / J)
+        return sa, min(max(sj, floor), SHARE_MAX)
 
 
 def _curve_terms(t: np.ndarray, r2: np.ndarray, r3: np.ndarray) -> tuple[np.ndarray, ...]:
