@@ -208,9 +208,10 @@ class Budget:
         A, J = self.a_min, self.j_min
         sqrt = math.sqrt
         # per point, in floats (a handful of points: a corner's transition has one, a curve some 9 to 17)
-        k2 = np.einsum("ij,ij->i", r2, r2).tolist()
+        rows2, rows3 = r2.tolist(), r3.tolist()
+        k2 = [_dot(x, x) for x in rows2]
         k = [sqrt(x) for x in k2]
-        g = [sqrt(x) for x in np.einsum("ij,ij->i", r3, r3).tolist()]   # |r'''|^2 = kappa^4 + kappa'^2 + ...
+        g = [sqrt(_dot(x, x)) for x in rows3]             # |r'''|^2 = kappa^4 + kappa'^2 + (kappa tau)^2
         # v_0 and the curvature limits fall as kappa and |r'''| rise: their lowest are at the largest of each
         k_top, g_top = max(k), max(g)
         v0 = 0.0                                            # a singular point (nan): no velocity
@@ -226,8 +227,8 @@ class Budget:
         jj = J * J
         points = []
         sa = math.inf
-        for k2_i, k_i, g_i, d_i in zip(k2, k, g, np.einsum("ij,ij->i", r3, r2).tolist()):
-            dk = d_i / k_i if k_i > 0 else 0.0
+        for k2_i, k_i, g_i, x3, x2 in zip(k2, k, g, rows3, rows2):
+            dk = _dot(x3, x2) / k_i if k_i > 0 else 0.0
             kt2 = g_i * g_i - k2_i * k2_i - dk * dk
             c1, c2, c3 = k2_i * v3, abs(dk) * v3, sqrt(kt2 if kt2 > 0.0 else 0.0) * v3
             b = 3.0 * k_i * v * A
@@ -246,6 +247,12 @@ class Budget:
             q = rest - q * q
             sj = min(sj, (sqrt(q if q > 0.0 else 0.0) - c1) / J)
         return sa, min(max(sj, floor), SHARE_MAX)
+
+
+def _dot(a: list[float], b: list[float]) -> float:
+    """a . b of two 3-vectors summed (a0 b0 + a2 b2) + a1 b1: the order ``np.einsum("ij,ij->i")`` sums three
+    columns in on the machines measured, so that a dot product in floats gives its bits."""
+    return (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]
 
 
 def _curve_terms(t: np.ndarray, r2: np.ndarray, r3: np.ndarray) -> tuple[np.ndarray, ...]:
