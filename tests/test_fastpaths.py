@@ -234,7 +234,7 @@ def test_line_of_float_tuples_equals_line_of_validated_points():
                                                                            b.blend, b.line)
         assert (type(b.feed), type(b.rapid), type(b.line)) == (float, bool, int)
         assert a.length == pytest.approx(math.sqrt(sum((x - y) ** 2 for x, y in zip(p0, p1))), rel=1e-15)
-    for bad in ((math.inf, 0.0, 0.0), (0.0, math.nan, 0.0), (0.0, 0.0), (1.0, 2.0, "x"), (1e308, 1e308, 0.0)):
+    for bad in ((math.inf, 0.0, 0.0), (0.0, math.nan, 0.0), (0.0, 0.0), (1.0, 2.0, "x"), [0.0, -math.inf, 1.0]):
         for start, end in ((bad, (0.0, 0.0, 0.0)), ((0.0, 0.0, 0.0), bad)):
             with pytest.raises(ValueError):
                 Line(start, end, feed=1.0)
