@@ -40,6 +40,7 @@ ARC_SLACK = 1.001            # curve length / chord between samples (radius >= 1
 WINDOW = 4                   # polyline segments either side of a sample's own that its distance is taken to
 DEGREE = 5
 FIT_SHARE = 0.5              # share of the tolerance for the fit; the transitions at a run's ends get the rest
+CHUNK = 4096               # points per numpy pass of the distance (bounds the temporaries' memory)
 STRAIGHT_RAD = 1e-10         # a run turning by no more than this at every joint is a straight line (not fitted)
 
 
@@ -49,50 +50,73 @@ def _splprep():
     return splprep
 
 
-def _joinable(a: Line, b: Line) -> bool:
-    """Lines a, b can be in one run: same feed, feed moves, the same G64 mode, both short, a gentle turn."""
-    if a.rapid or b.rapid or a.feed != b.feed or a.blend != b.blend or a.blend.mode != "G64":
-        return False
-    if not (0 < a.length <= RUN_MAX_LINE_MM and 0 < b.length <= RUN_MAX_LINE_MM):
-        return False
-    (p0, p1), (_, p2) = a.coords, b.coords
-    la, lb = a.length, b.length
-    ux, uy, uz = (p1[0] - p0[0]) / la, (p1[1] - p0[1]) / la, (p1[2] - p0[2]) / la
-    vx, vy, vz = (p2[0] - p1[0]) / lb, (p2[1] - p1[1]) / lb, (p2[2] - p1[2]) / lb
+def _direction(g: Line) -> tuple[float, float, float] | None:
+    """Unit direction of line g if it can be in a run (a G64 feed move, 0 < length <= RUN_MAX_LINE_MM),
+    else None."""
+    la = g.length
+    if g.rapid or g.blend.mode != "G64" or not 0 < la <= RUN_MAX_LINE_MM:
+        return None
+    (x0, y0, z0), (x1, y1, z1) = g.coords
+    return (x1 - x0) / la, (y1 - y0) / la, (z1 - z0) / la
+
+
+def _turn(u: tuple[float, float, float], v: tuple[float, float, float]) -> float:
+    """Angle (rad) between the unit vectors u and v."""
+    ux, uy, uz = u
+    vx, vy, vz = v
     cross = math.sqrt((uy * vz - uz * vy) ** 2 + (uz * vx - ux * vz) ** 2 + (ux * vy - uy * vx) ** 2)
-    return math.atan2(cross, ux * vx + uy * vy + uz * vz) <= RUN_MAX_TURN_RAD
+    return math.atan2(cross, ux * vx + uy * vy + uz * vz)
+
+
+def _segments(pts: np.ndarray) -> np.ndarray:
+    """The segments of the polyline pts (m, 3) as rows (7, m - 1 + 2 WINDOW): start x, y, z, direction
+    dx, dy, dz (mm), 1 / |d|^2 (1 for a zero-length segment); padded with WINDOW copies of the first and
+    last segment, so that column j + off is segment j + off - WINDOW clamped to the polyline, for the
+    offsets 0 <= off <= 2 WINDOW (``_WINDOW``) and every segment j."""
+    rows = np.empty((7, len(pts) - 1 + 2 * WINDOW))
+    a, d = rows[0:3, WINDOW:-WINDOW], rows[3:6, WINDOW:-WINDOW]
+    a[...] = pts[:-1].T
+    np.subtract(pts[1:].T, a, out=d)
+    dd = d[0] * d[0] + d[1] * d[1] + d[2] * d[2]
+    rows[6, WINDOW:-WINDOW] = 1.0 / np.where(dd > 0, dd, 1.0)
+    rows[:, :WINDOW] = rows[:, WINDOW, None]
+    rows[:, -WINDOW:] = rows[:, -WINDOW - 1, None]
+    return rows
+
+
+def _nearest2(q: np.ndarray, col: np.ndarray, segs: np.ndarray, offsets: np.ndarray) -> np.ndarray:
+    """Squared distance (n,) mm^2 of points q (3, n) from the nearest of the segments ``segs`` (``_segments``)
+    at columns col + off, off in ``offsets`` (k,) (col: each point's own segment); one numpy pass over
+    every point and offset, CHUNK points at a time."""
+    out = np.empty(len(col))
+    for lo in range(0, len(col), CHUNK):
+        hi = lo + CHUNK
+        ax, ay, az, dx, dy, dz, inv = segs[:, col[lo:hi, None] + offsets]      # (n, k) each
+        qx, qy, qz = q[:, lo:hi, None]
+        wx, wy, wz = qx - ax, qy - ay, qz - az
+        t = wx * dx + wy * dy + wz * dz
+        t *= inv
+        np.maximum(t, 0.0, out=t)
+        np.minimum(t, 1.0, out=t)
+        wx -= t * dx
+        wy -= t * dy
+        wz -= t * dz
+        wx *= wx
+        wy *= wy
+        wz *= wz
+        wx += wy
+        wx += wz
+        wx.min(axis=1, out=out[lo:hi])
+    return out
 
 
 def _distance(q: np.ndarray, seg_of: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Distance (n,) of points q (n, 3) from the polyline pts, over the WINDOW segments around seg_of."""
-    a_all, d_all = pts[:-1], np.diff(pts, axis=0)
-    dd_all = np.einsum("ij,ij->i", d_all, d_all)
-    inv_all = 1.0 / np.where(dd_all > 0, dd_all, 1.0)
-    # the segments padded with WINDOW copies of the first and last one: row seg + WINDOW + off is segment
-    # seg + off clamped to the polyline, for every offset within the window
-    pad = np.concatenate([np.zeros(WINDOW, dtype=np.intp), np.arange(len(d_all)), np.full(WINDOW, len(d_all) - 1)])
-    a_all, d_all, inv_all = a_all[pad], d_all[pad], inv_all[pad]
-    best = np.full(len(q), np.inf)                     # squared distances, the root taken once at the end
-    for off in range(2 * WINDOW + 1):
-        j = seg_of + off
-        d = d_all[j]
-        w = q - a_all[j]
-        t = np.einsum("ij,ij->i", w, d)
-        t *= inv_all[j]
-        np.maximum(t, 0.0, out=t)
-        np.minimum(t, 1.0, out=t)
-        w -= t[:, None] * d
-        np.minimum(best, np.einsum("ij,ij->i", w, w), out=best)
-    return np.sqrt(best)
+    return np.sqrt(_nearest2(np.ascontiguousarray(q.T), seg_of, _segments(pts), _WINDOW))
 
 
-def _straight(pts: np.ndarray) -> bool:
-    """Every joint of the polyline through pts (m, 3) turns by at most STRAIGHT_RAD."""
-    d = np.diff(pts, axis=0)
-    u = d / np.linalg.norm(d, axis=1)[:, None]
-    cross = np.linalg.norm(np.cross(u[:-1], u[1:]), axis=1)
-    dot = np.einsum("ij,ij->i", u[:-1], u[1:])
-    return bool(np.all(np.arctan2(cross, dot) <= STRAIGHT_RAD))
+_OWN = np.array([WINDOW])              # a point's own segment, in ``_segments`` columns
+_WINDOW = np.arange(2 * WINDOW + 1)    # the WINDOW segments either side of it and its own
 
 
 def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -107,6 +131,7 @@ def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] 
     s = m * (SMOOTHING * tolerance) ** 2
     total = float(chord.sum())
     coarse = np.linspace(0.0, 1.0, int(min(200_000, max(4 * m, math.ceil(total / (SAMPLE_STEP * tolerance))))))
+    segs = _segments(pts)
     for _ in range(FIT_TRIES):
         try:
             with warnings.catch_warnings():      # FITPACK's "s too small" notice: the fit is measured below
@@ -116,39 +141,52 @@ def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] 
             return None
         ctrl = np.column_stack([np.asarray(ci, dtype=np.float64)[:len(t) - k - 1] for ci in c])
         ctrl[0], ctrl[-1] = pts[0], pts[-1]
-        if _within(np.asarray(t, dtype=np.float64), ctrl, pts, u, coarse, tolerance):
-            return np.asarray(t, dtype=np.float64), ctrl
+        t = np.asarray(t, dtype=np.float64)
+        if _within(t, ctrl, segs, u[1:-1], coarse, tolerance):
+            return t, ctrl
         s /= 4.0
     return None
 
 
-def _within(t: np.ndarray, ctrl: np.ndarray, pts: np.ndarray, u: np.ndarray, grid: np.ndarray,
+def _within(t: np.ndarray, ctrl: np.ndarray, segs: np.ndarray, inner: np.ndarray, grid: np.ndarray,
             tolerance: float) -> bool:
-    """True when the spline (knots t, control points ctrl) stays within ``tolerance`` mm of the polyline pts
-    (vertex parameters u), checked on samples at the parameters ``grid`` and refined where needed.
+    """True when the spline (knots t, control points ctrl) stays within ``tolerance`` mm of the polyline
+    (its ``_segments`` segs, the parameters ``inner`` of its inner vertices), checked on samples at the
+    parameters ``grid`` (each taken to belong to the segment its parameter is in) and refined where needed.
 
     The distance to the polyline is 1-Lipschitz, so between two samples q_i, q_j at distances d_i, d_j it
     is at most (d_i + d_j + l) / 2, l the curve's length between them: bounded by the chord times
     ARC_SLACK (samples closer than a tolerance, on a curve whose radius is many tolerances). Intervals
     whose bound exceeds the tolerance are split REFINE ways, up to REFINE_LEVELS times; a sample outside
-    the tolerance, or an interval still over it after the last level, fails the fit."""
-    m = len(pts)
-    spline = _bspline()(t, ctrl, DEGREE)
+    the tolerance, or an interval still over it after the last level, fails the fit.
+
+    Each sample's distance is first taken to its own segment only: an upper bound of the distance over the
+    window, which decides every sample and interval it keeps within the tolerance. The window's distance
+    is computed only for the samples where that bound does not (over the tolerance, or at an end of an
+    interval over it), so the decisions are those of the window's distance at every sample."""
+    spline = _bspline().construct_fast(t, ctrl, DEGREE)
+    frac = np.linspace(0.0, 1.0, REFINE + 1)
     for _ in range(REFINE_LEVELS):
-        q = spline(grid)
-        seg = u.searchsorted(grid, side="right") - 1
-        np.maximum(seg, 0, out=seg)
-        np.minimum(seg, m - 2, out=seg)
-        d = _distance(q, seg, pts)
+        q = spline(grid).T.copy()                     # (3, n): one contiguous row per axis
+        col = inner.searchsorted(grid, side="right")
+        d = np.sqrt(_nearest2(q, col, segs, _OWN))   # own segment: at least the window's distance
+        step = q[:, 1:] - q[:, :-1]
+        arc = ARC_SLACK * np.sqrt(step[0] * step[0] + step[1] * step[1] + step[2] * step[2])
+        bound = 0.5 * (d[:-1] + d[1:] + arc)
+        unsure = d > tolerance
+        over = bound > tolerance
+        unsure[:-1] |= over
+        unsure[1:] |= over
+        redo = np.flatnonzero(unsure)
+        if redo.size:
+            d[redo] = np.sqrt(_nearest2(q[:, redo], col[redo], segs, _WINDOW))
+            bound = 0.5 * (d[:-1] + d[1:] + arc)
         if not float(d.max()) <= tolerance:
             return False
-        step = q[1:] - q[:-1]
-        bound = 0.5 * (d[:-1] + d[1:] + ARC_SLACK * np.sqrt(np.einsum("ij,ij->i", step, step)))
         over = np.flatnonzero(bound > tolerance)
         if over.size == 0:
             return True
         lo, hi = grid[over], grid[over + 1]
-        frac = np.linspace(0.0, 1.0, REFINE + 1)
         grid = (lo[:, None] + (hi - lo)[:, None] * frac).reshape(-1)
     return False
 
@@ -161,28 +199,39 @@ def _bspline():
 
 def fit_polylines(items: Iterable, tolerance_default: float) -> Iterator:
     """The item stream with each run of a CAM polyline (module docstring) replaced by its fitted ``Nurbs``
-    when the fit is within the run's G64 tolerance (P, else ``tolerance_default``); the rest unchanged."""
+    when the fit is within the run's G64 tolerance (P, else ``tolerance_default``); the rest unchanged.
+
+    Each line is looked at once: its direction is taken when it arrives and compared with the run's last."""
     run: list[Line] = []
+    last = None                 # unit direction of run[-1] if another line may follow it in the run
+    straight = True             # every joint of the run turns by at most STRAIGHT_RAD
     for item in items:
         if type(item) is Line and item.length > 0:
-            if run and (not _joinable(run[-1], item) or len(run) >= RUN_MAX_LINES):
-                yield from _flush(run, tolerance_default)
-                run = []
+            v = _direction(item)
+            if run:
+                turn = _turn(last, v) if last is not None and v is not None else math.inf
+                if turn <= RUN_MAX_TURN_RAD and len(run) < RUN_MAX_LINES and _same_motion(run[-1], item):
+                    straight = straight and turn <= STRAIGHT_RAD
+                else:
+                    yield from _flush(run, straight, tolerance_default)
+                    run, straight = [], True
             run.append(item)
+            last = v
             continue
-        if type(item) is Line:                         # zero length: no direction, not in a run
-            yield from _flush(run, tolerance_default)
-            run = []
-            yield item
-            continue
-        yield from _flush(run, tolerance_default)
-        run = []
+        yield from _flush(run, straight, tolerance_default)   # a zero-length line (no direction) ends a run
+        run, straight = [], True
         yield item
-    yield from _flush(run, tolerance_default)
+    yield from _flush(run, straight, tolerance_default)
 
 
-def _flush(run: list[Line], tolerance_default: float) -> Iterator:
-    if len(run) < RUN_MIN_LINES:
+def _same_motion(a: Line, b: Line) -> bool:
+    """Lines a and b have the same feed and blend mode (a run's lines do)."""
+    return a.feed == b.feed and (a.blend is b.blend or a.blend == b.blend)
+
+
+def _flush(run: list[Line], straight: bool, tolerance_default: float) -> Iterator:
+    """The run's lines, or the Nurbs fitted to them (``straight``: the run does not turn)."""
+    if len(run) < RUN_MIN_LINES or straight:    # straight: a line cut into pieces, taken as one span
         yield from run
         return
     a = run[0]
@@ -191,9 +240,6 @@ def _flush(run: list[Line], tolerance_default: float) -> Iterator:
         yield from run
         return
     pts = np.array([run[0].coords[0]] + [g.coords[1] for g in run], dtype=np.float64)
-    if _straight(pts):              # a line cut into pieces: the cutter takes it as one straight span
-        yield from run
-        return
     fitted = fit_run(pts, FIT_SHARE * tol)
     if fitted is None:
         yield from run
