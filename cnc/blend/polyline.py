@@ -91,7 +91,7 @@ def _nearest2(q: np.ndarray, col: np.ndarray, segs: np.ndarray, offsets: np.ndar
     out = np.empty(len(col))
     for lo in range(0, len(col), CHUNK):
         hi = lo + CHUNK
-        ax, ay, az, dx, dy, dz, inv = segs[:, col[lo:hi, None] + offsets]      # (n, k) each
+        ax, ay, az, dx, dy, dz, inv = segs.take(col[lo:hi, None] + offsets, axis=1)      # (n, k) each
         qx, qy, qz = q[:, lo:hi, None]
         wx, wy, wz = qx - ax, qy - ay, qz - az
         t = wx * dx + wy * dy + wz * dz
@@ -115,6 +115,7 @@ def _distance(q: np.ndarray, seg_of: np.ndarray, pts: np.ndarray) -> np.ndarray:
     return np.sqrt(_nearest2(np.ascontiguousarray(q.T), seg_of, _segments(pts), _WINDOW))
 
 
+_FRAC = np.linspace(0.0, 1.0, REFINE + 1)      # an interval's refinement samples, as fractions of it
 _OWN = np.array([WINDOW])              # a point's own segment, in ``_segments`` columns
 _WINDOW = np.arange(2 * WINDOW + 1)    # the WINDOW segments either side of it and its own
 
@@ -131,7 +132,8 @@ def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] 
     s = m * (SMOOTHING * tolerance) ** 2
     total = float(chord.sum())
     coarse = np.linspace(0.0, 1.0, int(min(200_000, max(4 * m, math.ceil(total / (SAMPLE_STEP * tolerance))))))
-    segs = _segments(pts)
+    segs = _segments(pts - pts[0])        # the check runs relative to the first point: rounding as small as
+    inner = u[1:-1]                       # the run, wherever it is
     for _ in range(FIT_TRIES):
         try:
             with warnings.catch_warnings():      # FITPACK's "s too small" notice: the fit is measured below
@@ -142,7 +144,7 @@ def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] 
         ctrl = np.column_stack([np.asarray(ci, dtype=np.float64)[:len(t) - k - 1] for ci in c])
         ctrl[0], ctrl[-1] = pts[0], pts[-1]
         t = np.asarray(t, dtype=np.float64)
-        if _within(t, ctrl, segs, u[1:-1], coarse, tolerance):
+        if _within(t, ctrl - pts[0], segs, inner, coarse, tolerance):
             return t, ctrl
         s /= 4.0
     return None
@@ -164,8 +166,7 @@ def _within(t: np.ndarray, ctrl: np.ndarray, segs: np.ndarray, inner: np.ndarray
     window, which decides every sample and interval it keeps within the tolerance. The window's distance
     is computed only for the samples where that bound does not (over the tolerance, or at an end of an
     interval over it), so the decisions are those of the window's distance at every sample."""
-    spline = _bspline().construct_fast(t, ctrl, DEGREE)
-    frac = np.linspace(0.0, 1.0, REFINE + 1)
+    spline = _pieces(t, ctrl)
     for _ in range(REFINE_LEVELS):
         q = spline(grid).T.copy()                     # (3, n): one contiguous row per axis
         col = inner.searchsorted(grid, side="right")
@@ -187,14 +188,19 @@ def _within(t: np.ndarray, ctrl: np.ndarray, segs: np.ndarray, inner: np.ndarray
         if over.size == 0:
             return True
         lo, hi = grid[over], grid[over + 1]
-        grid = (lo[:, None] + (hi - lo)[:, None] * frac).reshape(-1)
+        grid = (lo[:, None] + (hi - lo)[:, None] * _FRAC).reshape(-1)
     return False
 
 
-@functools.cache
-def _bspline():
-    from scipy.interpolate import BSpline
-    return BSpline
+def _pieces(t: np.ndarray, ctrl: np.ndarray):
+    """The degree-5 spline (knots t, control points ctrl (n, 3)) as a scipy ``PPoly``: on each knot interval
+    the Taylor polynomial at its start, from the B-spline's derivatives there. Evaluated by Horner's rule,
+    several times cheaper per sample than the B-spline's recursion; the same curve to rounding."""
+    from scipy.interpolate import BSpline, PPoly
+    spline = BSpline.construct_fast(t, ctrl, DEGREE)
+    breaks = t[DEGREE:len(t) - DEGREE]
+    coef = np.stack([spline(breaks[:-1], nu=j) / math.factorial(j) for j in range(DEGREE, -1, -1)])
+    return PPoly.construct_fast(coef, breaks)
 
 
 def fit_polylines(items: Iterable, tolerance_default: float) -> Iterator:
