@@ -40,7 +40,7 @@ ARC_SLACK = 1.001            # curve length / chord between samples (radius >= 1
 WINDOW = 4                   # polyline segments either side of a sample's own that its distance is taken to
 DEGREE = 5
 FIT_SHARE = 0.5              # share of the tolerance for the fit; the transitions at a run's ends get the rest
-CHUNK = 4096               # points per numpy pass of the distance (bounds the temporaries' memory)
+CHUNK = 4096                 # points per numpy pass of the distance (bounds the temporaries' memory)
 STRAIGHT_RAD = 1e-10         # a run turning by no more than this at every joint is a straight line (not fitted)
 
 
@@ -116,8 +116,8 @@ def _distance(q: np.ndarray, seg_of: np.ndarray, pts: np.ndarray) -> np.ndarray:
 
 
 _FRAC = np.linspace(0.0, 1.0, REFINE + 1)      # an interval's refinement samples, as fractions of it
-_OWN = np.array([WINDOW])              # a point's own segment, in ``_segments`` columns
-_WINDOW = np.arange(2 * WINDOW + 1)    # the WINDOW segments either side of it and its own
+_OWN = np.array([WINDOW])                      # a point's own segment, in ``_segments`` columns
+_WINDOW = np.arange(2 * WINDOW + 1)            # the WINDOW segments either side of it and its own
 
 
 def fit_run(pts: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -172,7 +172,8 @@ def _within(t: np.ndarray, ctrl: np.ndarray, segs: np.ndarray, inner: np.ndarray
         col = inner.searchsorted(grid, side="right")
         d = np.sqrt(_nearest2(q, col, segs, _OWN))   # own segment: at least the window's distance
         step = q[:, 1:] - q[:, :-1]
-        arc = ARC_SLACK * np.sqrt(step[0] * step[0] + step[1] * step[1] + step[2] * step[2])
+        step *= step
+        arc = ARC_SLACK * np.sqrt(step.sum(axis=0))
         bound = 0.5 * (d[:-1] + d[1:] + arc)
         unsure = d > tolerance
         over = bound > tolerance
