@@ -40,7 +40,7 @@ ARC_SLACK = 1.001            # curve length / chord between samples (radius >= 1
 WINDOW = 4                   # polyline segments either side of a sample's own that its distance is taken to
 DEGREE = 5
 FIT_SHARE = 0.5              # share of the tolerance for the fit; the transitions at a run's ends get the rest
-CHUNK = 4096                 # points per numpy pass of the distance (bounds the temporaries' memory)
+CHUNK = 16384                # points per numpy pass of the distance (bounds its temporaries: ~20 MB)
 STRAIGHT_RAD = 1e-10         # a run turning by no more than this at every joint is a straight line (not fitted)
 
 
