@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 from scipy.special import ellipe
@@ -300,15 +300,18 @@ def test_interior_knot_multiplicity_above_degree_is_refused():
 
 @settings(max_examples=25, deadline=None)
 @given(seed=st.integers(0, 10_000), n=st.integers(4, 12), degree=st.integers(1, 3))
+@example(seed=909, n=9, degree=1)
 def test_random_nurbs_end_exact_and_unit_tangent(seed, n, degree):
     nurbs = random_nurbs(seed, n, degree)
     assert np.array_equal(nurbs.point(nurbs.length)[0], nurbs.control_points[-1])
     assert np.array_equal(nurbs.point(0.0)[0], nurbs.control_points[0])
     s = np.linspace(0, nurbs.length, 257)
     np.testing.assert_allclose(np.linalg.norm(nurbs.tangent(s), axis=1), 1.0, rtol=1e-12)
-    # the arc-length map is consistent: chord lengths never exceed the arc-length steps
+    # the arc-length map is consistent: chord lengths never exceed the arc-length steps, up to the map's
+    # stated accuracy (each s within ``tolerance`` mm of the true arc length, so a step within 2 tolerance;
+    # seed 909, with a knot interval of 2e-5, has a chord 1.4e-9 mm longer than its step)
     chords = np.linalg.norm(np.diff(nurbs.point(s), axis=0), axis=1)
-    assert np.all(chords <= np.diff(s) * (1 + 1e-9) + 1e-12)
+    assert np.all(chords <= np.diff(s) + 2.0 * nurbs.tolerance)
 
 
 def test_bench_script_runs():
