@@ -335,21 +335,21 @@ def random_bspline(rng, degree: int, n: int, dim: int, repeat: bool):
 
 @settings(max_examples=60, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), degree=st.integers(1, 5), extra=st.integers(0, 12),
-       dim=st.integers(1, 4), repeat=st.booleans(), count=st.sampled_from([1, 7, 300, 2500]))
-def test_bspline_matches_scipy(seed, degree, extra, dim, repeat, count):
-    """Values and derivatives up to degree + 1 against scipy.interpolate.BSpline on random clamped knot
-    vectors, at random parameters and at the knots themselves (the interval to the right is taken)."""
+       dim=st.integers(1, 4), repeat=st.booleans(), count=st.sampled_from([1, 7, 300, 2500]),
+       orders=st.sets(st.integers(0, 6), min_size=1))
+def test_bspline_matches_scipy(seed, degree, extra, dim, repeat, count, orders):
+    """Values and derivatives (any set of orders, some above the degree) equal to the bit to
+    scipy.interpolate.BSpline's on random clamped knot vectors, at random parameters and at the knots
+    themselves (the interval to the right is taken)."""
     from scipy.interpolate import BSpline as ScipyBSpline
     rng = np.random.default_rng(seed)
     knots, coefficients = random_bspline(rng, degree, degree + 1 + extra, dim, repeat)
     u = np.concatenate([rng.uniform(knots[0], knots[-1], count), knots])
-    orders = tuple(range(degree + 2))
+    orders = tuple(rng.permutation(sorted(orders)).tolist())
     got = BSpline(knots, np.ascontiguousarray(coefficients.T), degree).derivatives(u, orders)
     reference = ScipyBSpline(knots, coefficients, degree)
     for nu, values in zip(orders, got):
-        expected = reference(u, nu)
-        scale = np.abs(expected).max() + 1e-300
-        np.testing.assert_allclose(values.T, expected, rtol=0, atol=1e-12 * scale, err_msg=f"order {nu}")
+        np.testing.assert_array_equal(values.T, reference(u, nu), err_msg=f"order {nu}")
 
 
 @pytest.mark.parametrize("degree", [1, 2, 3, 5])

@@ -40,21 +40,31 @@ class BSpline:
     one). Cox-de Boor's recurrence builds the degree + 1 non-zero basis functions there degree by degree, all
     parameters at once; the nu-th derivative applies nu steps of
     N_{i,j}' = j (N_{i,j-1} / (t[i+j] - t[i]) - N_{i+1,j-1} / (t[i+j+1] - t[i+1])) to the basis of degree
-    ``degree - nu``, so one pass of the recurrence serves every order. The intervals used must not be empty:
-    end knots repeated at most degree + 1 times (``Nurbs`` checks it). The arithmetic is scipy's
-    (``_deBoor_D``, then the coefficients summed in order), so the values are scipy.interpolate.BSpline's to the
-    bit: the curvature-maximum search and the polyline fits would turn last-bit changes into other cuts.
+    ``degree - nu``. One pass over the degrees j = 1 .. degree serves every order: at degree j the basis and
+    each order's derivative rows are divided by the same knot differences in one step. The intervals used
+    must not be empty: end knots repeated at most degree + 1 times (``Nurbs`` checks it). The arithmetic is
+    scipy's (``_deBoor_D``, then the coefficients summed in order), so the values are
+    scipy.interpolate.BSpline's to the bit: the curvature-maximum search and the polyline fits would turn
+    last-bit changes into other cuts.
     """
 
     def __init__(self, knots: np.ndarray, coefficients: np.ndarray, degree: int) -> None:
         k = degree
         dim, n = coefficients.shape
         self.knots, self.degree, self.dim = knots, k, dim
-        # one column per interval l = k .. n - 1: the knots t[l + 1 - k .. l + k], then c[:, l - k .. l]
+        self._inner = np.ascontiguousarray(knots[k + 1:n])        # interval l = k + (number of these <= u)
+        # one column per interval l = k .. n - 1, rows: the knots t[l + 1 - k .. l + k]; the knot
+        # differences t[l + i] - t[l + i - j] (i = 1 .. j) of every degree j = 2 .. k; 1 / (t[l + 1] - t[l]);
+        # then c[:, l - k .. l]
         ls = np.arange(k, n)
         t = knots[np.arange(1 - k, k + 1)[:, None] + ls]
+        widths = [t[k:k + j] - t[k - j:k] for j in range(2, k + 1)]
+        with np.errstate(divide="ignore"):                        # empty intervals: never looked up
+            inverse = 1.0 / (t[k:k + 1] - t[k - 1:k])
         c = coefficients[:, np.arange(-k, 1)[:, None] + ls].reshape(dim * (k + 1), ls.size)
-        self._columns = np.ascontiguousarray(np.vstack([t, c]))
+        self._columns = np.ascontiguousarray(np.vstack([t, *widths, inverse, c]))
+        self._width_rows = [0, 0] + [2 * k + (j - 1) * j // 2 - 1 for j in range(2, k + 1)]
+        self._inverse_row = 2 * k + k * (k + 1) // 2 - 1
 
     def derivatives(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
         """d^nu/du^nu at the parameters ``u`` (m,) for nu in ``orders`` (0 is the value): one (dim, m)
@@ -69,38 +79,47 @@ class BSpline:
 
     def _derivatives(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
         k, dim, m = self.degree, self.dim, u.size
-        col = self.knots.searchsorted(u, side="right")
-        col -= k + 1                                                  # interval l = col + k
-        np.maximum(col, 0, out=col)
-        np.minimum(col, self._columns.shape[1] - 1, out=col)
-        g = self._columns.take(col, axis=1)
-        t = g[:2 * k]                                                 # row q: t[l + 1 - k + q]
-        right, left = t[k:] - u, u - t[:k]                            # t[l + i] - u (row i - 1), u - t[l + 1 - k + q]
-        widths = [t[k:k + j] - t[k - j:k] for j in range(k + 1)]      # row i - 1: t[l + i] - t[l + i - j]
-        basis = [np.ones((1, m))]                                     # basis[j]: the j + 1 of degree j at u
+        nus = sorted({nu for nu in orders if 0 < nu <= k}, reverse=True)
+        value = 0 in orders
+        last = k if value or not nus else k - nus[-1]                 # the highest degree of basis needed
+        g = self._columns.take(self._inner.searchsorted(u, side="right"), axis=1)
+        right = g[k:k + last] - u                                     # row i - 1: t[l + i] - u
+        left = u - g[k - last:k]                                      # row q: u - t[l + 1 - last + q]
+        # y[0]: the basis of degree j; y[1 + r]: the derivative of order nus[r] after j - k + nus[r] of its
+        # steps (it joins at degree k - nus[r] + 1 with the basis of degree k - nus[r]). w[:, 1 .. j]: their
+        # quotients by the knot differences, between zero rows w[:, 0] and w[:, j + 1], so that a derivative
+        # step y[i] = w[i - 1] - w[i] (i = 0 .. j) is one subtraction
+        y = np.empty((1 + len(nus), k + 1, m))
+        w = np.zeros((1 + len(nus), k + 2, m))
+        top = 1                                                       # rows in use: the basis and the joined
         for j in range(1, k + 1):
-            w = basis[-1] / widths[j]
-            h = np.empty((j + 1, m))
-            np.multiply(w, right[:j], out=h[:j])                      # h[i] = w[i] right[i] + w[i - 1] left[..]
-            h[j] = 0.0
-            w *= left[k - j:]
-            h[1:] += w
-            basis.append(h)
-        ctrl = g[2 * k:].reshape(dim, k + 1, m)                       # c[:, l - k + a]
-        out = []
-        for nu in orders:
-            if nu > k:
-                out.append(np.zeros((dim, m)))
-                continue
-            h = basis[k - nu]
-            for j in range(k - nu + 1, k + 1):
-                w = (j * h) / widths[j]
-                h = np.empty((j + 1, m))
-                np.subtract(0.0, w[0], out=h[0])
-                np.subtract(w[:-1], w[1:], out=h[1:j])
-                h[j] = w[-1]
-            out.append(np.add.reduce(ctrl * h, axis=1))
-        return out
+            if top <= len(nus) and nus[top - 1] == k - j + 1:       # j N / (knot differences), N of degree j - 1
+                if top > 1:
+                    y[1:top, :j] *= j
+                if j > 1:
+                    np.multiply(y[0, :j], j, out=y[top, :j])
+                top += 1
+            elif top > 1:
+                y[1:top, :j] *= j
+            low = 0 if j <= last else 1                               # the basis is still needed
+            if j == 1:
+                w[low:top, 1] = g[self._inverse_row]                  # 1 / (t[l + 1] - t[l])
+            else:
+                np.divide(y[low:top, :j], g[self._width_rows[j]:self._width_rows[j] + j], out=w[low:top, 1:j + 1])
+            if low == 0:                                              # y[0][i] = w[i] right[i] + w[i - 1] left[..]
+                b = w[0, 1:j + 1]
+                np.multiply(b, right[:j], out=y[0, :j])
+                y[0, j] = 0.0
+                b *= left[last - j:]
+                y[0, 1:j + 1] += b
+            if top > 1:
+                np.subtract(w[1:top, :j + 1], w[1:top, 1:j + 2], out=y[1:top, :j + 1])
+        ctrl = g[self._inverse_row + 1:].reshape(dim, k + 1, m)       # c[:, l - k + a]
+        have = ([0] if value else []) + nus                           # the orders in y[1 - value:]
+        if not have:
+            return [np.zeros((dim, m)) for _ in orders]
+        sums = np.add.reduce(ctrl * y[1 - value:, None], axis=2)
+        return [sums[have.index(nu)] if nu in have else np.zeros((dim, m)) for nu in orders]
 
 
 def _row_norms(d: np.ndarray) -> np.ndarray:
