@@ -68,10 +68,11 @@ class BSpline:
 
     def derivatives(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
         """d^nu/du^nu at the parameters ``u`` (m,) for nu in ``orders`` (0 is the value): one (dim, m)
-        array each. Long ``u`` go _CHUNK parameters at a time, so that the temporaries stay small."""
+        array each, the transpose of a contiguous (m, dim) one (the points as rows). Long ``u`` go _CHUNK
+        parameters at a time, so that the temporaries stay small."""
         if u.size <= _CHUNK:
             return self._derivatives(u, orders)
-        out = [np.empty((self.dim, u.size)) for _ in orders]
+        out = [np.empty((u.size, self.dim)).T for _ in orders]
         for i in range(0, u.size, _CHUNK):
             for whole, part in zip(out, self._derivatives(u[i:i + _CHUNK], orders)):
                 whole[:, i:i + _CHUNK] = part
@@ -118,7 +119,8 @@ class BSpline:
         have = ([0] if value else []) + nus                           # the orders in y[1 - value:]
         if not have:
             return [np.zeros((dim, m)) for _ in orders]
-        sums = np.add.reduce(ctrl * y[1 - value:, None], axis=2)
+        sums = np.empty((len(have), m, dim)).transpose(0, 2, 1)      # stored as (m, dim): callers want rows
+        np.add.reduce(ctrl * y[1 - value:, None], axis=2, out=sums)
         return [sums[have.index(nu)] if nu in have else np.zeros((dim, m)) for nu in orders]
 
 
