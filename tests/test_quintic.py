@@ -140,3 +140,22 @@ def test_fit_deviation_bounds_the_exact_distance_from_the_programmed_path(radius
     pts = q.evaluate(np.linspace(0.0, 1.0, 20_001))
     exact = distance_to_line_and_arc(pts, line, center, radius, th0, th1)
     assert exact.max() <= dev
+
+
+def test_fit_offered_the_whole_remainder_takes_it_when_rounding_makes_it_overlap():
+    """A junction before took 0.1 mm of a 1 mm line and offers the remaining 0.9 mm; in floats
+    1.0 - 0.9 < 0.1, so the cut's start lies 1e-17 mm inside the part already taken. That is rounding, not an
+    overlap: the cut is the whole remainder (the deviation bound of a 90-degree corner cut d each side is
+    d / sqrt(2) of the vertex's distance at most, here well inside the 1 mm tolerance), not half of it."""
+    from cnc.blend.quintic import fit
+    from cnc.geometry.line import Line
+    a = Line((0.0, 0.0, 0.0), (1.0, 0.0, 0.0), feed=10.0)
+    b = Line((1.0, 0.0, 0.0), (1.0, 1.0, 0.0), feed=10.0)
+    assert 1.0 - 0.9 < 0.1
+    d, ctrl, dev = fit(a, 0.1, b, 1.0, 0.9, 0.9, False)
+    assert d == 0.9
+    np.testing.assert_allclose(ctrl[0], [0.1, 0.0, 0.0], atol=1e-15)     # starts where the part before ended
+    np.testing.assert_allclose(ctrl[-1], [1.0, 0.9, 0.0], atol=1e-15)
+    assert 0 < dev <= 0.9 / math.sqrt(2.0)
+    # a real overlap (the offer longer than what is left) still shrinks the cut
+    assert fit(a, 0.2, b, 1.0, 0.9, 0.9, False)[0] < 0.8

@@ -42,6 +42,7 @@ SAMPLES = 384                # quintic samples for the deviation
 PATH_SAMPLES = 128           # samples of each removed programmed part
 MIN_CUT_MM = 1e-5            # shortest cut: below it the junction is kept
 ATTEMPTS = 24                # cuts tried per junction
+TIE_MM = 1e-9               # a cut this close to the part already taken starts where that part ends
 DS_MAX_MM = 2.0              # longest arc-length table interval, mm (as a NURBS's)
 MIN_SPEED = 0.25             # the quintic's parametric speed must stay above this share of lambda (no cusp)
 _U = np.linspace(0.0, 1.0, SAMPLES)
@@ -232,8 +233,10 @@ def fit(a, a_from: float, b, tolerance: float, avail_a: float, avail_b: float, t
             return None
         sa, sb = a.length - d, d
         if sa < a_from:
-            d = 0.5 * d
-            continue
+            if a_from - sa > TIE_MM:       # the cut would reach into the part the junction before took
+                d = 0.5 * d
+                continue
+            sa = a_from                    # equal but for rounding: the cut starts where that junction ended
         removed_a, removed_b = _removed(a, sa, a.length), _removed(b, 0.0, sb)
         (ta, ka, _), (tb, kb, _) = removed_a.frame, removed_b.frame
         ctrl = control_points(removed_a.points[0], ta[0], ka[0], removed_b.points[-1], tb[-1], kb[-1],
