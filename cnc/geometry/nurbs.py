@@ -63,7 +63,8 @@ class BSpline:
             inverse = 1.0 / (t[k:k + 1] - t[k - 1:k])
         c = coefficients[:, np.arange(-k, 1)[:, None] + ls].reshape(dim * (k + 1), ls.size)
         self._columns = np.ascontiguousarray(np.vstack([t, *widths, inverse, c]))
-        self._width_rows = [0, 0] + [2 * k + (j - 1) * j // 2 - 1 for j in range(2, k + 1)]
+        self._widths = [slice(0)] * 2 + [slice(2 * k + (j - 1) * j // 2 - 1, 2 * k + (j + 2) * (j - 1) // 2)
+                                         for j in range(2, k + 1)]   # rows of degree j's differences
         self._inverse_row = 2 * k + k * (k + 1) // 2 - 1
 
     def derivatives(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
@@ -83,7 +84,7 @@ class BSpline:
         nus = sorted({nu for nu in orders if 0 < nu <= k}, reverse=True)
         value = 0 in orders
         last = k if value or not nus else k - nus[-1]                 # the highest degree of basis needed
-        g = self._columns.take(self._inner.searchsorted(u, side="right"), axis=1)
+        g = self._columns.take(self._inner.searchsorted(u, side="right"), axis=1, mode="clip")
         right = g[k:k + last] - u                                     # row i - 1: t[l + i] - u
         left = u - g[k - last:k]                                      # row q: u - t[l + 1 - last + q]
         # y[0]: the basis of degree j; y[1 + r]: the derivative of order nus[r] after j - k + nus[r] of its
@@ -93,6 +94,7 @@ class BSpline:
         y = np.empty((1 + len(nus), k + 1, m))
         w = np.zeros((1 + len(nus), k + 2, m))
         top = 1                                                       # rows in use: the basis and the joined
+        widths = self._widths
         for j in range(1, k + 1):
             if top <= len(nus) and nus[top - 1] == k - j + 1:       # j N / (knot differences), N of degree j - 1
                 if top > 1:
@@ -106,7 +108,7 @@ class BSpline:
             if j == 1:
                 w[low:top, 1] = g[self._inverse_row]                  # 1 / (t[l + 1] - t[l])
             else:
-                np.divide(y[low:top, :j], g[self._width_rows[j]:self._width_rows[j] + j], out=w[low:top, 1:j + 1])
+                np.divide(y[low:top, :j], g[widths[j]], out=w[low:top, 1:j + 1])
             if low == 0:                                              # y[0][i] = w[i] right[i] + w[i - 1] left[..]
                 b = w[0, 1:j + 1]
                 np.multiply(b, right[:j], out=y[0, :j])
