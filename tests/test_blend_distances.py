@@ -17,15 +17,7 @@ from hypothesis import strategies as st
 
 from cnc.blend.polyline import WINDOW, _distance
 from cnc.blend.quintic import PATH_SAMPLES, Removed, _distance_to_polyline, _path
-
-
-def _segment_distance(p, a, b) -> float:
-    """Distance from p to the segment a-b, in Python floats (a point for a zero-length segment)."""
-    d = [b[k] - a[k] for k in range(3)]
-    w = [p[k] - a[k] for k in range(3)]
-    dd = sum(x * x for x in d)
-    t = 0.0 if dd == 0 else min(1.0, max(0.0, sum(w[k] * d[k] for k in range(3)) / dd))
-    return math.sqrt(sum((w[k] - t * d[k]) ** 2 for k in range(3)))
+from geomref import segment_distance
 
 
 def _wiggly_polyline(seed: int, m: int) -> np.ndarray:
@@ -49,7 +41,7 @@ def test_window_distance_is_the_nearest_of_the_window_segments(seed, m):
     got = _distance(q, seg_of, pts)
     for i in range(len(q)):
         window = range(max(0, seg_of[i] - WINDOW), min(m - 2, seg_of[i] + WINDOW) + 1)   # clamped at the ends
-        want = min(_segment_distance(q[i].tolist(), pts[j].tolist(), pts[j + 1].tolist()) for j in window)
+        want = min(segment_distance(q[i].tolist(), pts[j].tolist(), pts[j + 1].tolist()) for j in window)
         assert got[i] == pytest.approx(want, rel=1e-12, abs=1e-15)
 
 
@@ -62,7 +54,7 @@ def test_nearest_vertex_distance_bounds_the_polyline_distance(seed, m):
     got = _distance_to_polyline(q, pts)
     for i in range(len(q)):
         p = q[i].tolist()
-        exact = min(_segment_distance(p, pts[j].tolist(), pts[j + 1].tolist()) for j in range(m - 1))
+        exact = min(segment_distance(p, pts[j].tolist(), pts[j + 1].tolist()) for j in range(m - 1))
         vertex = min(math.dist(p, v) for v in pts.tolist())
         # never below the distance to the whole polyline, never above the distance to the nearest vertex
         # (one of the two segments taken ends there)
@@ -83,7 +75,7 @@ def test_nearest_vertex_is_scipys_kd_tree_nearest(seed, m, offset):
     _, nearest = cKDTree(pts).query(q)
     for i in range(len(q)):
         j = int(nearest[i])
-        want = min(_segment_distance(q[i].tolist(), pts[k].tolist(), pts[k + 1].tolist())
+        want = min(segment_distance(q[i].tolist(), pts[k].tolist(), pts[k + 1].tolist())
                    for k in (max(j - 1, 0), min(j, len(pts) - 2)))
         assert got[i] == pytest.approx(want, rel=1e-12, abs=1e-15)
 

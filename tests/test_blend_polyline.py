@@ -19,15 +19,7 @@ from scipy.interpolate import BSpline, splprep
 
 from cnc.blend import polyline as P
 from cnc.geometry import Blend, Line
-
-
-def _segment_distance(p, a, b) -> float:
-    """Distance from p to the segment a-b in Python floats (a point for a zero-length segment)."""
-    d = [b[k] - a[k] for k in range(3)]
-    w = [p[k] - a[k] for k in range(3)]
-    dd = sum(x * x for x in d)
-    t = 0.0 if dd == 0 else min(1.0, max(0.0, sum(w[k] * d[k] for k in range(3)) / dd))
-    return math.sqrt(sum((w[k] - t * d[k]) ** 2 for k in range(3)))
+from geomref import segment_distance
 
 
 def _polyline_distance(q: np.ndarray, pts: np.ndarray) -> np.ndarray:
@@ -73,7 +65,7 @@ def _plain_within(t, ctrl, pts, u, grid, tolerance) -> bool:
     for _ in range(P.REFINE_LEVELS):
         q = spline(grid).tolist()
         seg = np.clip(np.searchsorted(u, grid, side="right") - 1, 0, m - 2).tolist()
-        d = [min(_segment_distance(q[i], pts[j].tolist(), pts[j + 1].tolist())
+        d = [min(segment_distance(q[i], pts[j].tolist(), pts[j + 1].tolist())
                  for j in range(max(0, seg[i] - P.WINDOW), min(m - 2, seg[i] + P.WINDOW) + 1))
              for i in range(len(q))]
         if max(d) > tolerance:
