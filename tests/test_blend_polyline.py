@@ -44,19 +44,6 @@ def _gentle_polyline(seed: int, m: int, step: float, turn: float = 0.1) -> np.nd
     return start + np.concatenate([np.zeros((1, 3)), np.cumsum(length[:, None] * d, axis=0)])
 
 
-@settings(max_examples=30, deadline=None)
-@given(seed=st.integers(0, 10_000), interior=st.integers(0, 12), offset=st.floats(-500.0, 500.0))
-def test_polynomial_pieces_are_the_bspline(seed, interior, offset):
-    rng = np.random.default_rng(seed)
-    knots = np.concatenate([np.zeros(P.DEGREE + 1), np.sort(rng.uniform(0.0, 1.0, interior)),
-                            np.ones(P.DEGREE + 1)])
-    ctrl = offset + rng.normal(0.0, 10.0, (interior + P.DEGREE + 1, 3))
-    x = np.concatenate([rng.uniform(0.0, 1.0, 200), knots, [0.0, 1.0]])
-    want = BSpline(knots, ctrl, P.DEGREE)(x)
-    got = P._pieces(knots, ctrl)(x)
-    assert np.abs(got - want).max() <= 1e-12 * (1.0 + np.abs(ctrl).max())
-
-
 def _plain_within(t, ctrl, pts, u, grid, tolerance) -> bool:
     """The deviation check of ``_within``'s docstring written out: every sample's distance over its whole
     window of segments, in Python floats, with scipy's B-spline."""

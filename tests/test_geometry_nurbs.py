@@ -324,67 +324,84 @@ def test_bench_script_runs():
 
 # ------------------------------------------------------------------ the B-spline evaluator itself
 
-def random_bspline(rng, degree: int, n: int, dim: int, repeat: bool):
+def random_bspline(rng, degree: int, n: int, dim: int, repeat: int):
+    """Clamped knots (an interior knot ``repeat`` times, at most the degree) and (n, dim) coefficients of
+    size ~10 about an offset of up to 500 (coordinates far from the origin)."""
     inner = np.sort(rng.uniform(0.0, 1.0, n - degree - 1))
-    if repeat and inner.size >= 2:
-        inner[1] = inner[0]                                   # a double interior knot
+    times = min(repeat, degree, inner.size)
+    if times >= 2:
+        inner[1:times] = inner[0]                             # a knot of multiplicity ``times``
+        inner.sort()
     knots = np.concatenate([[0.0] * (degree + 1), inner, [1.0] * (degree + 1)]) * rng.uniform(0.1, 10.0) \
         + rng.uniform(-5.0, 5.0)
-    return knots, rng.normal(size=(n, dim)) * 10.0
+    return knots, rng.normal(size=(n, dim)) * 10.0 + rng.uniform(-500.0, 500.0, dim)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=80, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), degree=st.integers(1, 5), extra=st.integers(0, 12),
-       dim=st.integers(1, 4), repeat=st.booleans(), count=st.sampled_from([1, 7, 300, 2500]),
-       orders=st.sets(st.integers(0, 6), min_size=1))
-def test_bspline_matches_scipy(seed, degree, extra, dim, repeat, count, orders):
-    """Values and derivatives (any set of orders, some above the degree) equal to the bit to
-    scipy.interpolate.BSpline's on random clamped knot vectors, at random parameters and at the knots
-    themselves (the interval to the right is taken)."""
+       dim=st.integers(1, 4), repeat=st.integers(1, 5), count=st.sampled_from([1, 7, 300, 2500]),
+       first=st.integers(0, 6), orders=st.integers(1, 4))
+def test_bspline_matches_scipy(seed, degree, extra, dim, repeat, count, first, orders):
+    """Values and derivatives (consecutive orders, some above the degree) agree with
+    scipy.interpolate.BSpline's (de Boor) to 1e-12 of the curve's size (the spread of the coefficients for
+    the value, the largest magnitude of each derivative for the derivatives) on random clamped knot vectors
+    with repeated interior knots, at random parameters and at the knots themselves (the interval to the
+    right is taken)."""
     from scipy.interpolate import BSpline as ScipyBSpline
     rng = np.random.default_rng(seed)
     knots, coefficients = random_bspline(rng, degree, degree + 1 + extra, dim, repeat)
     u = np.concatenate([rng.uniform(knots[0], knots[-1], count), knots])
-    orders = tuple(rng.permutation(sorted(orders)).tolist())
-    got = BSpline(knots, np.ascontiguousarray(coefficients.T), degree).derivatives(u, orders)
+    last = first + orders - 1
+    got = BSpline(knots, np.ascontiguousarray(coefficients.T), degree).derivatives(u, first, last)
+    assert got.shape == (orders, dim, u.size)
     reference = ScipyBSpline(knots, coefficients, degree)
-    for nu, values in zip(orders, got):
-        np.testing.assert_array_equal(values.T, reference(u, nu), err_msg=f"order {nu}")
+    size = np.abs(coefficients - coefficients.mean(axis=0)).max()
+    for nu, values in zip(range(first, last + 1), got):
+        want = reference(u, nu)
+        scale = size if nu == 0 else np.abs(want).max()
+        np.testing.assert_allclose(values.T, want, rtol=0, atol=1e-12 * scale, err_msg=f"order {nu}")
 
 
 @pytest.mark.parametrize("degree", [1, 2, 3, 5])
 def test_bspline_derivatives_are_the_slopes_of_the_lower_orders(degree):
     """Invariant: each derivative is the central difference of the order below, inside the knot intervals."""
     rng = np.random.default_rng(degree)
-    knots, coefficients = random_bspline(rng, degree, degree + 9, 3, False)
+    knots, coefficients = random_bspline(rng, degree, degree + 9, 3, 1)
     inner = np.unique(knots)
     mid = 0.5 * (inner[:-1] + inner[1:])
     half = 0.25 * (inner[1:] - inner[:-1])
     u = (mid[:, None] + half[:, None] * np.linspace(-1.0, 1.0, 9)).reshape(-1)
     h = 1e-6 * (knots[-1] - knots[0])
     spline = BSpline(knots, np.ascontiguousarray(coefficients.T), degree)
-    orders = tuple(range(min(degree, 3) + 1))
-    at, up, down = (spline.derivatives(x, orders) for x in (u, u + h, u - h))
-    for nu in orders[1:]:
+    last = min(degree, 3)
+    at, up, down = (spline.derivatives(x, 0, last) for x in (u, u + h, u - h))
+    for nu in range(1, last + 1):
         slope = (up[nu - 1] - down[nu - 1]) / (2 * h)
         np.testing.assert_allclose(at[nu], slope, rtol=0, atol=1e-6 * np.abs(at[nu]).max())
 
 
-def test_rational_derivatives_match_scipy_homogeneous_quotient():
+@pytest.mark.parametrize("degree", [1, 2, 3, 4, 5])
+def test_rational_derivatives_match_scipy_homogeneous_quotient(degree):
     """Nurbs.derivatives (the quotient rule on the homogeneous spline) against the same rule applied to
-    scipy.interpolate.BSpline's homogeneous derivatives."""
+    scipy.interpolate.BSpline's homogeneous derivatives, on random weights and knots with an interior knot
+    repeated up to the degree."""
     from scipy.interpolate import BSpline as ScipyBSpline
-    nurbs = random_nurbs(11)
-    w = nurbs.weights[:, None]
-    spline = ScipyBSpline(nurbs.knots, np.column_stack([nurbs.control_points * w, w]), nurbs.degree)
-    u = np.random.default_rng(5).uniform(1.0, 4.0, 400)
+    rng = np.random.default_rng(10 + degree)
+    knots, points = random_bspline(rng, degree, degree + 8, 3, degree)
+    weights = rng.uniform(0.5, 2.0, len(points))
+    nurbs = Nurbs(degree, points, weights, knots, feed=10.0)
+    w = weights[:, None]
+    spline = ScipyBSpline(knots, np.column_stack([points * w, w]), degree)
+    u = np.concatenate([rng.uniform(knots[0], knots[-1], 400), np.unique(knots)])
     h = [spline(u, nu) for nu in range(4)]
     c = h[0][:, :3] / h[0][:, 3:]
     c1 = (h[1][:, :3] - h[1][:, 3:] * c) / h[0][:, 3:]
     c2 = (h[2][:, :3] - 2 * h[1][:, 3:] * c1 - h[2][:, 3:] * c) / h[0][:, 3:]
     c3 = (h[3][:, :3] - 3 * h[1][:, 3:] * c2 - 3 * h[2][:, 3:] * c1 - h[3][:, 3:] * c) / h[0][:, 3:]
-    for got, expected in zip(nurbs.derivatives(u, 3), (c, c1, c2, c3)):
-        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-11 * np.abs(expected).max())
+    size = np.abs(points - points.mean(axis=0)).max()
+    for nu, (got, expected) in enumerate(zip(nurbs.derivatives(u, 3), (c, c1, c2, c3))):
+        scale = size if nu == 0 else np.abs(expected).max()
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-11 * scale, err_msg=f"order {nu}")
     np.testing.assert_allclose(nurbs.speed(u), np.linalg.norm(c1, axis=1), rtol=1e-12)
 
 

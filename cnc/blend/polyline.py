@@ -25,7 +25,7 @@ from typing import Iterable, Iterator
 import numpy as np
 
 from cnc.geometry.line import Line
-from cnc.geometry.nurbs import Nurbs
+from cnc.geometry.nurbs import BSpline, Nurbs
 
 RUN_MIN_LINES = 8
 RUN_MAX_LINES = 250           # a longer run is fitted in pieces (each fit stalls the stream while it runs)
@@ -166,9 +166,9 @@ def _within(t: np.ndarray, ctrl: np.ndarray, segs: np.ndarray, inner: np.ndarray
     window, which decides every sample and interval it keeps within the tolerance. The window's distance
     is computed only for the samples where that bound does not (over the tolerance, or at an end of an
     interval over it), so the decisions are those of the window's distance at every sample."""
-    spline = _pieces(t, ctrl)
+    spline = BSpline(t, np.ascontiguousarray(ctrl.T), DEGREE)
     for _ in range(REFINE_LEVELS):
-        q = spline(grid).T.copy()                     # (3, n): one contiguous row per axis
+        q = spline.derivatives(grid, 0, 0)[0]         # (3, n): one contiguous row per axis
         col = inner.searchsorted(grid, side="right")
         d = np.sqrt(_nearest2(q, col, segs, _OWN))   # own segment: at least the window's distance
         step = q[:, 1:] - q[:, :-1]
@@ -191,17 +191,6 @@ def _within(t: np.ndarray, ctrl: np.ndarray, segs: np.ndarray, inner: np.ndarray
         lo, hi = grid[over], grid[over + 1]
         grid = (lo[:, None] + (hi - lo)[:, None] * _FRAC).reshape(-1)
     return False
-
-
-def _pieces(t: np.ndarray, ctrl: np.ndarray):
-    """The degree-5 spline (knots t, control points ctrl (n, 3)) as a scipy ``PPoly``: on each knot interval
-    the Taylor polynomial at its start, from the B-spline's derivatives there. Evaluated by Horner's rule,
-    several times cheaper per sample than the B-spline's recursion; the same curve to rounding."""
-    from scipy.interpolate import BSpline, PPoly
-    spline = BSpline.construct_fast(t, ctrl, DEGREE)
-    breaks = t[DEGREE:len(t) - DEGREE]
-    coef = np.stack([spline(breaks[:-1], nu=j) / math.factorial(j) for j in range(DEGREE, -1, -1)])
-    return PPoly.construct_fast(coef, breaks)
 
 
 def fit_polylines(items: Iterable, tolerance_default: float) -> Iterator:

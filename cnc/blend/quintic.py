@@ -35,7 +35,7 @@ from cnc.geometry.arclength import ArcLengthTable, clip_lengths
 from cnc.geometry.base import Blend
 from cnc.geometry.frenet import frenet, row_norms, vector_norm
 from cnc.geometry.line import Line
-from cnc.geometry.nurbs import Nurbs, curvature_of, dcurvature_of, find_curvature_maxima
+from cnc.geometry.nurbs import Nurbs, curvature_of, dcurvature_of, find_curvature_maxima, horner
 from cnc.geometry.parametric import ArcLengthCurve
 
 SAMPLES = 384                # quintic samples for the deviation
@@ -303,7 +303,7 @@ class Quintic(ArcLengthCurve):
     def speed(self, u: np.ndarray) -> np.ndarray:
         """|C'(u)| (n,), mm per unit parameter: the root of the sum of the squared axis rows of C' (no
         transposed copy)."""
-        x, y, z = _rows(self._coef[1], np.asarray(u, dtype=np.float64).reshape(-1))
+        x, y, z = horner(self._coef[1], np.asarray(u, dtype=np.float64).reshape(-1))
         x *= x
         y *= y
         z *= z
@@ -346,20 +346,11 @@ class Quintic(ArcLengthCurve):
                 f"deviation={self.deviation:.3g} mm, feed={self.feed:g} mm/s, line={self.line})")
 
 
-def _rows(coef: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """sum_k coef[k] u^k as axis rows (3, n) for the power-basis coefficients ``coef`` (m, 3, 1: one column
-    per axis) at parameters ``u`` (n,), by Horner's rule (long inner loops)."""
-    out = coef[-1] * u
-    out += coef[-2]
-    for c in coef[-3::-1]:
-        out *= u
-        out += c
-    return out
-
-
 def _horner(coef: np.ndarray, u: np.ndarray, origin: np.ndarray | None = None) -> np.ndarray:
-    """origin + sum_k coef[k] u^k (n, 3) (``_rows``, C-ordered); ``origin`` (3, 1) or None (0)."""
-    out = _rows(coef, u)
+    """origin + sum_k coef[k] u^k (n, 3) (C-ordered) for the power-basis coefficients ``coef`` (m, 3, 1: one
+    column per axis) at parameters ``u`` (n,), by Horner's rule on axis rows (long inner loops); ``origin``
+    (3, 1) or None (0)."""
+    out = horner(coef, u)
     if origin is not None:
         out += origin
     return np.ascontiguousarray(out.T)

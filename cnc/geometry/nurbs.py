@@ -1,7 +1,7 @@
 """Exact NURBS segment (G06.2, G5.2): rational B-spline evaluated in homogeneous coordinates (mm).
 
-One B-spline carries the 4 coefficient rows [w*x, w*y, w*z, w] (``BSpline``: de Boor's
-recurrence, vectorized over the parameters, numpy only); the curve and its rational derivatives follow from
+One B-spline carries the 4 coefficient rows [w*x, w*y, w*z, w] (``BSpline``: polynomial pieces in the
+power basis, evaluated by Horner's rule, numpy only); the curve and its rational derivatives follow from
 the quotient rule (A = homogeneous xyz part, w = weight part):
 
     C   = A / w
@@ -18,6 +18,8 @@ an adaptive Gauss-Legendre table over the knot spans plus Newton refinement (cnc
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from cnc.geometry.arclength import ArcLengthTable, clip_lengths
@@ -32,104 +34,112 @@ _CHUNK = 2048               # parameters per pass of BSpline.derivatives (its te
 ROOT_STEPS = 40             # regula falsi steps refining the curvature maxima (all of a curve's at once)
 
 
-class BSpline:
-    """The B-spline sum_i c_i N_i(u) of ``degree`` on clamped ``knots`` with (dim, n) ``coefficients``
-    (c_i is column i), evaluated with its derivatives by ``derivatives``.
+def horner(coef: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """sum_q coef[q] x^q by Horner's rule, elementwise: ``coef`` (K, ...) holds the power-basis coefficients
+    on its first axis (each coef[q] broadcast against ``x``). The kernel of every polynomial evaluation of
+    the path: B-spline pieces (``BSpline``) and corner quintics (``cnc.blend.quintic``)."""
+    if len(coef) == 1:
+        return coef[0] + np.zeros_like(x)
+    out = coef[-1] * x
+    out += coef[-2]
+    for c in coef[-3::-1]:
+        out *= x
+        out += c
+    return out
 
-    Each u is taken on its knot interval t[l] <= u < t[l+1] (at and beyond the end of the range, the last
-    one). Cox-de Boor's recurrence builds the degree + 1 non-zero basis functions there degree by degree, all
-    parameters at once; the nu-th derivative applies nu steps of
-    N_{i,j}' = j (N_{i,j-1} / (t[i+j] - t[i]) - N_{i+1,j-1} / (t[i+j+1] - t[i+1])) to the basis of degree
-    ``degree - nu``. One pass over the degrees j = 1 .. degree serves every order: at degree j the basis and
-    each order's derivative rows are divided by the same knot differences in one step. The intervals used
-    must not be empty: end knots repeated at most degree + 1 times (``Nurbs`` checks it). The arithmetic is
-    scipy's (``_deBoor_D``, then the coefficients summed in order), so the values are
-    scipy.interpolate.BSpline's to the bit: the curvature-maximum search and the polyline fits would turn
-    last-bit changes into other cuts.
+
+def _basis_polynomials(knots: np.ndarray, ls: np.ndarray, k: int) -> np.ndarray:
+    """(k + 1, k + 1, P) power-basis coefficients in x = u - t[l] of the basis functions N_{l-k+r,k}
+    (r = 0 .. k, first axis; powers second) on each non-empty knot interval l of ``ls`` (P,).
+
+    Cox-de Boor's recurrence N_{i,j} = (u - t_i) / (t_{i+j} - t_i) N_{i,j-1}
+    + (t_{i+j+1} - u) / (t_{i+j+1} - t_{i+1}) N_{i+1,j-1} applied to polynomials: u - t_i = x + (t_l - t_i)
+    and t_{i+j+1} - u = (t_{i+j+1} - t_l) - x, so each step is a product by a linear factor (a shift of the
+    powers), all intervals at once. The denominators are positive on a non-empty interval."""
+    size = k + 1
+    t0 = knots[ls]
+    n = np.zeros((size, size, ls.size))
+    n[0, 0] = 1.0
+    for j in range(1, size):
+        r = np.arange(j)[:, None]
+        temp = n[:j] / (knots[ls + 1 + r] - knots[ls - j + 1 + r])[:, None]      # N_{l-j+1+r, j-1} / width
+        left = (t0 - knots[ls - j + 1 + r])[:, None]           # u - t[l - j + 1 + r] = x + left
+        right = (knots[ls + 1 + r] - t0)[:, None]              # t[l + 1 + r] - u = right - x
+        new = np.zeros((j + 1, size, ls.size))
+        new[1:] += left * temp
+        new[1:, 1:] += temp[:, :-1]
+        new[:-1] += right * temp
+        new[:-1, 1:] -= temp[:, :-1]
+        n[:j + 1] = new
+    return n
+
+
+class BSpline:
+    """The B-spline sum_i c_i N_i(u) of ``degree`` k on clamped ``knots`` with (dim, n) ``coefficients``
+    (c_i is column i), as polynomial pieces: on each non-empty knot interval [t_l, t_l+1) the Taylor
+    polynomial sum_q a_q x^q in the local parameter x = u - t_l, evaluated with its derivatives by Horner's
+    rule (``derivatives``).
+
+    The conversion at construction is closed-form (``_basis_polynomials``: Cox-de Boor's recurrence on
+    polynomials, then a_q = sum_r (c_{l-k+r} - c_{l-k}) N_r[q], plus c_{l-k} for q = 0: relative to a
+    control point of the interval, so the rounding is of the curve's local size, not of its coordinates).
+    The power basis about the interval's start is well conditioned for these degrees with x local
+    (0 <= x <= t_l+1 - t_l). The table holds, per interval, the coefficients of every derivative order nu =
+    0 .. k, a_{q+nu} (q+nu)! / q! for the powers q, zero-padded to k + 1 powers, so that an evaluation of the
+    consecutive orders first .. last is one searchsorted, one take of a contiguous block of table rows and
+    one stacked Horner pass whatever the orders. Each u is taken on its interval t[l] <= u < t[l+1] (at and
+    beyond the end of the range, the last one; before the start, the first): a derivative at a knot is the
+    right-hand one, as scipy.interpolate.BSpline's.
     """
 
     def __init__(self, knots: np.ndarray, coefficients: np.ndarray, degree: int) -> None:
         k = degree
         dim, n = coefficients.shape
         self.knots, self.degree, self.dim = knots, k, dim
-        self._inner = np.ascontiguousarray(knots[k + 1:n])        # interval l = k + (number of these <= u)
-        # one column per interval l = k .. n - 1, rows: the knots t[l + 1 - k .. l + k]; the knot
-        # differences t[l + i] - t[l + i - j] (i = 1 .. j) of every degree j = 2 .. k; 1 / (t[l + 1] - t[l]);
-        # then c[:, l - k .. l]
-        ls = np.arange(k, n)
-        t = knots[np.arange(1 - k, k + 1)[:, None] + ls]
-        widths = [t[k:k + j] - t[k - j:k] for j in range(2, k + 1)]
-        with np.errstate(divide="ignore"):                        # empty intervals: never looked up
-            inverse = 1.0 / (t[k:k + 1] - t[k - 1:k])
-        c = coefficients[:, np.arange(-k, 1)[:, None] + ls].reshape(dim * (k + 1), ls.size)
-        self._columns = np.ascontiguousarray(np.vstack([t, *widths, inverse, c]))
-        self._widths = [slice(0)] * 2 + [slice(2 * k + (j - 1) * j // 2 - 1, 2 * k + (j + 2) * (j - 1) // 2)
-                                         for j in range(2, k + 1)]   # rows of degree j's differences
-        self._inverse_row = 2 * k + k * (k + 1) // 2 - 1
+        ls = np.flatnonzero(knots[k:n] < knots[k + 1:n + 1]) + k      # the non-empty intervals l
+        self._starts = np.ascontiguousarray(knots[ls])
+        self._inner = self._starts[1:]                                # interval = number of these <= u
+        basis = _basis_polynomials(knots, ls, k)                      # (r, q, P)
+        ctrl = coefficients[:, ls - k + np.arange(k + 1)[:, None]]    # (dim, r, P): c_{l-k+r}
+        origin = ctrl[:, :1]
+        a = np.einsum("drp,rqp->qdp", ctrl - origin, basis)           # (q, dim, P)
+        a[0] += origin[:, 0]
+        size = k + 1
+        table = np.zeros((size, size, dim, ls.size))                  # [nu, q]: the nu-th derivative's
+        for nu in range(size):
+            factor = np.array([math.perm(q + nu, nu) for q in range(size - nu)], dtype=np.float64)
+            table[nu, :size - nu] = a[nu:] * factor[:, None, None]
+        self._table = table.reshape(size * size * dim, ls.size)
 
-    def derivatives(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
-        """d^nu/du^nu at the parameters ``u`` (m,) for nu in ``orders`` (0 is the value): one (dim, m)
-        array each, the transpose of a contiguous (m, dim) one (the points as rows). Long ``u`` go _CHUNK
-        parameters at a time, so that the temporaries stay small."""
-        if u.size <= _CHUNK:
-            return self._derivatives(u, orders)
-        out = [np.empty((u.size, self.dim)).T for _ in orders]
-        for i in range(0, u.size, _CHUNK):
-            for whole, part in zip(out, self._derivatives(u[i:i + _CHUNK], orders)):
-                whole[:, i:i + _CHUNK] = part
-        return out
+    def derivatives(self, u: np.ndarray, first: int, last: int) -> np.ndarray:
+        """d^nu/du^nu at the parameters ``u`` (m,) for nu = first .. last (0 is the value): (last - first + 1,
+        dim, m), C-ordered (one contiguous row per coordinate). Long ``u`` go _CHUNK parameters at a time,
+        so that the temporaries stay small; orders above the degree are zero."""
+        k, dim = self.degree, self.dim
+        out_orders = last - first + 1
+        top = min(last, k)
+        if u.size > _CHUNK or top < last or first > k:
+            out = np.zeros((out_orders, dim, u.size))
+            if first <= k:
+                for i in range(0, u.size, _CHUNK):
+                    out[:top - first + 1, :, i:i + _CHUNK] = self._pieces(u[i:i + _CHUNK], first, top)
+            return out
+        return self._pieces(u, first, last)
 
-    def _derivatives(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
-        k, dim, m = self.degree, self.dim, u.size
-        nus = sorted({nu for nu in orders if 0 < nu <= k}, reverse=True)
-        value = 0 in orders
-        last = k if value or not nus else k - nus[-1]                 # the highest degree of basis needed
-        g = self._columns.take(self._inner.searchsorted(u, side="right"), axis=1, mode="clip")
-        right = g[k:k + last] - u                                     # row i - 1: t[l + i] - u
-        left = u - g[k - last:k]                                      # row q: u - t[l + 1 - last + q]
-        # y[0]: the basis of degree j; y[1 + r]: the derivative of order nus[r] after j - k + nus[r] of its
-        # steps (it joins at degree k - nus[r] + 1 with the basis of degree k - nus[r]). w[:, 1 .. j]: their
-        # quotients by the knot differences, between zero rows w[:, 0] and w[:, j + 1], so that a derivative
-        # step y[i] = w[i - 1] - w[i] (i = 0 .. j) is one subtraction
-        y = np.empty((1 + len(nus), k + 1, m))
-        w = np.zeros((1 + len(nus), k + 2, m))
-        top = 1                                                       # rows in use: the basis and the joined
-        widths = self._widths
-        for j in range(1, k + 1):
-            if top <= len(nus) and nus[top - 1] == k - j + 1:       # j N / (knot differences), N of degree j - 1
-                if top > 1:
-                    y[1:top, :j] *= j
-                if j > 1:
-                    np.multiply(y[0, :j], j, out=y[top, :j])
-                top += 1
-            elif top > 1:
-                y[1:top, :j] *= j
-            low = 0 if j <= last else 1                               # the basis is still needed
-            if j == 1:
-                w[low:top, 1] = g[self._inverse_row]                  # 1 / (t[l + 1] - t[l])
-            else:
-                np.divide(y[low:top, :j], g[widths[j]], out=w[low:top, 1:j + 1])
-            if low == 0:                                              # y[0][i] = w[i] right[i] + w[i - 1] left[..]
-                b = w[0, 1:j + 1]
-                np.multiply(b, right[:j], out=y[0, :j])
-                y[0, j] = 0.0
-                b *= left[last - j:]
-                y[0, 1:j + 1] += b
-            if top > 1:
-                np.subtract(w[1:top, :j + 1], w[1:top, 1:j + 2], out=y[1:top, :j + 1])
-        ctrl = g[self._inverse_row + 1:].reshape(dim, k + 1, m)       # c[:, l - k + a]
-        have = ([0] if value else []) + nus                           # the orders in y[1 - value:]
-        if not have:
-            return [np.zeros((dim, m)) for _ in orders]
-        sums = np.empty((len(have), m, dim)).transpose(0, 2, 1)      # stored as (m, dim): callers want rows
-        np.add.reduce(ctrl * y[1 - value:, None], axis=2, out=sums)
-        return [sums[have.index(nu)] if nu in have else np.zeros((dim, m)) for nu in orders]
+    def _pieces(self, u: np.ndarray, first: int, last: int) -> np.ndarray:
+        """``derivatives`` for 0 <= first <= last <= degree."""
+        size, dim = self.degree + 1, self.dim
+        block = size * dim
+        i = self._inner.searchsorted(u, side="right")
+        x = u - self._starts.take(i)
+        g = self._table[first * block:(last + 1) * block].take(i, axis=1)
+        g = g.reshape(last - first + 1, size, dim, u.size)[:, :size - first]   # powers above k - first: zero
+        return horner(g.transpose(1, 0, 2, 3), x)
 
 
 def _row_norms(d: np.ndarray) -> np.ndarray:
-    """Euclidean norms (m,) of the columns of d (3, m), summed as np.einsum sums an (m, 3) array's rows."""
-    d = np.ascontiguousarray(d.T)
-    return np.sqrt(np.einsum("ij,ij->i", d, d))
+    """Euclidean norms (m,) of the columns of d (3, m)."""
+    return np.sqrt(np.einsum("ij,ij->j", d, d))
 
 
 def falling_roots(f, lo: np.ndarray, hi: np.ndarray, f_lo: np.ndarray, f_hi: np.ndarray,
@@ -279,50 +289,48 @@ class Nurbs(ArcLengthCurve):
 
     # -- parameter space ---------------------------------------------------------------------------
 
-    def _homogeneous(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
-        """A^(nu) (and w^(nu) in row 3 when rational), (3 or 4, n), for nu in ``orders``."""
-        return self._spline.derivatives(u, orders)
+    def _rows(self, u: np.ndarray, first: int, last: int) -> np.ndarray:
+        """C^(nu) for nu = first .. last, (last - first + 1, 3, n): from order 0 for a rational spline (the
+        quotient rule needs the lower orders), from any order for a polynomial one."""
+        hs = self._spline.derivatives(u, first, last)
+        if not self._rational:
+            return hs
+        w = hs[:, 3]
+        out = np.empty((last + 1, 3, u.size))
+        for k in range(last + 1):           # Leibniz rule on A = w C, solved for C^(k)
+            acc = out[k]
+            acc[...] = hs[k, :3]
+            for i in range(1, k + 1):
+                acc -= math.comb(k, i) * w[i] * out[k - i]
+            acc /= w[0]
+        return out
+
+    def _points(self, u: np.ndarray | float, first: int, last: int) -> tuple[np.ndarray, ...]:
+        """C^(nu) (n, 3) for nu = first .. last at parameters ``u`` (clipped to the knot range): views of one
+        C-ordered (orders, n, 3) array."""
+        rows = self._rows(self._u(u), 0 if self._rational else first, last)[-(last - first + 1):]
+        return tuple(np.ascontiguousarray(rows.transpose(0, 2, 1)))
 
     def _u(self, u: np.ndarray | float) -> np.ndarray:
         return np.clip(np.asarray(u, dtype=np.float64).reshape(-1), *self.domain)
 
-    def _rows(self, u: np.ndarray, orders: tuple[int, ...]) -> list[np.ndarray]:
-        """C^(nu) (3, n) for nu in ``orders``: consecutive, from 0 for a rational spline (the quotient rule
-        needs the lower orders), from any order for a polynomial one."""
-        hs = self._homogeneous(u, orders)
-        if not self._rational:
-            return hs
-        w = [h[3] for h in hs]
-        binom = ((1,), (1, 1), (1, 2, 1), (1, 3, 3, 1))
-        out: list[np.ndarray] = []
-        for k in orders:                    # Leibniz rule on A = w C, solved for C^(k)
-            acc = hs[k][:3].copy()
-            for i in range(1, k + 1):
-                acc -= binom[k][i] * w[i] * out[k - i]
-            acc /= w[0]
-            out.append(acc)
-        return out
-
     def evaluate(self, u: np.ndarray | float) -> np.ndarray:
         """Curve points C(u) (n, 3) mm at parameters ``u`` (clipped to the knot range)."""
-        return np.ascontiguousarray(self._rows(self._u(u), (0,))[0].T)
+        return self._points(u, 0, 0)[0]
 
     def derivatives(self, u: np.ndarray | float, order: int = 2) -> tuple[np.ndarray, ...]:
         """(C, C', ..., C^(order)) at parameters ``u``, each (n, 3): mm, mm/u, mm/u^2, mm/u^3 (order <= 3)."""
-        return tuple(np.ascontiguousarray(r.T) for r in self._rows(self._u(u), tuple(range(order + 1))))
+        return self._points(u, 0, order)
 
     def parametric_derivatives(self, u: np.ndarray | float, order: int) -> tuple[np.ndarray, ...]:
         """(C', ..., C^(order)) at parameters ``u``: a polynomial spline does not evaluate C for them."""
-        orders = tuple(range(1 if not self._rational else 0, order + 1))
-        rows = self._rows(self._u(u), orders)
-        return tuple(np.ascontiguousarray(r.T) for r in rows[-order:])
+        return self._points(u, 1, order)
 
     def speed(self, u: np.ndarray) -> np.ndarray:
         """|C'(u)| (n,), mm per unit parameter."""
         if not self._rational:
-            d, = self._homogeneous(u, (1,))
-            return _row_norms(d)
-        h, h1 = self._homogeneous(u, (0, 1))
+            return _row_norms(self._spline.derivatives(u, 1, 1)[0])
+        h, h1 = self._spline.derivatives(u, 0, 1)
         w = h[3]
         d = h1[:3] * w - h1[3] * h[:3]                          # C' = (A' w - w' A) / w^2
         return _row_norms(d) / (w * w)
