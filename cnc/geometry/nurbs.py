@@ -18,6 +18,7 @@ an adaptive Gauss-Legendre table over the knot spans plus Newton refinement (cnc
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -57,21 +58,27 @@ def _basis_polynomials(knots: np.ndarray, ls: np.ndarray, k: int) -> np.ndarray:
     and t_{i+j+1} - u = (t_{i+j+1} - t_l) - x, so each step is a product by a linear factor (a shift of the
     powers), all intervals at once. The denominators are positive on a non-empty interval."""
     size = k + 1
-    t0 = knots[ls]
+    t = knots[ls + np.arange(1 - k, k + 1)[:, None]] - knots[ls]     # row q: t[l + 1 - k + q] - t[l]
     n = np.zeros((size, size, ls.size))
     n[0, 0] = 1.0
     for j in range(1, size):
-        r = np.arange(j)[:, None]
-        temp = n[:j] / (knots[ls + 1 + r] - knots[ls - j + 1 + r])[:, None]      # N_{l-j+1+r, j-1} / width
-        left = (t0 - knots[ls - j + 1 + r])[:, None]           # u - t[l - j + 1 + r] = x + left
-        right = (knots[ls + 1 + r] - t0)[:, None]              # t[l + 1 + r] - u = right - x
-        new = np.zeros((j + 1, size, ls.size))
-        new[1:] += left * temp
-        new[1:, 1:] += temp[:, :-1]
-        new[:-1] += right * temp
-        new[:-1, 1:] -= temp[:, :-1]
-        n[:j + 1] = new
+        right, left = t[k:k + j, None], t[k - j:k, None]              # t[l + 1 + r] - t[l], t[l - j + 1 + r] - t[l]
+        temp = n[:j] / (right - left)                                 # N_{l-j+1+r, j-1} / (t[l+1+r] - t[l-j+1+r])
+        np.multiply(right, temp, out=n[:j])                           # function r: (t[l+1+r] - t[l] - x) temp[r]
+        n[j] = 0.0
+        n[:j, 1:] -= temp[:, :-1]
+        n[1:j + 1] -= left * temp                                     # function r + 1: (x + t[l] - t[l-j+1+r]) temp[r]
+        n[1:j + 1, 1:] += temp[:, :-1]                                # (power k of degree j - 1 is zero: dropped)
     return n
+
+
+@functools.cache
+def _derivative_map(k: int) -> tuple[np.ndarray, np.ndarray]:
+    """(power, factor), (k + 1, k + 1) and (k + 1, k + 1, 1, 1): the nu-th derivative of sum_p a_p x^p has
+    the coefficient a[power[nu, q]] factor[nu, q] = a_{q+nu} (q+nu)! / q! at x^q (0 where q + nu > k)."""
+    nu, q = np.indices((k + 1, k + 1))
+    factor = np.where(q + nu <= k, [[math.perm(b + a, a) for b in range(k + 1)] for a in range(k + 1)], 0.0)
+    return np.minimum(q + nu, k), factor[:, :, None, None].astype(np.float64)
 
 
 class BSpline:
@@ -102,14 +109,11 @@ class BSpline:
         basis = _basis_polynomials(knots, ls, k)                      # (r, q, P)
         ctrl = coefficients[:, ls - k + np.arange(k + 1)[:, None]]    # (dim, r, P): c_{l-k+r}
         origin = ctrl[:, :1]
-        a = np.einsum("drp,rqp->qdp", ctrl - origin, basis)           # (q, dim, P)
+        a = np.matmul(basis.T, (ctrl - origin).T).transpose(1, 2, 0)   # (q, dim, P): sum over r
         a[0] += origin[:, 0]
-        size = k + 1
-        table = np.zeros((size, size, dim, ls.size))                  # [nu, q]: the nu-th derivative's
-        for nu in range(size):
-            factor = np.array([math.perm(q + nu, nu) for q in range(size - nu)], dtype=np.float64)
-            table[nu, :size - nu] = a[nu:] * factor[:, None, None]
-        self._table = table.reshape(size * size * dim, ls.size)
+        power, factor = _derivative_map(k)
+        table = a.take(power, axis=0) * factor                        # [nu, q]: the nu-th derivative's
+        self._table = table.reshape((k + 1) ** 2 * dim, ls.size)
 
     def derivatives(self, u: np.ndarray, first: int, last: int) -> np.ndarray:
         """d^nu/du^nu at the parameters ``u`` (m,) for nu = first .. last (0 is the value): (last - first + 1,
