@@ -401,7 +401,7 @@ def test_rational_derivatives_match_scipy_homogeneous_quotient(degree):
     size = np.abs(points - points.mean(axis=0)).max()
     for nu, (got, expected) in enumerate(zip(nurbs.derivatives(u, 3), (c, c1, c2, c3))):
         scale = size if nu == 0 else np.abs(expected).max()
-        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-11 * scale, err_msg=f"order {nu}")
+        np.testing.assert_allclose(got, expected, rtol=0, atol=1e-12 * scale, err_msg=f"order {nu}")
     np.testing.assert_allclose(nurbs.speed(u), np.linalg.norm(c1, axis=1), rtol=1e-12)
 
 
