@@ -32,8 +32,6 @@ _GRID_PER_SPAN = 64         # samples of d kappa / du per knot span when bracket
 _CHUNK = 2048               # parameters per pass of BSpline.derivatives (its temporaries stay in cache)
 
 
-_BINOMIAL = np.array([[math.comb(k, i) for i in range(8)] for k in range(8)], dtype=np.float64)   # C(k, i)
-
 ROOT_STEPS = 40             # regula falsi steps refining the curvature maxima (all of a curve's at once)
 
 
@@ -305,8 +303,8 @@ class Nurbs(ArcLengthCurve):
         out = hs[:, :3] / w[0]                  # A^(k) / w
         ws = w[1:] / w[0]                       # w^(i) / w, i = 1 .. last
         for k in range(1, last + 1):            # Leibniz rule on A = w C, solved for C^(k)
-            terms = ws[:k, None] * out[k - 1::-1]                     # w^(i) / w C^(k-i), i = 1 .. k
-            out[k] -= np.dot(_BINOMIAL[k, 1:k + 1], terms.reshape(k, -1)).reshape(3, -1)
+            for i in range(1, k + 1):
+                out[k] -= math.comb(k, i) * ws[i - 1] * out[k - i]
         return out
 
     def _points(self, u: np.ndarray | float, first: int, last: int) -> tuple[np.ndarray, ...]:
