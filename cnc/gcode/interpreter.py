@@ -33,6 +33,7 @@ from cnc.gcode.motion_arcs import ArcMoves
 from cnc.geometry.rotary import PURE_MM, RotaryLine
 from cnc.gcode.motion_comp import CompMoves
 from cnc.gcode.motion_cycles import CYCLES, CycleMoves
+from cnc.gcode.motion_io import IO_CODES, M_WORDS, SWITCHES_AT_START, IOMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
 from cnc.gcode.motion_probe import PROBES, ProbeMoves
 from cnc.gcode.motion_rotary import EXTRA, ZERO6, RotaryMoves, has_extra
@@ -56,6 +57,38 @@ _GKEYS: dict[str, str] = {}
 _MKEYS: dict[str, str] = {}
 _NGC = re.compile(r"[#\[\]oO@^]").search
 _MSG_KINDS = re.compile(r"\s*(msg|print|debug)\s*,", re.IGNORECASE)
+_AXIS_NAMES = "xyzabcuvw"
+_COMP_CODES = {None: 400.0, "left": 410.0, "right": 420.0}
+
+_NAMED = {
+    "_vmajor": lambda i: 2, "_vminor": lambda i: 9,
+    "_line": lambda i: i.lineno, "_metric": lambda i: i.units == 1.0, "_imperial": lambda i: i.units != 1.0,
+    "_absolute": lambda i: i.absolute, "_incremental": lambda i: not i.absolute,
+    "_inverse_time": lambda i: i.inverse, "_units_per_minute": lambda i: not i.inverse,
+    "_units_per_rev": lambda i: 0, "_spindle_rpm_mode": lambda i: 1, "_spindle_css_mode": lambda i: 0,
+    "_ijk_absolute_mode": lambda i: i.arc_absolute,
+    "_lathe_diameter_mode": lambda i: i.diameter, "_lathe_radius_mode": lambda i: not i.diameter,
+    "_retract_r_plane": lambda i: i.retract == "G99", "_retract_old_z": lambda i: i.retract == "G98",
+    "_ccomp": lambda i: _COMP_CODES.get(i.comp.side if i.comp is not None else None, 400.0),
+    "_tool_offset": lambda i: any(i.tool_offset),
+    "_feed": lambda i: i.feed * 60.0 / i.units, "_rpm": lambda i: i.speed,
+    "_spindle_on": lambda i: i.spindle != "M5", "_spindle_cw": lambda i: i.spindle == "M3",
+    "_mist": lambda i: i.coolant == "M7", "_flood": lambda i: i.coolant == "M8",
+    "_feed_override": lambda i: i.switches["feed_override"],
+    "_speed_override": lambda i: i.switches["speed_override"],
+    "_adaptive_feed": lambda i: i.switches["adaptive_feed"], "_feed_hold": lambda i: i.switches["feed_hold"],
+    "_current_tool": lambda i: i.tool,
+    "_selected_tool": lambda i: i.selected_tool if i.selected_tool is not None else -1,
+    "_current_pocket": lambda i: i.pocket,
+    "_selected_pocket": lambda i: i.selected_pocket if i.selected_pocket is not None else -1,
+    "_coord_system": lambda i: float(i.work[1:].replace(".", "")) * (10.0 if "." not in i.work else 1.0),
+    "_plane": lambda i: {2: 170.0, 1: 180.0, 0: 190.0}[i.plane],
+    "_motion_mode": lambda i: float(i.motion.replace(".", "")) * 10 if i.motion else 800.0,
+    "_task": lambda i: 1, "_call_level": lambda i: len(i.params.frames) - 1, "_remap_level": lambda i: 0,
+}
+"""LinuxCNC's predefined named parameters (``#<_metric>`` ...) from the interpreter's state. A post is
+the machine running the program, so ``_task`` is 1 (0 is a GUI's preview); the version is 2.9's; the
+spindle is never in G96/G95 mode."""
 
 
 def _cos_sin(degrees: float) -> tuple[float, float]:
@@ -72,7 +105,7 @@ def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str
 
 
 class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolMoves,
-                  RotaryMoves, ProbeMoves):
+                  RotaryMoves, ProbeMoves, IOMoves):
     """RS274/NGC modal state machine for one program; feed it lines with :meth:`feed_line`.
 
     Arc and NURBS moves live in the :class:`ArcMoves` and :class:`NurbsMoves` mixins (same state).
@@ -119,6 +152,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self.pocket = 1                     # LinuxCNC's loaded-tool index (the sai starts at 1)
         self.spindle_tool = Tool(number=0)  # index 0 of the tool table: the loaded tool's entry
         self.spindle, self.speed, self.coolant = "M5", 0.0, "M9"
+        self.switches = dict(SWITCHES_AT_START)    # M48-M53 override switches (1 on, 0 off)
         self.feeds: set[float] = set()
         self.ended = False
         self.tape = 0                       # '%' markers seen
@@ -134,7 +168,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self.sub_path = tuple(sub_path) + m.program.subroutine_path
         self.source = LineSource((), file)   # replaced by lines(); feed_line alone has no jump targets
         self.source.now = lambda: (self.lineno, self.raw)
-        self.params = Parameters(self._predefined)
+        self.params = Parameters(self._predefined, self._assign)
         self.params.globals.update({"_value": 0.0, "_value_returned": 0.0})
         self.reader = Reader(self.params.get, self.params.exists)
         self.blocks_run = 0
@@ -304,20 +338,25 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             if 5401 <= key <= 5413:
                 return self._tool_parameter(key)
             return None
-        axis = "xyzabcuvw".find(key[1:]) if key.startswith("_") and len(key) == 2 else -1
+        if key.startswith("_abs_") and len(key) == 6 and key[5] in _AXIS_NAMES:
+            axis = _AXIS_NAMES.index(key[5])
+            return self.pos[axis] / self.units if axis < 3 else self.ext[axis - 3] / self._scale(axis - 3)
+        axis = _AXIS_NAMES.find(key[1:]) if key.startswith("_") and len(key) == 2 else -1
         if axis >= 0:
             return self._program(self.pos)[axis] if axis < 3 else \
                 self._program_ext()[axis - 3]
-        return {
-            "_line": float(self.lineno), "_metric": float(self.units == 1.0),
-            "_imperial": float(self.units != 1.0), "_absolute": float(self.absolute),
-            "_incremental": float(not self.absolute), "_feed": self.feed * 60.0 / self.units,
-            "_rpm": self.speed, "_current_tool": float(self.tool),
-            "_selected_tool": float(self.selected_tool if self.selected_tool is not None else -1),
-            "_coord_system": float(self.work[1:].replace(".", "")) * (10.0 if "." not in self.work else 1.0),
-            "_plane": {2: 170.0, 1: 180.0, 0: 190.0}[self.plane],
-            "_motion_mode": float(self.motion.replace(".", "")) * 10 if self.motion else 800.0,
-        }.get(key)
+        read = _NAMED.get(key)
+        return None if read is None else float(read(self))
+
+    def _assign(self, key: int, value: float) -> bool:
+        """A program's write to a predefined number LinuxCNC lets it set: the probe results #5061-#5070
+        (kept until the next probe move replaces them)."""
+        if 5061 <= key <= 5070:
+            r = list(self.probe_result)
+            r[key - 5061] = value
+            self.probe_result = tuple(r)
+            return True
+        return False
 
     def _tool_parameter(self, key: int) -> float:
         """#5401-#5413: the loaded tool's entry (user units); without a table the offset in force."""
@@ -581,7 +620,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         if "T" in vals:
             self._select_tool(vals)
         if mk:
-            items = self._mcodes_before(mk)
+            items = self._mcodes_before(mk, vals)
         if gk and (len(gk) > 1 or motion_code is None):
             used = self._modal_gcodes(gk, vals)
             if self._comp_items:
@@ -623,6 +662,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 self._m98_vals = vals
                 used = (used or set()) | {"P", "L"}
             items = self._mcodes_after(mk, items)
+            used = (used or set()).union(*(M_WORDS.get(k, ()) for k in mk))
         extra = vals.keys() - _ALWAYS_USED
         if extra and (used is None or not extra <= used):
             letter = sorted(extra - (used or set()))[0]
@@ -630,7 +670,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         return items
 
     # ----------------------------------------------------------------------------------------------
-    def _mcodes_before(self, mk) -> list | None:
+    def _mcodes_before(self, mk, vals) -> list | None:
         items = None
         for k in mk:
             if k == "6":
@@ -642,6 +682,10 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                     self.canon.spindle(self.spindle, self.speed)
             elif k in ("7", "8", "9"):
                 self.coolant = "M" + k
+            elif k in IO_CODES:
+                more = self._io_code(k, vals)
+                if more:
+                    items = (items or []) + more
         return items
 
     def _mcodes_after(self, mk, items):

@@ -8,7 +8,7 @@ The accepted line syntax is LinuxCNC's (RS274/NGC) without parameters and expres
   ``(MSG, text)`` is kept as a message;
 - ``/`` as the first character marks a block-delete line; ``%`` alone on a line is a tape marker;
 - numbers: ``1``, ``1.``, ``.5``, ``-0``, ``+2``, ``007``; no exponent (``1e-3`` is refused, never read as
-  ``X1`` plus an ``E`` word).
+  ``X1`` plus an ``E`` word); after an M number an ``E`` is a word (``M66E0`` is ``M66 E0``, as in LinuxCNC).
 
 The fast path is two C-level regex calls per line (a full-match check, then ``findall``); only a line that
 fails the check is scanned character by character (:func:`diagnose`) to name the column and the rule.
@@ -204,7 +204,7 @@ def scan(raw: str):
                 yield col, "error", f"number with more than {MAX_DIGITS} digits after {letter}", "number syntax"
                 return
             k = skip_ws(j)
-            if k < n and raw[k] in "eE" and raw[k - 1] not in " \t":    # 'X1 E2' is an E word
+            if k < n and raw[k] in "eE" and raw[k - 1] not in " \t" and letter != "M":   # 'X1 E2', 'M66E0': E words
                 yield k + 1, "error", (f"'E' after {letter}{number}: exponent notation (like 1e-3) is not "
                                        "allowed in G-code"), "number syntax"
                 return

@@ -5,8 +5,11 @@
   calls share them, as LinuxCNC's tests expect);
 - a named parameter without a leading ``_`` is local to the subroutine (or main program) that set it;
   reading one never set is an error; ``_`` names are global;
-- predefined read-only values (current position, offsets, modes: ``#5420``, ``#<_x>`` ...) come from
-  the interpreter through ``predefined(key)``, which returns None for keys it does not define.
+- predefined values (current position, offsets, modes: ``#5420``, ``#<_x>`` ...) come from the
+  interpreter through ``predefined(key)``, which returns None for keys it does not define. LinuxCNC
+  refuses writes to the numbered ones in :data:`READ_ONLY` only; a write to another predefined number
+  (``#5070=1`` before a probing loop) goes to the interpreter's ``assign(key, value)``, which returns
+  False where it cannot keep it (then the write is refused), and named ``_`` ones are all read-only.
 """
 
 from __future__ import annotations
@@ -21,16 +24,21 @@ MAX_NUMBERED = 5602
 ARGS = 30
 """#1..#30 are subroutine arguments."""
 
+READ_ONLY = frozenset((*range(5021, 5030), *range(5400, 5414), *range(5420, 5429)))
+"""LinuxCNC's read-only numbered parameters: machine position, loaded tool, current position."""
+
 
 class Parameters:
     """Numbered, local and global parameters; ``predefined(key)`` supplies the read-only ones."""
 
-    def __init__(self, predefined: Callable[[int | str], float | None]) -> None:
+    def __init__(self, predefined: Callable[[int | str], float | None],
+                 assign: Callable[[int, float], bool] = lambda key, value: False) -> None:
         self.numbered: dict[int, float] = {}
         self.globals: dict[str, float] = {}
         self.frames: list[dict[str, float]] = [{}]     # named locals of main, then of each O call
         self.saved_args: list[dict[int, float]] = []
         self.predefined = predefined
+        self.assign = assign
 
     def get(self, key: int | str) -> float:
         if isinstance(key, int):
@@ -60,8 +68,13 @@ class Parameters:
         if isinstance(key, int):
             if not 1 <= key < MAX_NUMBERED:
                 raise ParamError(f"parameter number #{key} out of range (1..{MAX_NUMBERED - 1})")
-            if key > 5000 and self.predefined(key) is not None:
+            if key in READ_ONLY:
                 raise ParamError(f"parameter #{key} is read-only (set by the interpreter)")
+            if key > 5000 and self.predefined(key) is not None:
+                if not self.assign(key, value):
+                    raise ParamError(f"writing parameter #{key} (a stored offset or mode) is not supported "
+                                     "yet: use G10 L2, G92 or a G54..G59.3 code")
+                return
             self.numbered[key] = value
         elif key.startswith("_"):
             if self.predefined(key) is not None and key not in self.globals:

@@ -1,0 +1,133 @@
+"""LinuxCNC's I/O and override M codes (M48-M53, M61, M62-M68, M66), its writable probe parameters and
+its predefined named parameters, against LinuxCNC's documented rules (G-code reference, M-codes and
+"Predefined named parameters"): the path a program describes is unchanged by output and override codes,
+M66 is a queue buster (the motion stops), and each refused form names the rule LinuxCNC's interpreter
+checks."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from cnc.errors import InputError
+from cnc.gcode import Diagnostics, iter_items, parse_text
+from cnc.gcode.tooltable import parse_tool_table
+from cnc.geometry import Dwell, Line, Stop
+
+BASE = "G21 G90 F600\nG1 X10\nG1 Y10\nG1 X0\nM2\n"
+
+
+def run(text: str, **kw):
+    """(items, printed values) of a program; ``(PRINT, ...)`` lines give the values read."""
+    d = Diagnostics()
+    items = list(iter_items(text.split("\n"), file="t.ngc", diagnostics=d, **kw))
+    values = [float(v) for line in d.printed for v in line.split()]
+    return items, values
+
+
+def path(items):
+    return [(tuple(it.start), tuple(it.end)) for it in items if isinstance(it, Line)]
+
+
+def err(text: str, **kw) -> InputError:
+    with pytest.raises(InputError) as e:
+        parse_text(text, file="t.ngc", **kw)
+    return e.value
+
+
+def test_outputs_and_overrides_leave_the_path_and_its_stops_alone():
+    coded = ("G21 G90 F600\nM62 P1\nG1 X10\nM64 P2\nM68 E0 Q45.5\nG1 Y10\nM67 E1 Q2\nM65 P2\nM63 P1\n"
+             "M48\nM49\nM50 P0\nM51 P1\nM52 P1\nM53 P0\nG1 X0\nM2\n")
+    plain, _ = run(BASE)
+    items, _ = run(coded)
+    assert path(items) == path(plain)
+    assert [type(it) for it in items] == [type(it) for it in plain]
+
+
+def test_m_number_followed_by_e_is_an_e_word_not_an_exponent():
+    items, _ = run("G21 F600\nm66e0l0\nm68e2q10\nG1 X1\nM2\n")
+    assert [it.code for it in items if isinstance(it, Stop)] == ["M66", "M2"]
+    assert "exponent" in err("G1 X1e3 F100\n").message      # after an axis word it still is
+
+
+def test_m66_stops_the_motion_between_the_moves():
+    items, _ = run("G21 F600\nG1 X10\nM66 P0 L0\nG1 X20\nM2\n")
+    kinds = [type(it).__name__ if not isinstance(it, Stop) else it.code for it in items]
+    assert kinds == ["Line", "M66", "Line", "M2"]
+
+
+@pytest.mark.parametrize("mode, waits, result", [(0, 0.0, 0.0), (4, 0.0, 0.0), (1, 2.5, -1.0),
+                                                 (2, 2.5, -1.0), (3, 2.5, -1.0)])
+def test_m66_on_a_machine_whose_inputs_stay_low(mode, waits, result):
+    """Inputs read 0 and never change: wait-for-low and immediate succeed at once (#5399 = the input,
+    0); a rise, fall or high never comes, so the wait ends at the Q timeout with #5399 = -1."""
+    items, printed = run(f"G21 F600\nM66 P3 L{mode} Q2.5\n(PRINT,#5399)\nG1 X1\nM2\n")
+    assert sum(it.seconds for it in items if isinstance(it, Dwell)) == waits
+    assert printed == [result]
+
+
+@pytest.mark.parametrize("block, rule", [
+    ("M66 P1 E1", "Both digital and analog"),
+    ("M66 P1 L3", "Zero timeout"),
+    ("M66 E0 L1 Q1", "Analog input with wait not immediate"),
+    ("M66 L0", "missing P and E"),
+    ("M62", "No valid P word with M62"),
+    ("M68 Q3", "Invalid analog index with M68"),
+    ("M61", "non-negative Q-word"),
+    ("M64 P1 M68 E0 Q1", "same modal group"),
+    ("M48 M49", "same modal group"),
+    ("G1 X1 E2", "E word not used"),
+])
+def test_refused_forms(block, rule):
+    e = err(f"G21 F600\n{block}\nM2\n")
+    assert rule in e.message and e.line == 2
+
+
+def test_io_codes_are_refused_with_cutter_compensation_on():
+    table = parse_tool_table("T1 P1 D2\n")
+    e = err("G21 F600 T1 M6\nG41 D1\nG1 X10\nM62 P0\nG1 Y10\nG40\nM2\n", tool_table=table)
+    assert e.line == 4 and "cutter radius compensation" in e.message
+
+
+def test_m61_loads_a_tool_without_a_tool_change():
+    table = parse_tool_table("T3 P1 D6 Z10\nT7 P2 D4 Z20\n")
+    d = Diagnostics()
+    from cnc.gcode.interpreter import Interpreter
+    from cnc.gcode.program import _run
+    interp = Interpreter(None, file="t.ngc", diagnostics=d, tool_table=table)
+    src = "G21 F600\nM61 Q7\n(PRINT,#<_current_tool> #5400 #5403)\nG43\nG1 X1 Z0\nM2\n"
+    items = list(_run(interp, src.split("\n")))
+    assert [float(v) for v in d.printed[0].split()] == [7.0, 7.0, 20.0]
+    assert [it.code for it in items if isinstance(it, Stop)] == ["M2"]          # no M6 stop
+    (line,) = [it for it in items if isinstance(it, Line)]
+    assert np.allclose(line.end, [1.0, 0.0, 20.0])                              # G43: tool 7's Z offset
+    e = err("G21\nM61 Q9\nM2\n", tool_table=table)
+    assert "not found in the tool table" in e.message and e.line == 2
+
+
+def test_probe_results_are_writable_and_the_position_is_not():
+    """LinuxCNC refuses writes to #5021-#5029, #5400-#5413 and #5420-#5428 only: a probing loop may
+    set #5070 itself, and the next probe move replaces it."""
+    _, printed = run("G21 F600\nG0 Z10\n#5070=1\n#5063=-4\n(PRINT,#5070 #5063)\nG38.2 Z-5\n(PRINT,#5070 #5063)\nM2\n")
+    assert printed == [1.0, -4.0, 1.0, 0.0]           # the probe trips at the surface, machine Z 0
+    for key in (5021, 5400, 5420, 5428):
+        assert "read-only" in err(f"#{key}=1\nM2\n").message
+
+
+def test_predefined_named_parameters_follow_the_modal_state():
+    src = ("G20 G91 G93 G99 G90.1 M4 S300 M7\nM50 P0\nM52 P1\n"
+           "(PRINT,#<_imperial> #<_incremental> #<_inverse_time> #<_units_per_minute> #<_retract_r_plane> "
+           "#<_ijk_absolute_mode> #<_spindle_on> #<_spindle_cw> #<_mist> #<_flood> #<_feed_override> "
+           "#<_adaptive_feed> #<_speed_override> #<_task> #<_call_level> #<_ccomp>)\n"
+           "G21 G90 G94 G98 M3 M8 F60\nG0 X2 Y3 Z4\nM48\n"
+           "(PRINT,#<_metric> #<_absolute> #<_units_per_minute> #<_retract_old_z> #<_spindle_cw> #<_flood> "
+           "#<_feed_override> #<_abs_x> #<_abs_y> #<_abs_z>)\nM2\n")
+    _, printed = run(src)
+    assert printed == [1, 1, 1, 0, 1, 1, 1, 0, 1, 0, 0, 1, 1, 1, 0, 400,
+                       1, 1, 1, 1, 1, 1, 1, 2, 3, 4]
+
+
+def test_call_level_counts_the_o_calls():
+    _, printed = run("o<inner> sub\n(PRINT,#<_call_level>)\no<inner> endsub\n(PRINT,#<_call_level>)\n"
+                     "o<inner> call\nM2\n")
+    assert printed == [0.0, 1.0]
