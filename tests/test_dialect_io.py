@@ -131,3 +131,28 @@ def test_call_level_counts_the_o_calls():
     _, printed = run("o<inner> sub\n(PRINT,#<_call_level>)\no<inner> endsub\n(PRINT,#<_call_level>)\n"
                      "o<inner> call\nM2\n")
     assert printed == [0.0, 1.0]
+
+
+def test_g96_changes_the_spindle_only():
+    """G96 D S: S is a surface speed, D the rev/min cap; no axis moves with the spindle, so the path is
+    the one G97 gives, and the mode is LinuxCNC's #<_spindle_css_mode>."""
+    body = "G1 X10 F600\nG2 X20 R5\nG1 Y5\n(PRINT,#<_spindle_css_mode> #<_spindle_rpm_mode>)\nM2\n"
+    css, p_css = run("G21 G96 D2500 S200 M3\n" + body)
+    rpm, p_rpm = run("G21 G97 S1000 M3\n" + body)
+    assert [(type(a), tuple(getattr(a, "end", ()))) for a in css] == \
+        [(type(b), tuple(getattr(b, "end", ()))) for b in rpm]
+    assert p_css == [1.0, 0.0] and p_rpm == [0.0, 1.0]
+
+
+def test_g96_canonical_call_and_synchronized_moves():
+    from cnc.gcode.canon import Canon
+    from cnc.gcode.interpreter import Interpreter
+    from cnc.gcode.program import _run
+    out: list[str] = []
+    interp = Interpreter(None, file="t.ngc", canon=Canon(out.append))
+    interp.canon.begin(interp)
+    list(_run(interp, "G21 G96 D2500 S200 M3\nG97 S900\nM2\n".split("\n")))
+    modes = [line.split(None, 2)[2] for line in out if "SET_SPINDLE_MODE" in line]
+    assert modes[:2] == ["SET_SPINDLE_MODE(0 2500.0000)", "SET_SPINDLE_MODE(0 0.0000)"]
+    e = err("G21 G96 S200 M3\nG33 Z-1 K1\nM2\n")
+    assert e.line == 2 and "G97" in e.message

@@ -18,7 +18,7 @@ G_GROUPS: dict[str, int] = {
     "20": 6, "21": 6,
     "40": 7, "41": 7, "42": 7, "41.1": 7, "42.1": 7,
     "43": 8, "43.1": 8, "49": 8,
-    "97": 14,
+    "96": 14, "97": 14,
     "7": 15, "8": 15,
     "98": 10, "99": 10,
     "54": 12, "55": 12, "56": 12, "57": 12, "58": 12, "59": 12, "59.1": 12, "59.2": 12, "59.3": 12,
@@ -45,7 +45,6 @@ G_REFUSED: dict[str, str] = {
     **_refuse("74", "the left-hand tapping cycle G74 is not supported yet"),
     **_refuse("92.2 92.3", "G92.2/G92.3 (suspending/restoring G92 offsets) are not supported yet"),
     **_refuse("95", "feed per revolution G95 is not supported yet (use G94 units per minute)"),
-    **_refuse("96", "constant surface speed G96 is not supported yet"),
     **_refuse("70 71", "G70/G71 (MillMaster inch/metric, or Fanuc lathe cycles) are not supported yet; "
                        "use G20/G21"),
 }
@@ -63,6 +62,7 @@ M_GROUPS: dict[str, int] = {
 
 M_REFUSED: dict[str, str] = {
     **_refuse("60", "pallet change M60 is not supported yet"),
+    **_refuse("70 71 72 73", "saving and restoring the modal state M70-M73 is not supported yet"),
 }
 
 STOPS = {"0": "M0", "1": "M1", "2": "M2", "30": "M30"}

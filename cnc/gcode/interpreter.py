@@ -65,7 +65,8 @@ _NAMED = {
     "_line": lambda i: i.lineno, "_metric": lambda i: i.units == 1.0, "_imperial": lambda i: i.units != 1.0,
     "_absolute": lambda i: i.absolute, "_incremental": lambda i: not i.absolute,
     "_inverse_time": lambda i: i.inverse, "_units_per_minute": lambda i: not i.inverse,
-    "_units_per_rev": lambda i: 0, "_spindle_rpm_mode": lambda i: 1, "_spindle_css_mode": lambda i: 0,
+    "_units_per_rev": lambda i: 0, "_spindle_rpm_mode": lambda i: i.css is None,
+    "_spindle_css_mode": lambda i: i.css is not None,
     "_ijk_absolute_mode": lambda i: i.arc_absolute,
     "_lathe_diameter_mode": lambda i: i.diameter, "_lathe_radius_mode": lambda i: not i.diameter,
     "_retract_r_plane": lambda i: i.retract == "G99", "_retract_old_z": lambda i: i.retract == "G98",
@@ -87,8 +88,8 @@ _NAMED = {
     "_task": lambda i: 1, "_call_level": lambda i: len(i.params.frames) - 1, "_remap_level": lambda i: 0,
 }
 """LinuxCNC's predefined named parameters (``#<_metric>`` ...) from the interpreter's state. A post is
-the machine running the program, so ``_task`` is 1 (0 is a GUI's preview); the version is 2.9's; the
-spindle is never in G96/G95 mode."""
+the machine running the program, so ``_task`` is 1 (0 is a GUI's preview); the version is 2.9's; feed
+per revolution (G95) is never in force."""
 
 
 def _cos_sin(degrees: float) -> tuple[float, float]:
@@ -152,6 +153,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self.pocket = 1                     # LinuxCNC's loaded-tool index (the sai starts at 1)
         self.spindle_tool = Tool(number=0)  # index 0 of the tool table: the loaded tool's entry
         self.spindle, self.speed, self.coolant = "M5", 0.0, "M9"
+        self.css: float | None = None       # G96: the D maximum rev/min (1e30 without D); None in G97
         self.switches = dict(SWITCHES_AT_START)    # M48-M53 override switches (1 on, 0 off)
         self.feeds: set[float] = set()
         self.ended = False
@@ -596,6 +598,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 motion_code = k
             elif grp == 0:
                 group0 = k
+        if "96" in gk or "97" in gk:                      # the spindle mode comes first (LinuxCNC)
+            used = self._spindle_mode("96" in gk, vals)
         if "93" in gk or "94" in gk:                      # the feed mode comes before F (LinuxCNC)
             self._feed_mode("93" in gk)
         if "F" in vals:                                   # F in the units before this block's G20/G21
@@ -622,7 +626,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         if mk:
             items = self._mcodes_before(mk, vals)
         if gk and (len(gk) > 1 or motion_code is None):
-            used = self._modal_gcodes(gk, vals)
+            used = self._modal_gcodes(gk, vals) | (used or set())
             if self._comp_items:
                 items = (items or []) + self._comp_items
                 self._comp_items = None
@@ -714,6 +718,14 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 if self.canon is not None:
                     self.canon.end(k) if k in ("2", "30") else self.canon.stop(code)
         return items
+
+    def _spindle_mode(self, css: bool, vals) -> set[str]:
+        """G96 [D<max rpm>] (S is then a surface speed) or G97 (S in rev/min). The spindle turns no axis,
+        so the mode changes no motion; only spindle-synchronized moves read it (refused in G96)."""
+        self.css = (abs(float(vals["D"])) if "D" in vals else 1e30) if css else None
+        if self.canon is not None:
+            self.canon.call(f"SET_SPINDLE_MODE(0 {self.css or 0.0:.4f})")
+        return {"D"} if css and "D" in vals else set()
 
     def _dwell(self, vals) -> Dwell:
         if "P" not in vals:

@@ -140,6 +140,9 @@ class CycleMoves:
         revolution; ``letter`` is the word a feed error points at, ``axis`` the one a travel error does."""
         feed = self.feed
         if self.canon is None:                        # the canonical calls keep LinuxCNC's feed untouched
+            if self.css is not None:
+                raise Fault(f"{name} in G96 (constant surface speed): the simulated spindle turns at S rev/min "
+                            "only; program G97 first", f"{name} needs G97", "G")
             feed = spindle_sync.sync_feed_mm_s(pitch, self.speed, self.units)
             if not feed > 0.0:
                 raise Fault(f"{name} with spindle speed S0 or pitch 0: the synchronized feed {letter}*S is 0",
