@@ -156,3 +156,37 @@ def test_g96_canonical_call_and_synchronized_moves():
     assert modes[:2] == ["SET_SPINDLE_MODE(0 2500.0000)", "SET_SPINDLE_MODE(0 0.0000)"]
     e = err("G21 G96 S200 M3\nG33 Z-1 K1\nM2\n")
     assert e.line == 2 and "G97" in e.message
+
+
+# --- M70-M73: the modal state saved and restored (LinuxCNC's "M70-M73" section) -------------------
+
+STATE = "(PRINT,#<_metric> #<_absolute> #<_feed> #<_rpm> #<_plane> #<_spindle_on> #<_flood>)\n"
+
+
+def test_m70_m72_restore_at_the_top_level_and_m71_forgets():
+    src = ("G21 G90 G17 F200 S1200 M3 M8\nM70\nG20 G91 G18\nF5 S120 M5 M9\n" + STATE + "M72\n" + STATE
+           + "G91 F7\nM72\n" + STATE + "M71\nM2\n")
+    _, p = run(src)
+    assert p[0:7] == [0, 0, 5, 120, 180, 0, 0]
+    assert p[7:14] == [1, 1, 200, 1200, 170, 1, 1]
+    assert p[14:21] == p[7:14]                      # M72 leaves the state saved: a second restore works
+    e = err("G21 F10\nM70\nM71\nM72\nM2\n")
+    assert e.line == 4 and "M70/M73" in e.message
+
+
+def test_m73_restores_when_the_subroutine_returns():
+    src = ("o<sub> sub\nM73\nG20 G91\nF5 S300\nG64 P0.5\n" + STATE + "o<sub> endsub\n"
+           "G21 G90 F200 S2500 G61\no<sub> call\n" + STATE + "G1 X1\nG1 Y1\nM2\n")
+    items, p = run(src)
+    assert p[:4] == [0, 0, 5, 300] and p[7:11] == [1, 1, 200, 2500]
+    lines = [it for it in items if isinstance(it, Line)]
+    assert all(it.blend.mode == "G61" for it in lines)             # the path mode came back too
+    assert lines[0].feed == pytest.approx(200 / 60)                 # F200 mm/min, in mm/s
+
+
+def test_m73_restores_g64_tolerance_in_the_saved_units():
+    src = ("o<sub> sub\nM73\nG21 G64 P0.2\no<sub> endsub\nG20 G64 P0.001 F10\no<sub> call\nG1 X1\nM2\n")
+    items, _ = run(src)
+    (line,) = [it for it in items if isinstance(it, Line)]
+    assert line.blend.mode == "G64" and line.blend.p == pytest.approx(0.0254)
+    assert line.end[0] == pytest.approx(25.4)                       # G20 back in force

@@ -55,6 +55,7 @@ M_GROUPS: dict[str, int] = {
     "6": 6, "61": 6,
     "62": 5, "63": 5, "64": 5, "65": 5, "66": 5, "67": 5, "68": 5,
     "48": 9, "49": 9, "50": 9, "51": 9, "52": 9, "53": 9,
+    "70": 11, "71": 11, "72": 11, "73": 11,
     "3": 7, "4": 7, "5": 7,
     "7": 8, "8": 8, "9": 8,
     "98": 10, "99": 10,
@@ -62,7 +63,6 @@ M_GROUPS: dict[str, int] = {
 
 M_REFUSED: dict[str, str] = {
     **_refuse("60", "pallet change M60 is not supported yet"),
-    **_refuse("70 71 72 73", "saving and restoring the modal state M70-M73 is not supported yet"),
 }
 
 STOPS = {"0": "M0", "1": "M1", "2": "M2", "30": "M30"}

@@ -34,6 +34,7 @@ from cnc.geometry.rotary import PURE_MM, RotaryLine
 from cnc.gcode.motion_comp import CompMoves
 from cnc.gcode.motion_cycles import CYCLES, CycleMoves
 from cnc.gcode.motion_io import IO_CODES, M_WORDS, SWITCHES_AT_START, IOMoves
+from cnc.gcode.modal_state import STATE_CODES, ModalStateMoves
 from cnc.gcode.motion_nurbs import NurbsMoves
 from cnc.gcode.motion_probe import PROBES, ProbeMoves
 from cnc.gcode.motion_rotary import EXTRA, ZERO6, RotaryMoves, has_extra
@@ -106,7 +107,7 @@ def _axis_words(vx: str | None, vy: str | None, vz: str | None) -> dict[str, str
 
 
 class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolMoves,
-                  RotaryMoves, ProbeMoves, IOMoves):
+                  RotaryMoves, ProbeMoves, IOMoves, ModalStateMoves):
     """RS274/NGC modal state machine for one program; feed it lines with :meth:`feed_line`.
 
     Arc and NURBS moves live in the :class:`ArcMoves` and :class:`NurbsMoves` mixins (same state).
@@ -155,6 +156,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self.spindle, self.speed, self.coolant = "M5", 0.0, "M9"
         self.css: float | None = None       # G96: the D maximum rev/min (1e30 without D); None in G97
         self.switches = dict(SWITCHES_AT_START)    # M48-M53 override switches (1 on, 0 off)
+        self.saved_states: dict[int, dict] = {}      # M70/M73 state of each call level
+        self.restore_on_return: set[int] = set()     # call levels whose M73 state their return restores
         self.feeds: set[float] = set()
         self.ended = False
         self.tape = 0                       # '%' markers seen
@@ -686,6 +689,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                     self.canon.spindle(self.spindle, self.speed)
             elif k in ("7", "8", "9"):
                 self.coolant = "M" + k
+            elif k in STATE_CODES:
+                self._state_code(k)
             elif k in IO_CODES:
                 more = self._io_code(k, vals)
                 if more:

@@ -167,6 +167,7 @@ class OWordMoves:
         return values[0] != 0.0
 
     def _return(self, value: float | None) -> None:
+        self._state_return()
         self.params.pop()
         self.source.ret()
         self.params.globals["_value"] = 0.0 if value is None else value
