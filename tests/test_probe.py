@@ -136,3 +136,13 @@ def test_pcb2gcode_autolevel_cuts_relative_to_the_probed_surface(tmp_path):
     run = [sys.executable, "-m", "cnc"]
     assert subprocess.run(run + ["post", str(PCB), "-o", str(out)], capture_output=True).returncode == 0
     assert subprocess.run(run + ["audit", str(out)], capture_output=True).returncode == 0
+
+
+def test_probe_lifted_off_by_g38_5_slides_clear_along_the_surface(tmp_path):
+    """A G38.5 stops where the contact is lost, so the probe then reads clear at the surface: a G38.3
+    along the surface makes no contact (#5070 = 0) and a G38.2 down trips at once, on the surface (the
+    loop of LinuxCNC's smartprobe.ngc, which never ended when the surface point read as contact)."""
+    z, x = "(PRINT,v=#5070)\n(PRINT,v=#5063)\n", "(PRINT,v=#5070)\n(PRINT,v=#5061)\n"
+    src = ("G21 F100\nG0 Z5\nG38.2 Z-5\nG38.5 Z5\n" + z + "G38.3 X10\n" + x + "G38.2 Z-5\n" + z
+           + "G38.3 X20\n" + x + "M2\n")
+    assert printed(tmp_path, src, surface(-2.0)) == [1.0, -2.0, 0.0, 10.0, 1.0, -2.0, 1.0, 10.0]

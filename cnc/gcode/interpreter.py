@@ -133,6 +133,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self.rapid_feed = float(m.motion.rapid_feed_mm_s)
         self.motion: str | None = None      # '0', '1', '2', '3', '5', '5.1', '5.2', '6.2' or None (start, G80, G5.3)
         self.probe_result = (0.0,) * 10             # #5061-#5069 (program units, degrees) and #5070
+        self.probe_touching = True                  # what the probe reads exactly at the surface
         self.g5_reflection: tuple[tuple[float, float], list[float]] | None = None   # (-P, -Q) of the last G5
         #                                   (program units) and its end point (machine mm)
         self.plane = 2

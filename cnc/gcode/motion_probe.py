@@ -2,7 +2,10 @@
 
 A mixin of :class:`cnc.gcode.interpreter.Interpreter`. The workpiece is a flat top at machine Z
 ``machine.probe.surface_z_mm`` (mm): the controlled point (machine coordinates, tool length included) is in
-contact where its Z is at or below it. A probe move is the straight feed move toward the programmed point,
+contact where its Z is below it. Exactly at the surface the probe reads what it read when a probe move last
+stopped there: touching after G38.2/G38.3 (and at the start), clear after G38.4/G38.5, which stop where the
+contact is lost; so a G38.3 along the surface after a G38.5 slides clear, as a real probe lifted off by the
+move does, instead of tripping again at once. A probe move is the straight feed move toward the programmed point,
 cut where the probe changes state (G38.2/G38.3: first contact, G38.4/G38.5: loss of contact): the point of
 the line where z equals the surface, in closed form. The move ends there at rest (a zero-time stop, so the
 planner brings the speed to 0 at the trip point) and the tool stays there.
@@ -22,21 +25,24 @@ from cnc.geometry import Dwell, Line
 PROBES = ("38.2", "38.3", "38.4", "38.5")
 
 
-def in_target_state(z: float, surface: float, toward: bool) -> bool:
-    """The probe at machine Z ``z`` (mm) is already in the state the move seeks (touching / clear)."""
-    return z <= surface if toward else z > surface
+def in_target_state(z: float, surface: float, toward: bool, touching: bool = True) -> bool:
+    """The probe at machine Z ``z`` (mm) is already in the state the move seeks (touching / clear);
+    ``touching`` is what it reads exactly at the surface."""
+    contact = z < surface or (z == surface and touching)
+    return contact if toward else not contact
 
 
-def trip_fraction(z0: float, z1: float, surface: float, toward: bool) -> float | None:
+def trip_fraction(z0: float, z1: float, surface: float, toward: bool, touching: bool = True) -> float | None:
     """Fraction t in [0, 1] of the move from Z ``z0`` to ``z1`` (mm) where the probe changes state, or None.
 
-    ``toward`` (G38.2/3): the first point with z <= surface; else (G38.4/5) the point where the move leaves
-    the contact region z <= surface (z = surface on the way up). 0 where it starts in the sought state.
+    ``toward`` (G38.2/3): the first point in contact (z = surface on the way down; a move along the surface
+    from a clear start stays clear); else (G38.4/5) the point where the move leaves the contact region
+    (z = surface on the way up). 0 where it starts in the sought state.
     """
-    if in_target_state(z0, surface, toward):
+    if in_target_state(z0, surface, toward, touching):
         return 0.0
     if toward:
-        return (z0 - surface) / (z0 - z1) if z1 <= surface else None
+        return (z0 - surface) / (z0 - z1) if z1 < surface or (z1 == surface and z0 > surface) else None
     return (surface - z0) / (z1 - z0) if z1 > surface else None
 
 
@@ -68,8 +74,9 @@ class ProbeMoves:
             self.canon.probe(end)
         surface = float(self.machine.probe.surface_z_mm)
         toward = mode in ("38.2", "38.3")
-        t = trip_fraction(start[2], end[2], surface, toward)
-        if errors and in_target_state(start[2], surface, toward):
+        touching = self.probe_touching
+        t = trip_fraction(start[2], end[2], surface, toward, touching)
+        if errors and in_target_state(start[2], surface, toward, touching):
             raise Fault("Probe is already tripped when starting G38.2 or G38.3 move" if toward else
                         "Probe is already clear when starting G38.4 or G38.5 move", "probe starts untripped",
                         first_axis(vals))
@@ -87,6 +94,8 @@ class ProbeMoves:
             trip = [a + t * (b - a) for a, b in zip(start, end)]
             trip[2] = surface                  # exactly on the surface (no rounding of a + t (b - a))
         self.probe_result = (*self._program(trip), *self._program_ext(), float(t is not None))
+        if t is not None:
+            self.probe_touching = toward
         items: list = [Dwell(0.0, self.lineno)]
         if trip != start:
             self._check_limits([min(a, b) for a, b in zip(start, trip)], [max(a, b) for a, b in zip(start, trip)])
