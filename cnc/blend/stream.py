@@ -5,7 +5,8 @@ same path with every junction under G64 that is not curvature-continuous replace
 deviation from the programmed path is at most the active tolerance: G64 P<tol> (mm), or the machine default
 for G64 without P. Between two lines: a symmetric clothoid pair (``cnc.blend.clothoid``); at arcs and NURBS:
 a G2 quintic (``cnc.blend.quintic``); runs of CAM polylines are first fitted by a spline
-(``cnc.blend.polyline``). The neighbours are trimmed to meet the transition: the junction at a line's start
+(``cnc.blend.polyline``). A NURBS is first cut where its curvature may jump inside it (a quadratic's knots,
+``cnc.geometry.nurbs_split``), so that those jumps are junctions too. The neighbours are trimmed to meet the transition: the junction at a line's start
 takes at most half of it (``MAX_TRIM``), the one at its end the rest (``FREE_TRIM`` of a line whose start no
 corner took); arcs and NURBS give at most half at each end. A line that two corners would leave as a sliver
 is taken by them (the two pairs meet).
@@ -40,6 +41,7 @@ from cnc.blend.stoptime import CornerLimits
 from cnc.geometry.frenet import frenet, vector_norm
 from cnc.geometry.base import Blend, Dwell, Stop
 from cnc.geometry.line import Line
+from cnc.geometry.nurbs_split import split_curves
 
 DEFAULT_TOLERANCE_MM = 0.01  # G64 without P when the machine config names none
 MAX_TRIM = 0.5               # fraction of a line that the corner at its start may take (its end: the rest)
@@ -346,7 +348,7 @@ def blend_segments(items: Iterable, tolerance_default: float = DEFAULT_TOLERANCE
     """
     stats = BlendStats() if stats is None else stats
     b = _Blender(float(tolerance_default), stats, limits)
-    for item in fit_polylines(items, float(tolerance_default)):
+    for item in fit_polylines(split_curves(items), float(tolerance_default)):
         if getattr(item, "fitted", False):
             stats.fitted += 1
         if type(item) is Line:
