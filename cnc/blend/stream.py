@@ -37,9 +37,11 @@ from cnc.blend.clothoid import Clothoid, shape_ratios
 from cnc.blend.polyline import FIT_SHARE, fit_polylines
 from cnc.blend.quintic import fit, part, transition
 from cnc.blend.stoptime import CornerLimits
-from cnc.geometry.frenet import frenet, vector_norm
 from cnc.geometry.base import Blend, Dwell, Stop
+from cnc.geometry.frenet import frenet, vector_norm
+from cnc.geometry.knots import split_nonsmooth
 from cnc.geometry.line import Line
+from cnc.geometry.nurbs import Nurbs
 
 DEFAULT_TOLERANCE_MM = 0.01  # G64 without P when the machine config names none
 MAX_TRIM = 0.5               # fraction of a line that the corner at its start may take (its end: the rest)
@@ -354,6 +356,9 @@ def blend_segments(items: Iterable, tolerance_default: float = DEFAULT_TOLERANCE
         elif getattr(item, "rotary", None) is not None:
             yield from b.flush()                     # a move that turns rotary axes is never blended:
             yield item                               # its junctions are stops (cnc.spans.cut.add_rotary)
+        elif isinstance(item, Nurbs):
+            for piece in split_nonsmooth(item):      # knots where it is at most C1 are junctions too
+                yield from b.other(piece)
         elif isinstance(item, (Dwell, Stop)):
             yield from b.flush()
             if isinstance(item, Stop) and item.code in PROGRAM_END:
