@@ -263,6 +263,8 @@ class _Cutter:
             brk, limit = _junction(self.last_end, start_end, self.last, self.last_v, seg, vseg)
             if brk and limit > 0 and _chained(self.last, self.v_max, seg, vseg):
                 brk = False
+            elif not brk and _share_apart(self.share, share):
+                brk = True
             if brk or len(self.segs) >= MAX_PIECES:
                 out = self.close(limit)
         # a span of ``Line`` s only keeps each line's start point and unit tangent (``Span.of_arrays``)
@@ -355,6 +357,23 @@ class _Cutter:
         self.last, self.last_v, self.last_line = seg, vseg, False
         self.last_end = _ends(seg, self.budget.shared(share), vseg, frame)[1]
         return out
+
+
+def _share_apart(open_share: tuple | None, share: tuple | None) -> bool:
+    """A joint between a piece whose tangential share is below CURVE_SHARE_MIN (a corner transition's) and
+    one whose share is not (a line's, None, an arc's or a NURBS's) is a break point, though the motion need
+    not slow there.
+
+    A span takes the lowest share of its pieces (``lower_share``): merged with a transition of share 0.15
+    (a CAM fillet's quintic at its feed, whose curvature takes most of the axis jerk there), the lines
+    around it would speed up and slow down at 0.15 of the acceleration and jerk. Apart, they keep their own
+    budget and the transition is crossed at about its cap."""
+    return _low(open_share) != _low(share)
+
+
+def _low(share: tuple | None) -> bool:
+    """A tangential share below CURVE_SHARE_MIN in acceleration or jerk (a corner transition's)."""
+    return share is not None and (share[0] < CURVE_SHARE_MIN or share[1] < CURVE_SHARE_MIN)
 
 
 CHAIN_RATIO = 0.5     # consecutive corner transitions whose velocity caps are within this ratio share a span
