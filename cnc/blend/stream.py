@@ -5,10 +5,11 @@ same path with every junction under G64 that is not curvature-continuous replace
 deviation from the programmed path is at most the active tolerance: G64 P<tol> (mm), or the machine default
 for G64 without P. Between two lines: a symmetric clothoid pair (``cnc.blend.clothoid``); at arcs and NURBS:
 a G2 quintic (``cnc.blend.quintic``); runs of CAM polylines are first fitted by a spline
-(``cnc.blend.polyline``). The neighbours are trimmed to meet the transition: the junction at a line's start
-takes at most half of it (``MAX_TRIM``), the one at its end the rest (``FREE_TRIM`` of a line whose start no
-corner took); arcs and NURBS give at most half at each end. A line that two corners would leave as a sliver
-is taken by them (the two pairs meet).
+(``cnc.blend.polyline``). A NURBS is first cut at its knots where it is at most C1 (``cnc.geometry.knots``),
+so that its corners and curvature jumps are junctions too. The neighbours are trimmed to meet the transition:
+the junction at a line's start takes at most half of it (``MAX_TRIM``), the one at its end the rest
+(``FREE_TRIM`` of a line whose start no corner took); arcs and NURBS give at most half at each end. A line
+that two corners would leave as a sliver is taken by them (the two pairs meet).
 
 A short arc that rounds a corner (its deviation from the corner of its tangents within the tolerance, as CAM
 output's fillets between lines) is not blended at each end but taken whole into one quintic from the segment
@@ -37,9 +38,11 @@ from cnc.blend.clothoid import Clothoid, shape_ratios
 from cnc.blend.polyline import FIT_SHARE, fit_polylines
 from cnc.blend.quintic import fit, part, transition
 from cnc.blend.stoptime import CornerLimits
-from cnc.geometry.frenet import frenet, vector_norm
 from cnc.geometry.base import Blend, Dwell, Stop
+from cnc.geometry.frenet import frenet, vector_norm
+from cnc.geometry.knots import split_nonsmooth
 from cnc.geometry.line import Line
+from cnc.geometry.nurbs import Nurbs
 
 DEFAULT_TOLERANCE_MM = 0.01  # G64 without P when the machine config names none
 MAX_TRIM = 0.5               # fraction of a line that the corner at its start may take (its end: the rest)
@@ -354,6 +357,9 @@ def blend_segments(items: Iterable, tolerance_default: float = DEFAULT_TOLERANCE
         elif getattr(item, "rotary", None) is not None:
             yield from b.flush()                     # a move that turns rotary axes is never blended:
             yield item                               # its junctions are stops (cnc.spans.cut.add_rotary)
+        elif isinstance(item, Nurbs):
+            for piece in split_nonsmooth(item):      # knots where it is at most C1 are junctions too
+                yield from b.other(piece)
         elif isinstance(item, (Dwell, Stop)):
             yield from b.flush()
             if isinstance(item, Stop) and item.code in PROGRAM_END:
