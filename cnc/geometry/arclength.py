@@ -51,32 +51,22 @@ def gauss_legendre(speed: Speed, a: np.ndarray, b: np.ndarray, order: int = _GL_
     return h * (f @ w)
 
 
-def _hermite(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, du: np.ndarray,
-             f0: np.ndarray, f1: np.ndarray) -> np.ndarray:
-    """Cubic Hermite interpolation of the inverse map u(s) on one interval (du/ds = 1/speed at the ends).
-
-    Falls back to linear where the cubic would not be monotone (Fritsch-Carlson: both end slopes within
-    3x the secant) or a speed is zero; the result is clipped to [u0, u0 + du].
-    """
-    m0, m1 = _hermite_slopes(ds, du, f0, f1)
-    return _hermite_at(s, s0, ds, u0, du, m0, m1, u0 + du)
-
-
 def _hermite_slopes(ds: np.ndarray, du: np.ndarray, f0: np.ndarray, f1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The end slopes (m0, m1) of ``_hermite`` on intervals of lengths ``ds`` (mm), parameter widths ``du``
-    and end speeds f0, f1 (mm per unit parameter): du over the interval from each end's slope, or the
-    secant ``du`` where the cubic would not be monotone or a speed is zero."""
-    with np.errstate(divide="ignore", invalid="ignore"):
-        m0, m1 = ds / f0, ds / f1                      # du over the interval, from the end slopes
-    du3 = 3.0 * du
-    ok = (f0 > 0) & (f1 > 0) & (m0 <= du3) & (m1 <= du3)
+    """The end slopes (m0, m1) of the cubic Hermite interpolation of the inverse map u(s) (du/ds = 1/speed
+    at the ends) on intervals of lengths ``ds`` (mm), parameter widths ``du`` and end speeds f0, f1 >= 0 (mm
+    per unit parameter): du over the interval from each end's slope, or the secant ``du`` (linear) where
+    the cubic would not be monotone (Fritsch-Carlson: both end slopes within 3x the secant) or a speed is
+    zero (then ds / f is inf or nan and fails the test). Call under
+    ``np.errstate(divide="ignore", invalid="ignore")``."""
+    m0, m1 = ds / f0, ds / f1                          # du over the interval, from the end slopes
+    ok = np.maximum(m0, m1) <= 3.0 * du                # nan (0 / 0) propagates and fails
     return np.where(ok, m0, du), np.where(ok, m1, du)
 
 
 def _hermite_at(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, du: np.ndarray,
                 m0: np.ndarray, m1: np.ndarray, u1: np.ndarray) -> np.ndarray:
-    """``_hermite`` at arc lengths ``s`` with its end slopes m0, m1 (``_hermite_slopes``), clipped to
-    [u0, u1], u1 = u0 + du."""
+    """The cubic Hermite inverse u(s) at arc lengths ``s`` on intervals starting at (s0, u0) with its end
+    slopes m0, m1 (``_hermite_slopes``), clipped to [u0, u1], u1 = u0 + du."""
     t = np.divide(s - s0, ds, out=np.full_like(s, 0.5), where=ds > 0)
     t2 = t * t
     t3 = t2 * t
@@ -85,27 +75,89 @@ def _hermite_at(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, d
     return np.minimum(u, u1, out=u)
 
 
-def _level(speed: Speed, a: np.ndarray, m: np.ndarray, b: np.ndarray,
-           known: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> tuple[np.ndarray, ...]:
-    """(integral over [a, b], over [a, m], over [m, b], speed at a, at m, at b) of every interval of one
-    refinement level, from ONE vectorized call of ``speed`` (the Gauss-Legendre nodes of the rules and the
-    points). ``known``: (integral over [a, b], speed at a, at b), already computed for these intervals (the
-    halves of the level above), so only the two halves and the midpoints are evaluated."""
+# ``build`` refines two levels per call of ``speed``: each step takes parent intervals [a, b] and integrates
+# their halves and quarters at once. Rows of a step's (17, k) array, one column per parent:
+#   0 a, 1 q1, 2 m, 3 q3, 4 b        the parent, its midpoint m and its quarter points q1, q3 (units of u)
+#   5 .. 9                           the speed at those five points
+#   10 over [a, b], 11 over [a, m], 12 over [m, b], 13 .. 16 over the quarters in order (integrals, mm)
+_LO, _HI = (0, 2, 0, 1, 2, 3), (2, 4, 1, 2, 3, 4)       # the intervals integrated into rows 11 .. 16
+# one refinement level as rows (a, m, b, over [a, m], over [m, b], f(a), f(m), f(b), over [a, b]): the
+# parents themselves, then their left and right halves
+_PARENT_LEVEL = (0, 2, 4, 11, 12, 5, 7, 9, 10)
+_LEFT_LEVEL, _RIGHT_LEVEL = (0, 1, 2, 13, 14, 5, 6, 7, 11), (2, 3, 4, 15, 16, 7, 8, 9, 12)
+# the next step's parents as rows (a, b, f(a), f(b), over [a, b]) from a level: its halves
+_LEFT_PARENT, _RIGHT_PARENT = (0, 1, 5, 6, 3), (1, 2, 6, 7, 4)
+
+
+def _step(speed: Speed, parents: np.ndarray, first: bool) -> np.ndarray:
+    """The (17, k) rows above for the parent intervals ``parents`` (rows a, b, f(a), f(b), integral over
+    [a, b]), from ONE vectorized call of ``speed`` (the Gauss-Legendre nodes of the six intervals and the
+    three new points). On the ``first`` step only rows a, b are given, and [a, b] and its ends are
+    evaluated in the same call."""
     x, w = _RULES[_GL_ORDER]
-    k = a.size
-    if known is None:
-        lo, hi, points = np.concatenate([a, a, m]), np.concatenate([b, m, b]), (a, m, b)
+    r = np.empty((17, parents.shape[1]))
+    r[0], r[4] = parents[0], parents[1]
+    np.multiply(np.add(r[0], r[4], out=r[2]), 0.5, out=r[2])
+    np.multiply(np.add(r[0], r[2], out=r[1]), 0.5, out=r[1])
+    np.multiply(np.add(r[2], r[4], out=r[3]), 0.5, out=r[3])
+    lo, hi, points = (_LO + (0,), _HI + (4,), (1, 2, 3, 0, 4)) if first else (_LO, _HI, (1, 2, 3))
+    lo = r[lo,]
+    h = r[hi,] - lo
+    nodes = h[:, :, None] * x
+    nodes += lo[:, :, None]
+    f = speed(np.concatenate((nodes.reshape(-1), r[points,].reshape(-1))))
+    quad = h * (f[:nodes.size].reshape(-1, x.size) @ w).reshape(h.shape)
+    ends = f[nodes.size:].reshape(len(points), -1)
+    r[11:17], r[6:9] = quad[:6], ends[:3]
+    if first:
+        r[10], r[5], r[9] = quad[6], ends[3], ends[4]
     else:
-        lo, hi, points = np.concatenate([a, m]), np.concatenate([m, b]), (m,)
-    h = hi - lo
-    nodes = lo[:, None] + h[:, None] * x[None, :]
-    f = speed(np.concatenate([nodes.reshape(-1), *points]))
-    quad = h * (f[:nodes.size].reshape(nodes.shape) @ w)
-    ends = f[nodes.size:]
-    if known is None:
-        return quad[:k], quad[k:2 * k], quad[2 * k:], ends[:k], ends[k:2 * k], ends[2 * k:]
-    coarse, fa, fb = known
-    return coarse, quad[:k], quad[k:], fa, ends, fb
+        r[5], r[9], r[10] = parents[2], parents[3], parents[4]
+    return r
+
+
+def _accepted(level: np.ndarray, tolerance: float, ds_max: float, width_min: float) -> np.ndarray:
+    """Which intervals of a ``level`` (rows as in ``_PARENT_LEVEL``) are leaves (see ``build``)."""
+    a, m, b, left, right, fa, fm, fb, coarse = level
+    fine = left + right
+    width = b - a
+    m0, m1 = _hermite_slopes(fine, width, fa, fb)
+    guess = _hermite_at(left, 0.0, fine, a, width, m0, m1, a + width)   # the inverse at the midpoint
+    return (((np.abs(coarse - fine) <= tolerance / 100.0) & (fine <= ds_max)
+             & (np.abs(guess - m) * fm <= tolerance / 10.0)) | (width <= width_min))
+
+
+def _leaves(speed: Speed, breaks: np.ndarray, tolerance: float, ds_max: float) -> list[np.ndarray]:
+    """The leaves of the adaptive refinement of [breaks[i], breaks[i + 1]], level by level (rows as in
+    ``_PARENT_LEVEL``). Each step decides two levels, the parents and all their halves, in one
+    ``_accepted`` call; a half counts only where its parent was refined."""
+    width_min = 1e-14 * max(abs(breaks[0]), abs(breaks[-1]), breaks[-1] - breaks[0])
+    leaves: list[np.ndarray] = []
+    parents, first, depth = np.stack((breaks[:-1], breaks[1:])), True, 0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        while True:
+            r = _step(speed, parents, first)
+            first = False
+            k = r.shape[1]
+            level = np.concatenate((r[_PARENT_LEVEL,], r[_LEFT_LEVEL,], r[_RIGHT_LEVEL,]), axis=1)
+            done = _accepted(level, tolerance, ds_max, width_min)
+            if depth == _MAX_LEVELS or k > _MAX_ACTIVE or done[:k].all():
+                leaves.append(level[:, :k])
+                return leaves
+            leaves.append(level[:, :k][:, done[:k]])
+            refined = ~done[:k]
+            active = np.concatenate((refined, refined))            # the halves of the refined parents
+            halves = level[:, k:]
+            if depth + 1 == _MAX_LEVELS or 2 * np.count_nonzero(refined) > _MAX_ACTIVE:
+                leaves.append(halves[:, active])
+                return leaves
+            done = done[k:]
+            leaves.append(halves[:, active & done])
+            rest = halves[:, active & ~done]
+            if rest.shape[1] == 0:
+                return leaves
+            parents = np.concatenate((rest[_LEFT_PARENT,], rest[_RIGHT_PARENT,]), axis=1)
+            depth += 2
 
 
 @dataclass(frozen=True)
@@ -132,37 +184,12 @@ class ArcLengthTable:
         most ``ds_max`` mm long.
         """
         breaks = np.unique(np.asarray(breaks, dtype=np.float64))
-        a, b = breaks[:-1], breaks[1:]
-        scale = max(abs(breaks[0]), abs(breaks[-1]), breaks[-1] - breaks[0])
-        levels: list[tuple[np.ndarray, ...]] = []   # each level's intervals, with which of them are leaves
-        known = None                               # (integral, speed at a, at b) of the level's intervals
-        for level in range(_MAX_LEVELS + 1):
-            if a.size == 0:
-                break
-            m = 0.5 * (a + b)
-            coarse, left, right, fa, fm, fb = _level(speed, a, m, b, known)
-            fine = left + right
-            width = b - a
-            done = (np.abs(coarse - fine) <= tolerance / 100.0) & (fine <= ds_max)
-            # the Hermite inverse over [a, b] checked at the midpoint m: its arc-length error there
-            guess = _hermite(left, 0.0, fine, a, width, fa, fb)
-            done &= np.abs(guess - m) * fm <= tolerance / 10.0
-            done |= width <= 1e-14 * scale
-            if level == _MAX_LEVELS or a.size > _MAX_ACTIVE or done.all():
-                levels.append((np.ones(a.size, dtype=bool), a, m, left, right, fa, fm, fb))
-                break
-            levels.append((done, a, m, left, right, fa, fm, fb))
-            rest = ~done
-            a, b = np.concatenate([a[rest], m[rest]]), np.concatenate([m[rest], b[rest]])
-            known = (np.concatenate([left[rest], right[rest]]), np.concatenate([fa[rest], fm[rest]]),
-                     np.concatenate([fm[rest], fb[rest]]))
-        if len(levels) == 1:                       # one level: its intervals are the breaks', in order
-            la, lm, ll, lr, fa, fm, fb = levels[0][1:]
-        else:                                      # the leaves of every level, in order of their starts
-            done, la, lm, ll, lr, fa, fm, fb = (np.concatenate(col) for col in zip(*levels))
-            pick = np.flatnonzero(done)
-            pick = pick[np.argsort(la[pick])]
-            la, lm, ll, lr, fa, fm, fb = (x[pick] for x in (la, lm, ll, lr, fa, fm, fb))
+        leaves = _leaves(speed, breaks, tolerance, ds_max)
+        rows = leaves[0]                           # one level: its intervals are the breaks', in order
+        if len(leaves) > 1:                        # the leaves of every level, in order of their starts
+            rows = np.concatenate(leaves, axis=1)
+            rows = rows[:, np.argsort(rows[0])]
+        la, lm, _, ll, lr, fa, fm, fb, _ = rows
         u = np.empty(2 * la.size + 1)
         u[0:-1:2], u[1:-1:2], u[-1] = la, lm, breaks[-1]
         f = np.empty(2 * la.size + 1)              # the speeds at the nodes, from the levels' own calls
@@ -175,10 +202,11 @@ class ArcLengthTable:
     @cached_property
     def _intervals(self) -> np.ndarray:
         """(k, 8) rows (u0, u1, s0, ds, du, m0, m1, u0 + du) of the k table intervals: the per-interval part
-        of ``_hermite`` (``_hermite_slopes``) and the ends ``param`` clips to, made once for all its calls and
+        of the Hermite inverse (``_hermite_slopes``) and the ends ``param`` clips to, made once for all its calls and
         gathered in one step (mm, units of u)."""
         ds, du = self.s[1:] - self.s[:-1], self.u[1:] - self.u[:-1]
-        m0, m1 = _hermite_slopes(ds, du, self.speed[:-1], self.speed[1:])
+        with np.errstate(divide="ignore", invalid="ignore"):
+            m0, m1 = _hermite_slopes(ds, du, self.speed[:-1], self.speed[1:])
         return np.column_stack([self.u[:-1], self.u[1:], self.s[:-1], ds, du, m0, m1, self.u[:-1] + du])
 
     def length_at(self, u: np.ndarray | float, speed: Speed) -> np.ndarray:
