@@ -75,45 +75,47 @@ def _hermite_at(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, d
     return np.minimum(u, u1, out=u)
 
 
-# ``build`` refines two levels per call of ``speed``: each step takes parent intervals [a, b] and integrates
-# their halves and quarters at once. Rows of a step's (17, k) array, one column per parent:
-#   0 a, 1 q1, 2 m, 3 q3, 4 b        the parent, its midpoint m and its quarter points q1, q3 (units of u)
-#   5 .. 9                           the speed at those five points
-#   10 over [a, b], 11 over [a, m], 12 over [m, b], 13 .. 16 over the quarters in order (integrals, mm)
-_LO, _HI = (0, 2, 0, 1, 2, 3), (2, 4, 1, 2, 3, 4)       # the intervals integrated into rows 11 .. 16
-# one refinement level as rows (a, m, b, over [a, m], over [m, b], f(a), f(m), f(b), over [a, b]): the
-# parents themselves, then their left and right halves
-_PARENT_LEVEL = (0, 2, 4, 11, 12, 5, 7, 9, 10)
-_LEFT_LEVEL, _RIGHT_LEVEL = (0, 1, 2, 13, 14, 5, 6, 7, 11), (2, 3, 4, 15, 16, 7, 8, 9, 12)
-# the next step's parents as rows (a, b, f(a), f(b), over [a, b]) from a level: its halves
-_LEFT_PARENT, _RIGHT_PARENT = (0, 1, 5, 6, 3), (1, 2, 6, 7, 4)
+_STEP_LEVELS = 3        # refinement levels integrated and decided per call of ``speed`` when building
 
 
-def _step(speed: Speed, parents: np.ndarray, first: bool) -> np.ndarray:
-    """The (17, k) rows above for the parent intervals ``parents`` (rows a, b, f(a), f(b), integral over
-    [a, b]), from ONE vectorized call of ``speed`` (the Gauss-Legendre nodes of the six intervals and the
-    three new points). On the ``first`` step only rows a, b are given, and [a, b] and its ends are
-    evaluated in the same call."""
+def _step(speed: Speed, parents: np.ndarray, first: bool) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """The refinement tree of depth ``_STEP_LEVELS`` below the intervals ``parents`` (rows a, b, f(a),
+    f(b), integral over [a, b] in mm), from ONE vectorized call of ``speed`` (the Gauss-Legendre nodes of
+    every interval below the parents and the speed at their new midpoints). On the ``first`` step only rows
+    a, b are given, and the parents' integrals and end speeds are evaluated in the same call.
+
+    Level l + 1 lists the left halves of level l's intervals, then their right halves. Returns (levels,
+    bottom, sizes): levels 0 .. depth - 1 side by side as rows (a, m, b, integral over [a, m], over [m, b],
+    f(a), f(m), f(b), over [a, b]); the bottom level as parent rows for the next step; the level sizes.
+    """
     x, w = _RULES[_GL_ORDER]
-    r = np.empty((17, parents.shape[1]))
-    r[0], r[4] = parents[0], parents[1]
-    np.multiply(np.add(r[0], r[4], out=r[2]), 0.5, out=r[2])
-    np.multiply(np.add(r[0], r[2], out=r[1]), 0.5, out=r[1])
-    np.multiply(np.add(r[2], r[4], out=r[3]), 0.5, out=r[3])
-    lo, hi, points = (_LO + (0,), _HI + (4,), (1, 2, 3, 0, 4)) if first else (_LO, _HI, (1, 2, 3))
-    lo = r[lo,]
-    h = r[hi,] - lo
-    nodes = h[:, :, None] * x
-    nodes += lo[:, :, None]
-    f = speed(np.concatenate((nodes.reshape(-1), r[points,].reshape(-1))))
-    quad = h * (f[:nodes.size].reshape(-1, x.size) @ w).reshape(h.shape)
-    ends = f[nodes.size:].reshape(len(points), -1)
-    r[11:17], r[6:9] = quad[:6], ends[:3]
+    sizes = [parents.shape[1] << l for l in range(_STEP_LEVELS + 1)]
+    ends = np.cumsum([0] + sizes).tolist()         # level l is columns ends[l] .. ends[l + 1]
+    inner = ends[-2]                               # the columns of levels 0 .. depth - 1
+    g = np.empty((9, ends[-1]))
+    a, m, b, left, right, fa, fm, fb, quad = g
+    a[:sizes[0]], b[:sizes[0]] = parents[0], parents[1]
+    for l, (i, j, k) in enumerate(zip(ends, ends[1:], ends[2:])):
+        np.multiply(np.add(a[i:j], b[i:j], out=m[i:j]), 0.5, out=m[i:j])
+        h = j + sizes[l]                           # the left halves at j .. h, the right ones at h .. k
+        a[j:h], a[h:k], b[j:h], b[h:k] = a[i:j], m[i:j], m[i:j], b[i:j]
+    skip = 0 if first else sizes[0]                # the parents' integrals are known after the first step
+    width = b[skip:] - a[skip:]
+    nodes = width[:, None] * x
+    nodes += a[skip:, None]
+    points = (m[:inner], a[:sizes[0]], b[:sizes[0]]) if first else (m[:inner],)
+    f = speed(np.concatenate((nodes.reshape(-1), *points)))
+    np.multiply(width, f[:nodes.size].reshape(-1, x.size) @ w, out=quad[skip:])
+    fm[:inner] = f[nodes.size:nodes.size + inner]
     if first:
-        r[10], r[5], r[9] = quad[6], ends[3], ends[4]
+        fa[:sizes[0]], fb[:sizes[0]] = f[f.size - 2 * sizes[0]:f.size - sizes[0]], f[f.size - sizes[0]:]
     else:
-        r[5], r[9], r[10] = parents[2], parents[3], parents[4]
-    return r
+        fa[:skip], fb[:skip], quad[:skip] = parents[2], parents[3], parents[4]
+    for l, (i, j, k) in enumerate(zip(ends, ends[1:], ends[2:])):
+        h = j + sizes[l]
+        fa[j:h], fa[h:k], fb[j:h], fb[h:k] = fa[i:j], fm[i:j], fm[i:j], fb[i:j]
+        left[i:j], right[i:j] = quad[j:h], quad[h:k]
+    return g[:, :inner], g[(0, 2, 5, 7, 8), inner:], sizes
 
 
 def _accepted(level: np.ndarray, tolerance: float, ds_max: float, width_min: float) -> np.ndarray:
@@ -127,37 +129,35 @@ def _accepted(level: np.ndarray, tolerance: float, ds_max: float, width_min: flo
              & (np.abs(guess - m) * fm <= tolerance / 10.0)) | (width <= width_min))
 
 
-def _leaves(speed: Speed, breaks: np.ndarray, tolerance: float, ds_max: float) -> list[np.ndarray]:
-    """The leaves of the adaptive refinement of [breaks[i], breaks[i + 1]], level by level (rows as in
-    ``_PARENT_LEVEL``). Each step decides two levels, the parents and all their halves, in one
-    ``_accepted`` call; a half counts only where its parent was refined."""
+def _leaves(speed: Speed, breaks: np.ndarray, tolerance: float, ds_max: float) -> np.ndarray:
+    """The leaves of the adaptive refinement of [breaks[i], breaks[i + 1]] as level rows (``_step``), in no
+    particular order. Each step decides ``_STEP_LEVELS`` levels in one ``_accepted`` call; an interval
+    counts only where all its ancestors were refined, as when refining one level at a time."""
     width_min = 1e-14 * max(abs(breaks[0]), abs(breaks[-1]), breaks[-1] - breaks[0])
     leaves: list[np.ndarray] = []
     parents, first, depth = np.stack((breaks[:-1], breaks[1:])), True, 0
     with np.errstate(divide="ignore", invalid="ignore"):
         while True:
-            r = _step(speed, parents, first)
+            levels, bottom, sizes = _step(speed, parents, first)
             first = False
-            k = r.shape[1]
-            level = np.concatenate((r[_PARENT_LEVEL,], r[_LEFT_LEVEL,], r[_RIGHT_LEVEL,]), axis=1)
-            done = _accepted(level, tolerance, ds_max, width_min)
-            if depth == _MAX_LEVELS or k > _MAX_ACTIVE or done[:k].all():
-                leaves.append(level[:, :k])
-                return leaves
-            leaves.append(level[:, :k][:, done[:k]])
-            refined = ~done[:k]
-            active = np.concatenate((refined, refined))            # the halves of the refined parents
-            halves = level[:, k:]
-            if depth + 1 == _MAX_LEVELS or 2 * np.count_nonzero(refined) > _MAX_ACTIVE:
-                leaves.append(halves[:, active])
-                return leaves
-            done = done[k:]
-            leaves.append(halves[:, active & done])
-            rest = halves[:, active & ~done]
-            if rest.shape[1] == 0:
-                return leaves
-            parents = np.concatenate((rest[_LEFT_PARENT,], rest[_RIGHT_PARENT,]), axis=1)
-            depth += 2
+            done = _accepted(levels, tolerance, ds_max, width_min)
+            active = np.ones(sizes[0], dtype=bool)          # every ancestor refined
+            picks = []
+            for n in sizes[:-1]:
+                level_done, done = done[:n], done[n:]
+                if depth == _MAX_LEVELS or np.count_nonzero(active) > _MAX_ACTIVE:
+                    level_done = np.ones(n, dtype=bool)
+                picks.append(active & level_done)
+                active &= ~level_done
+                depth += 1
+                if not active.any():
+                    break
+                active = np.concatenate((active, active))
+            picks = np.concatenate(picks)
+            leaves.append(levels[:, :picks.size][:, picks])
+            if not active.any():
+                return leaves[0] if len(leaves) == 1 else np.concatenate(leaves, axis=1)
+            parents = bottom[:, active]
 
 
 @dataclass(frozen=True)
@@ -184,11 +184,8 @@ class ArcLengthTable:
         most ``ds_max`` mm long.
         """
         breaks = np.unique(np.asarray(breaks, dtype=np.float64))
-        leaves = _leaves(speed, breaks, tolerance, ds_max)
-        rows = leaves[0]                           # one level: its intervals are the breaks', in order
-        if len(leaves) > 1:                        # the leaves of every level, in order of their starts
-            rows = np.concatenate(leaves, axis=1)
-            rows = rows[:, np.argsort(rows[0])]
+        rows = _leaves(speed, breaks, tolerance, ds_max)
+        rows = rows[:, np.argsort(rows[0])]        # the leaves in order of their starts
         la, lm, _, ll, lr, fa, fm, fb, _ = rows
         u = np.empty(2 * la.size + 1)
         u[0:-1:2], u[1:-1:2], u[-1] = la, lm, breaks[-1]
