@@ -216,10 +216,7 @@ class ArcLengthTable:
 
     def param(self, s: np.ndarray, speed: Speed, newton_steps: int = 1) -> np.ndarray:
         """Parameter u at arc length ``s`` (mm, already clipped to [0, length]), vectorized."""
-        j = self.s.searchsorted(s, side="right")
-        j -= 1
-        np.maximum(j, 0, out=j)
-        np.minimum(j, self.s.size - 2, out=j)
+        j = self.s[1:-1].searchsorted(s, side="right")   # the interval of s, 0 .. k - 1 also beyond the ends
         u0, u1, s0, ds, du, m0, m1, top = self._intervals[j].T
         u = _hermite_at(s, s0, ds, u0, du, m0, m1, top)    # first guess
         x, w = _RULES[_NEWTON_ORDER]
