@@ -199,19 +199,22 @@ class ArcLengthTable:
     @cached_property
     def _intervals(self) -> np.ndarray:
         """(k, 8) rows (u0, u1, s0, ds, du, m0, m1, u0 + du) of the k table intervals: the per-interval part
-        of the Hermite inverse (``_hermite_slopes``) and the ends ``param`` clips to, made once for all its calls and
-        gathered in one step (mm, units of u)."""
-        ds, du = self.s[1:] - self.s[:-1], self.u[1:] - self.u[:-1]
+        of the Hermite inverse (``_hermite_slopes``) and the ends ``param`` clips to, made once for all its
+        calls and gathered in one step (mm, units of u)."""
+        columns = np.empty((8, self.u.size - 1))
+        u0, u1, s0, ds, du, m0, m1, top = columns
+        u0[:], u1[:], s0[:] = self.u[:-1], self.u[1:], self.s[:-1]
+        np.subtract(self.s[1:], s0, out=ds)
+        np.subtract(u1, u0, out=du)
         with np.errstate(divide="ignore", invalid="ignore"):
-            m0, m1 = _hermite_slopes(ds, du, self.speed[:-1], self.speed[1:])
-        return np.column_stack([self.u[:-1], self.u[1:], self.s[:-1], ds, du, m0, m1, self.u[:-1] + du])
+            m0[:], m1[:] = _hermite_slopes(ds, du, self.speed[:-1], self.speed[1:])
+        np.add(u0, du, out=top)
+        return columns.T.copy()
 
     def length_at(self, u: np.ndarray | float, speed: Speed) -> np.ndarray:
         """Arc length S(u) from the start to parameter ``u`` (mm), vectorized."""
         u = np.clip(np.asarray(u, dtype=np.float64).reshape(-1), self.u[0], self.u[-1])
-        j = self.u.searchsorted(u, side="right") - 1
-        np.maximum(j, 0, out=j)
-        np.minimum(j, self.u.size - 2, out=j)
+        j = self.u[1:-1].searchsorted(u, side="right")   # the interval of u, 0 .. k - 1
         return self.s[j] + gauss_legendre(speed, self.u[j], u, _GL_ORDER)
 
     def param(self, s: np.ndarray, speed: Speed, newton_steps: int = 1) -> np.ndarray:
