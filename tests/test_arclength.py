@@ -50,3 +50,18 @@ def test_param_inverts_the_closed_form_length(speed, length, breaks, tolerance, 
     u = table.param(s, speed, newton_steps=1)
     assert np.all(np.diff(u) >= 0)
     np.testing.assert_allclose(length(u) - length(breaks[0]), s, rtol=0, atol=tolerance / 10)
+
+
+@pytest.mark.parametrize("speed, length, breaks, tolerance, ds_max", CASES)
+def test_levels_per_step_do_not_change_the_leaves(monkeypatch, speed, length, breaks, tolerance, ds_max):
+    """Deciding several refinement levels per speed call gives the leaves of refining one level at a time."""
+    import cnc.geometry.arclength as arclength
+    tables = []
+    for levels, intervals in ((1, 1), (2, 1 << 20), (3, 64), (4, 1 << 20)):
+        monkeypatch.setattr(arclength, "_STEP_LEVELS", levels)
+        monkeypatch.setattr(arclength, "_STEP_INTERVALS", intervals)
+        tables.append(ArcLengthTable.build(speed, np.array(breaks), tolerance, ds_max))
+    for table in tables[1:]:
+        np.testing.assert_array_equal(table.u, tables[0].u)
+        np.testing.assert_array_equal(table.speed, tables[0].speed)
+        np.testing.assert_allclose(table.s, tables[0].s, rtol=1e-14, atol=0)   # BLAS sums by batch position

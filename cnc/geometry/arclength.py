@@ -75,11 +75,15 @@ def _hermite_at(s: np.ndarray, s0: np.ndarray, ds: np.ndarray, u0: np.ndarray, d
     return np.minimum(u, u1, out=u)
 
 
-_STEP_LEVELS = 3        # refinement levels integrated and decided per call of ``speed`` when building
+# ``build`` integrates and decides up to _STEP_LEVELS refinement levels per call of ``speed``, fewer where the
+# deepest level would pass _STEP_INTERVALS intervals: below a few open intervals the numpy calls per level
+# cost most, beyond them the speed evaluated for the children of early leaves does
+_STEP_LEVELS = 3
+_STEP_INTERVALS = 64
 
 
 def _step(speed: Speed, parents: np.ndarray, first: bool) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """The refinement tree of depth ``_STEP_LEVELS`` below the intervals ``parents`` (rows a, b, f(a),
+    """The refinement tree of depth 1 to ``_STEP_LEVELS`` below the intervals ``parents`` (rows a, b, f(a),
     f(b), integral over [a, b] in mm), from ONE vectorized call of ``speed`` (the Gauss-Legendre nodes of
     every interval below the parents and the speed at their new midpoints). On the ``first`` step only rows
     a, b are given, and the parents' integrals and end speeds are evaluated in the same call.
@@ -89,7 +93,9 @@ def _step(speed: Speed, parents: np.ndarray, first: bool) -> tuple[np.ndarray, n
     f(a), f(m), f(b), over [a, b]); the bottom level as parent rows for the next step; the level sizes.
     """
     x, w = _RULES[_GL_ORDER]
-    sizes = [parents.shape[1] << l for l in range(_STEP_LEVELS + 1)]
+    n = parents.shape[1]
+    depth = max(1, min(_STEP_LEVELS, (_STEP_INTERVALS // n).bit_length() - 1))
+    sizes = [n << l for l in range(depth + 1)]
     ends = np.cumsum([0] + sizes).tolist()         # level l is columns ends[l] .. ends[l + 1]
     inner = ends[-2]                               # the columns of levels 0 .. depth - 1
     g = np.empty((9, ends[-1]))
@@ -131,7 +137,7 @@ def _accepted(level: np.ndarray, tolerance: float, ds_max: float, width_min: flo
 
 def _leaves(speed: Speed, breaks: np.ndarray, tolerance: float, ds_max: float) -> np.ndarray:
     """The leaves of the adaptive refinement of [breaks[i], breaks[i + 1]] as level rows (``_step``), in no
-    particular order. Each step decides ``_STEP_LEVELS`` levels in one ``_accepted`` call; an interval
+    particular order. Each step decides all its levels in one ``_accepted`` call; an interval
     counts only where all its ancestors were refined, as when refining one level at a time."""
     width_min = 1e-14 * max(abs(breaks[0]), abs(breaks[-1]), breaks[-1] - breaks[0])
     leaves: list[np.ndarray] = []
