@@ -95,15 +95,15 @@ def _step(speed: Speed, parents: np.ndarray, first: bool) -> tuple[np.ndarray, n
     x, w = _RULES[_GL_ORDER]
     n = parents.shape[1]
     depth = max(1, min(_STEP_LEVELS, (_STEP_INTERVALS // n).bit_length() - 1))
-    sizes = [n << l for l in range(depth + 1)]
+    sizes = [n << d for d in range(depth + 1)]
     ends = np.cumsum([0] + sizes).tolist()         # level l is columns ends[l] .. ends[l + 1]
     inner = ends[-2]                               # the columns of levels 0 .. depth - 1
     g = np.empty((9, ends[-1]))
     a, m, b, left, right, fa, fm, fb, quad = g
     a[:sizes[0]], b[:sizes[0]] = parents[0], parents[1]
-    for l, (i, j, k) in enumerate(zip(ends, ends[1:], ends[2:])):
+    for size, i, j, k in zip(sizes, ends, ends[1:], ends[2:]):
         np.multiply(np.add(a[i:j], b[i:j], out=m[i:j]), 0.5, out=m[i:j])
-        h = j + sizes[l]                           # the left halves at j .. h, the right ones at h .. k
+        h = j + size                           # the left halves at j .. h, the right ones at h .. k
         a[j:h], a[h:k], b[j:h], b[h:k] = a[i:j], m[i:j], m[i:j], b[i:j]
     skip = 0 if first else sizes[0]                # the parents' integrals are known after the first step
     width = b[skip:] - a[skip:]
@@ -117,15 +117,15 @@ def _step(speed: Speed, parents: np.ndarray, first: bool) -> tuple[np.ndarray, n
         fa[:sizes[0]], fb[:sizes[0]] = f[f.size - 2 * sizes[0]:f.size - sizes[0]], f[f.size - sizes[0]:]
     else:
         fa[:skip], fb[:skip], quad[:skip] = parents[2], parents[3], parents[4]
-    for l, (i, j, k) in enumerate(zip(ends, ends[1:], ends[2:])):
-        h = j + sizes[l]
+    for size, i, j, k in zip(sizes, ends, ends[1:], ends[2:]):
+        h = j + size
         fa[j:h], fa[h:k], fb[j:h], fb[h:k] = fa[i:j], fm[i:j], fm[i:j], fb[i:j]
         left[i:j], right[i:j] = quad[j:h], quad[h:k]
     return g[:, :inner], g[(0, 2, 5, 7, 8), inner:], sizes
 
 
 def _accepted(level: np.ndarray, tolerance: float, ds_max: float, width_min: float) -> np.ndarray:
-    """Which intervals of a ``level`` (rows as in ``_PARENT_LEVEL``) are leaves (see ``build``)."""
+    """Which intervals of ``level`` (rows as in ``_step``'s levels) are leaves (see ``build``)."""
     a, m, b, left, right, fa, fm, fb, coarse = level
     fine = left + right
     width = b - a
