@@ -7,14 +7,15 @@ frame              COB-ID             DLC   payload
 =================  =================  ====  ==================================================================
 SYNC               0x080              0     none; every drive applies its buffered setpoint (one period)
 SETPOINT (classic) 0x200 + node(g)    8     3 x int16 increment (counts/period) | uint8 seq | uint8 CRC-8
-SETPOINT_FD        0x400 + node(1)    32    7 x int32 increment | uint8 seq | uint8 CRC-8 | 2 bytes 0 (FD)
+SETPOINT_FD        0x400 + node(g)    32    7 x int32 increment | uint8 seq | uint8 CRC-8 | 2 bytes 0 (FD)
 CONTROL            0x300 + node       5     uint16 controlword (CiA 402) | int8 mode of operation (8 = CSP) |
                                             uint16 SYNC watchdog, periods (0 = keep; life guarding)
 STATUS             0x180 + node       8     uint4 state | uint4 fault | uint8 last seq applied |
                                             int32 actual position (counts) | int16 following error (counts)
 =================  =================  ====  ==================================================================
 
-``node(g)`` is the node id of the first axis of group g (axes 3g, 3g+1, 3g+2 share one classic frame).
+``node(g)`` is the node id of the first machine axis of frame g (machine axes 3g, 3g+1, 3g+2 share one classic
+frame, 7g .. 7g+6 one FD frame: ``config.setpoint_frames``).
 The CRC-8 (polynomial 0x2F, init 0xFF, final XOR 0xFF: CRC-8/AUTOSAR, "CRC8H2F") covers every payload byte
 before it (bytes 0..6 classic, 0..28 FD). Field limits: an int16 increment carries at most 32767 counts per
 period, i.e. 3276.7 mm/s at 10000 counts/mm and Ts = 1 ms; the FD frame's int32 carries 2^31 - 1.

@@ -35,7 +35,7 @@ from typing import Any
 from ..config import Machine
 from ..config import check_range, check_table
 from ..config import config_error as _err
-from .codec import FERR16_MAX
+from .codec import AXES_PER_FD_FRAME, AXES_PER_FRAME, FERR16_MAX, setpoint_id
 
 
 @dataclass(frozen=True)
@@ -186,6 +186,27 @@ def bus_config(machine: Machine, axes: tuple[str, ...] | None = None) -> BusConf
     if cfg.fd and cfg.data_bitrate < cfg.bitrate:
         raise _err(src, f"[bus] data_bitrate ({cfg.data_bitrate}) must not be below bitrate ({cfg.bitrate})")
     return cfg
+
+
+def setpoint_frames(machine: Machine, axes: tuple[str, ...], fd: bool) -> list[tuple[int, tuple[tuple[int, int], ...]]]:
+    """The setpoint frames that carry ``axes``: one ``(COB-ID, ((field, index in axes), ...))`` per frame.
+
+    The layout is the machine's, not the program's, so drives set up once for the machine (real ones,
+    ``cnc servo-sim --axes``) receive every program: machine axis p (``machine_axes`` order, those with a
+    node id) travels in frame p // 3 (FD: p // 7), field p % 3 (p % 7); the frame's COB-ID is 0x200 (FD
+    0x400) + the node id of its first machine axis. Only frames that carry one of ``axes`` are sent; the
+    fields of the other machine axes hold 0.
+    """
+    every = machine_axes(machine)
+    given = machine.extra.get("bus", {}).get("node_ids")
+    on_bus = every[:len(given)] if isinstance(given, list) else every
+    node_ids = bus_config(machine, on_bus).node_ids
+    per = AXES_PER_FD_FRAME if fd else AXES_PER_FRAME
+    frames: dict[int, list[tuple[int, int]]] = {}
+    for i, a in enumerate(axes):
+        p = on_bus.index(a)
+        frames.setdefault(p // per, []).append((p % per, i))
+    return [(setpoint_id(node_ids[g * per], fd), tuple(sorted(members))) for g, members in sorted(frames.items())]
 
 
 def servo_config(machine: Machine) -> ServoConfig:

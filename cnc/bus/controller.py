@@ -38,9 +38,8 @@ import numpy as np
 from ..config import EXTRA_NAMES, Machine, extra_of
 from ..setpoints import SetpointChunk, SetpointHeader
 from .codec import (CLASSIC_DLC, CONTROL_BASE, FD_DLC, INC16_MAX, INC32_MAX, STATUS_BASE, SYNC_ID,
-                    Controlword, Fault, FieldOverflow, State, decode_status, encode_control, encode_setpoint,
-                    groups, setpoint_id)
-from .config import bus_config, servo_config
+                    Controlword, Fault, FieldOverflow, State, decode_status, encode_control, encode_setpoint)
+from .config import bus_config, servo_config, setpoint_frames
 from .inject import Injection, Injector
 from .load import BusLoad, bus_load, check_bus_load
 from .pacing import fifo_priority, lateness_stats, wait_until
@@ -116,8 +115,9 @@ class Controller:
         self.fd = self.bcfg.fd
         self.dlc = FD_DLC if self.fd else CLASSIC_DLC
         self.node_ids = self.bcfg.node_ids
-        self.group_axes = groups(self.node_ids, self.fd)
-        self.group_ids = [setpoint_id(self.node_ids[g[0]], self.fd) for g in self.group_axes]
+        layout = setpoint_frames(machine, self.axes, self.fd)
+        self.group_ids = [cob for cob, _ in layout]
+        self.group_fields = [members for _, members in layout]
         self._status_index = {STATUS_BASE + n: i for i, n in enumerate(self.node_ids)}
         self._scheduler = "default"
 
@@ -127,6 +127,7 @@ class Controller:
         if tuple(header.axes) != self.axes:
             raise StreamError(f"setpoint axes {list(header.axes)} differ from the drives' {list(self.axes)}")
         load = check_bus_load(bus_load(len(header.axes), header.period_s, self.bcfg.bitrate,
+                                       n_setpoint=len(self.group_ids),
                                        status_every=self.bcfg.status_every, fd=self.fd,
                                        data_bitrate=self.bcfg.data_bitrate))
         m, v_extra = self.machine.motion, extra_of(self.machine, "velocity")
@@ -151,7 +152,7 @@ class Controller:
                            is_extended_id=False, bitrate_switch=self.fd)
 
     def _zero_payloads(self, k: int) -> list[bytes]:
-        return [encode_setpoint([0] * len(g), k & 0xFF, self.fd) for g in self.group_axes]
+        return [encode_setpoint([0] * (m[-1][0] + 1), k & 0xFF, self.fd) for m in self.group_fields]
 
     def _on_status(self, msg: can.Message) -> None:
         i = self._status_index.get(msg.arbitration_id)
@@ -246,7 +247,7 @@ class Controller:
             tmp_log = self.log_file.with_name(f".{self.log_file.stem}.tmp{os.getpid()}{self.log_file.suffix}")
             writer = can.Logger(tmp_log)
         self._log = writer.on_message_received if writer is not None else None
-        producer = Producer(header, chunks, self.group_axes, self.fd)
+        producer = Producer(header, chunks, self.group_fields, self.fd)
         injector = (Injector(self.injection, (self._watchdog_periods(header.period_s) + 1) * header.period_s)
                     if self.injection is not None else None)
         switch = sys.getswitchinterval()

@@ -71,10 +71,12 @@ class BusLoad:
 
 
 def bus_load(n_axes: int, period_s: float, bitrate: int, *, status_every: int = 1, fd: bool = False,
-             data_bitrate: int = 2_000_000) -> BusLoad:
-    """Worst-case cyclic bus load for n_axes drives at Ts = period_s (s) and the given bit rate (bit/s)."""
+             data_bitrate: int = 2_000_000, n_setpoint: int | None = None) -> BusLoad:
+    """Worst-case cyclic bus load for n_axes drives at Ts = period_s (s) and the given bit rate (bit/s);
+    ``n_setpoint`` setpoint frames per period (default: the fewest that hold n_axes)."""
     per = AXES_PER_FD_FRAME if fd else AXES_PER_FRAME
-    n_setpoint = -(-n_axes // per)
+    if n_setpoint is None:
+        n_setpoint = -(-n_axes // per)
     status_bits = n_axes * classic_frame_bits(STATUS_DLC) / status_every
     if fd:
         setpoint_bits = n_setpoint * fd_frame_time(FD_DLC, bitrate, data_bitrate) * bitrate

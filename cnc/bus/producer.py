@@ -2,7 +2,8 @@
 
 Row k of the stream is the commanded position at period k (k = 0 the start); the increment of period k >= 1 is
 counts[k] - counts[k-1]. Each chunk is checked (continuity, start counts, field width: ``FieldOverflow`` names
-the period and axis) and packed whole by ``codec.encode_setpoints`` into one bytes object per axis group.
+the period and axis) and packed whole by ``codec.encode_setpoints`` into one bytes object per setpoint frame
+(``config.setpoint_frames``: which field of which frame carries which column).
 Errors (including the planner's own ``InputError``) are handed to the streamer, which raises them.
 """
 
@@ -20,6 +21,14 @@ from ..setpoints import SetpointChunk, SetpointHeader
 from .codec import check_increments, encode_setpoints
 
 
+def frame_fields(inc: np.ndarray, members: tuple[tuple[int, int], ...]) -> np.ndarray:
+    """(n, fields) increments of one setpoint frame: column c of ``inc`` in field f for each (f, c) of
+    ``members`` (sorted by field), 0 in the fields of axes that are not streamed."""
+    out = np.zeros((len(inc), members[-1][0] + 1), dtype=np.int64)
+    out[:, [f for f, _ in members]] = inc[:, [c for _, c in members]]
+    return out
+
+
 class StreamError(RuntimeError):
     """The stream could not be carried out (drive not responding, not at start, bad setpoint stream)."""
 
@@ -30,7 +39,7 @@ class Block:
 
     k0: int                   # first period in the block
     n: int
-    payloads: list[bytes]     # per group, n x DLC bytes
+    payloads: list[bytes]     # per setpoint frame, n x DLC bytes
     inc_sum: np.ndarray       # (A,) int64
 
 
@@ -41,9 +50,9 @@ class Producer(threading.Thread):
     """Chunks -> packed frame blocks, ahead of the streamer (a bounded queue)."""
 
     def __init__(self, header: SetpointHeader, chunks: Iterable[SetpointChunk],
-                 group_axes: list[tuple[int, ...]], fd: bool) -> None:
+                 frames: list[tuple[tuple[int, int], ...]], fd: bool) -> None:
         super().__init__(name="setpoint-producer", daemon=True)
-        self.header, self.chunks, self.group_axes, self.fd = header, chunks, group_axes, fd
+        self.header, self.chunks, self.frames, self.fd = header, chunks, frames, fd
         self.out: queue.Queue[Any] = queue.Queue(maxsize=64)
         self.produced = 0                    # last period packed
         self.final: np.ndarray | None = None
@@ -104,7 +113,7 @@ class Producer(threading.Thread):
             if len(rows) == 0:
                 continue
             check_increments(inc, self.fd, k_first, self.header.axes)
-            payloads = [encode_setpoints(inc[:, list(g)], k_first, self.fd) for g in self.group_axes]
+            payloads = [encode_setpoints(frame_fields(inc, f), k_first, self.fd) for f in self.frames]
             prev = rows[-1]
             self._put(Block(k_first, len(rows), payloads, inc.sum(axis=0)))
             self.produced = k_first + len(rows) - 1

@@ -16,9 +16,8 @@ from collections.abc import Callable
 import can
 
 from ..config import Machine
-from .codec import (CONTROL_BASE, STATUS_BASE, SYNC_ID, Fault, State, decode_control, decode_setpoint,
-                    groups, setpoint_id)
-from .config import bus_axes, bus_config, machine_axes, servo_config
+from .codec import CONTROL_BASE, STATUS_BASE, SYNC_ID, Fault, State, decode_control, decode_setpoint
+from .config import bus_axes, bus_config, machine_axes, servo_config, setpoint_frames
 from .drive import Drive, limit_counts
 from .pacing import fifo_priority
 
@@ -38,8 +37,8 @@ class ServoNode:
         unknown = [a for a in axes if a not in every]
         if unknown:
             raise ValueError(f"axes {unknown} are not machine axes {list(every)}")
-        # the posted axes (the stream's columns: X, Y, Z and the extra axes the program moves) decide the
-        # node ids and the setpoint frames; an extra axis simulated here is posted
+        # node ids, counts and the setpoint frames (``setpoint_frames``) follow the machine's axis order,
+        # so these drives receive any program, whichever of their axes it moves
         names = tuple(posted or tuple(machine.axes.names) + tuple(a for a in every[len(machine.axes.names):]
                                                                   if a in axes))
         bcfg, scfg = bus_config(machine, names), servo_config(machine)
@@ -53,11 +52,9 @@ class ServoNode:
             self.drives[a] = Drive(bcfg.node_ids[i], ts, scfg, limit_counts(scfg, counts[i]),
                                    round(start[i] * counts[i]))
         self._by_control = {CONTROL_BASE + d.node_id: d for d in self.drives.values()}
-        self._by_setpoint: dict[int, list[tuple[int, Drive]]] = {}
-        for group in groups(bcfg.node_ids, self.fd):
-            members = [(j, self.drives[names[i]]) for j, i in enumerate(group) if names[i] in self.drives]
-            if members:
-                self._by_setpoint[setpoint_id(bcfg.node_ids[group[0]], self.fd)] = members
+        self._by_setpoint: dict[int, list[tuple[int, Drive]]] = {
+            cob: [(f, self.drives[axes[i]]) for f, i in members]
+            for cob, members in setpoint_frames(machine, axes, self.fd)}
         self._list = list(self.drives.values())
         self._lead = self._list[0]
         self._names = {id(d): a for a, d in self.drives.items()}

@@ -25,7 +25,7 @@ EXIT_NOTES = {EXIT_OK: "ended (idle timeout or Ctrl-C) with no drive in FAULT",
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_bus_arguments(parser)
     parser.add_argument("--axes", default=None, metavar="AXES",
-                        help="axes to simulate, e.g. X,Y,Z or X,Y,Z,A for a program that turns A (default: X,Y,Z)")
+                        help="axes to simulate, e.g. X,Y,Z, or X,Y,Z,A,B,C,U,V,W for any program (default: X,Y,Z)")
     add_machine_argument(parser, "machine configuration TOML: [bus], [servo], axes, start position "
                                  "(default: built-in)")
     parser.add_argument("--fd", action="store_true", help="expect CAN FD setpoint frames")
