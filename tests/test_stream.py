@@ -425,6 +425,7 @@ def test_bad_bus_config_is_input_error(mixed, tmp_path, capsys, toml, message):
 
 
 @pytest.mark.parametrize("argv", [["--inject", "drop=2"], ["--inject", "bogus=0.1"], ["--log", "x.txt"],
+                                  ["--inject", "drop=0.1,drop=0.2"],
                                   ["--bitrate", "abc"]])
 def test_usage_errors_exit_2(mixed, argv):
     try:

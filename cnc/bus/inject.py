@@ -29,13 +29,16 @@ class Injection:
 
     @classmethod
     def parse(cls, text: str) -> Injection:
-        """``drop=P,corrupt=P,duplicate=P,delay=P[,seed=N]`` (any subset). ValueError on bad text."""
+        """``drop=P,corrupt=P,duplicate=P,delay=P[,seed=N]`` (any subset, each key at most once: a repeated
+        one would silently change the probability asked for). ValueError on bad text."""
         values: dict[str, Any] = {}
         for item in filter(None, (p.strip() for p in text.split(","))):
             key, sep, val = item.partition("=")
             key = key.strip()
             if not sep or key not in ("drop", "corrupt", "duplicate", "delay", "seed"):
                 raise ValueError(f"bad --inject item {item!r} (keys: drop, corrupt, duplicate, delay, seed)")
+            if key in values:
+                raise ValueError(f"--inject {key} given twice in {text!r}")
             try:
                 values[key] = int(val) if key == "seed" else float(val)
             except ValueError:
