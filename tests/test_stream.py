@@ -290,7 +290,9 @@ def test_no_drives_answering_exit_4(mixed, tmp_path, capsys):
     assert run_cli(str(mixed), "--channel", chan(), "--no-servo", "--machine", str(cfg),
                    "--json", str(tmp_path / "s.json")) == 4
     assert time.monotonic() - t0 < 10
-    assert "did not answer controlword 0x06 with READY_TO_SWITCH_ON within 0.3 s" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "did not answer controlword 0x06 with READY_TO_SWITCH_ON within 0.3 s" in out
+    assert "axis node" not in out                 # no drive table without a drive to list
 
 
 def test_following_error_fault(mixed, tmp_path):

@@ -286,7 +286,8 @@ def summary(result: Any, args: argparse.Namespace) -> str:
             lines.append(f"lateness: median {t['lateness_median_us']:.0f} us, p99 {t['lateness_p99_us']:.0f} us, "
                          f"max {t['lateness_max_us']:.0f} us; missed periods {t['missed_periods']} "
                          f"(scheduler {t['scheduler']})")
-    lines.append("axis node   planned   reported  f.error  last period  state               fault")
+    if result.drives:                           # none when the drives could not be enabled
+        lines.append("axis node   planned   reported  f.error  last period  state               fault")
     for d in result.drives:
         planned = "n/a" if d.planned_final is None else d.planned_final
         lines.append(f"{d.axis:<4} {d.node_id:>4} {planned:>9} {d.actual:>10} {d.following_error:>8} "
