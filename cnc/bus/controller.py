@@ -220,6 +220,7 @@ class Controller:
                 raise StreamError(f"drive {a} stands at {self._status[i][2]} counts, the program starts at "
                                   f"{int(start[i])} counts")
         self._fault = None
+        self._enabled = True
 
     def _watchdog_periods(self, ts: float) -> int:
         """SYNC watchdog set in the drives: [servo] watchdog_periods with --realtime, else flow_watchdog_s."""
@@ -241,6 +242,7 @@ class Controller:
         self._fault: dict[str, Any] | None = None
         self._k_sent = 0
         self._tx = self._rx = 0
+        self._enabled = False                   # True once every drive is in OPERATION_ENABLED
         writer = None
         tmp_log = None
         if self.log_file is not None:
@@ -286,7 +288,8 @@ class Controller:
              result: StreamResult) -> None:
         ts = header.period_s
         cfg = self.bcfg
-        blocks = producer.blocks()
+        keep_alive = None if self.realtime else self._keep_alive
+        blocks = producer.blocks(keep_alive, self._watchdog_periods(ts) * ts / 4)
         pending: list[Block] = []             # blocks not fully sent yet
         offset = 0                             # next row of pending[0] to send
         inc_sum = np.zeros(len(self._axes), dtype=np.int64)
@@ -384,6 +387,20 @@ class Controller:
                     break
         elapsed = time.perf_counter() - t0
         self._finish(header, producer, k, total, inc_sum, elapsed, lateness, result)
+
+    def _keep_alive(self) -> None:
+        """The planner is behind (flow-controlled stream): no period can be sent, so tell the enabled drives
+        the master is alive (enable operation again restarts their SYNC watchdog) instead of letting them
+        fault. With --realtime a late planner is an underrun and the drives fault, as real ones would."""
+        if not self._enabled or self._fault is not None:
+            return
+        data = encode_control(Controlword.ENABLE_OPERATION)
+        for n in self.node_ids:
+            _send(self.bus, can.Message(arbitration_id=CONTROL_BASE + n, data=data, is_extended_id=False),
+                  self._log)
+            self._tx += 1
+        while self._poll():
+            pass
 
     def _send_one(self, msg: can.Message) -> None:
         _send(self.bus, msg, self._log)

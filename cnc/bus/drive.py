@@ -121,13 +121,19 @@ class Drive:
             self.buffer.clear()
             self._set(_FAULT, code)
 
-    def control(self, controlword: int, mode: int = MODE_CSP, watchdog_periods: int = 0) -> None:
+    def control(self, controlword: int, mode: int = MODE_CSP, watchdog_periods: int = 0,
+                t: float | None = None) -> None:
         """Apply a CiA 402 controlword (device control, simplified to the transitions listed above).
 
         A non-zero ``watchdog_periods`` sets the SYNC watchdog (the master configures life guarding).
+        Enable operation while already enabled, received at time ``t`` (s), is the master's life sign: the
+        armed watchdog restarts from t, no period passes (a flow-controlled master waiting for its planner).
         """
         if watchdog_periods:
             self.watchdog_s = watchdog_periods * self.period_s
+        if (t is not None and self.state is _OE and self.last_sync is not None
+                and controlword & 0x8F == Controlword.ENABLE_OPERATION):
+            self.last_sync = max(self.last_sync, t)
         rising_reset = controlword & 0x80 and not self._controlword & 0x80
         self._controlword = controlword
         s = self.state

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import queue
 import threading
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -80,10 +80,23 @@ class Producer(threading.Thread):
     def stop(self) -> None:
         self._stop.set()
 
-    def blocks(self) -> Iterator[Block]:
-        """The packed blocks in order; raises the producer's error at the point where it occurred."""
+    def blocks(self, on_wait: Callable[[], None] | None = None, every_s: float = 0.1,
+               give_up_s: float = 600.0) -> Iterator[Block]:
+        """The packed blocks in order; raises the producer's error at the point where it occurred.
+        While the planner has nothing ready, ``on_wait()`` runs every ``every_s`` s (keep the drives alive);
+        StreamError after ``give_up_s`` s without a block."""
         while True:
-            item = self.out.get(timeout=600.0)
+            waited = 0.0
+            while True:
+                try:
+                    item = self.out.get(timeout=every_s)
+                    break
+                except queue.Empty:
+                    waited += every_s
+                    if waited >= give_up_s:
+                        raise StreamError(f"the planner produced no setpoints for {give_up_s:g} s") from None
+                    if on_wait is not None:
+                        on_wait()
             if item is DONE:
                 if self.error is not None:
                     raise self.error

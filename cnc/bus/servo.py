@@ -117,7 +117,7 @@ class ServoNode:
             return
         drive = self._by_control.get(cob)
         if drive is not None:
-            drive.control(*decode_control(msg.data))
+            drive.control(*decode_control(msg.data), t=msg.timestamp)
             if drive not in self._changed:
                 self._changed.append(drive)    # CONTROL is always answered
             self._flush()
