@@ -41,6 +41,10 @@ def test_planner_stalls_longer_than_the_watchdog_do_not_fault_the_drives():
     result = _stream(machine, hdr, _slow(chunks, 6 * WATCHDOG_S))
     assert result.first_fault is None and not result.error, result
     assert result.ok and result.program_periods == 1200
+    # every frame accounted for: SYNC + setpoint per period, 2 setpoints ahead, 4 CONTROL per drive (shutdown,
+    # switch on, enable, shutdown), and one life sign per drive per wait of the planner
+    assert result.keep_alives >= 3
+    assert result.frames_sent == 2 * result.periods_sent + 2 + 3 * 4 + 3 * result.keep_alives
     # the quintic's end in counts of 1e-4 mm, and the sum of the streamed increments equals it
     assert [(d.actual, d.increment_sum, d.following_error) for d in result.drives] == [
         (250000, 250000, 0), (-123457, -123457, 0), (32100, 32100, 0)]

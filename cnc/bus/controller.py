@@ -90,6 +90,7 @@ class StreamResult:
     drives: list[DriveReport] = field(default_factory=list)
     first_fault: dict[str, Any] | None = None
     injected: list[tuple[int, str]] = field(default_factory=list)
+    keep_alives: int = 0                  # life signs sent to every drive while waiting for the planner
     timing: dict[str, Any] = field(default_factory=dict)
     error: str = ""
 
@@ -243,6 +244,7 @@ class Controller:
         self._k_sent = 0
         self._tx = self._rx = 0
         self._enabled = False                   # True once every drive is in OPERATION_ENABLED
+        self._keep_alives = 0
         writer = None
         tmp_log = None
         if self.log_file is not None:
@@ -274,6 +276,7 @@ class Controller:
         if injector is not None:
             result.injected = injector.events
         result.frames_sent, result.frames_received = self._tx, self._rx
+        result.keep_alives = self._keep_alives
         return result
 
     def _safe_shutdown(self) -> None:
@@ -395,6 +398,7 @@ class Controller:
         if not self._enabled or self._fault is not None:
             return
         data = encode_control(Controlword.ENABLE_OPERATION)
+        self._keep_alives += 1
         for n in self.node_ids:
             _send(self.bus, can.Message(arbitration_id=CONTROL_BASE + n, data=data, is_extended_id=False),
                   self._log)

@@ -292,6 +292,8 @@ def summary(result: Any, args: argparse.Namespace) -> str:
         planned = "n/a" if d.planned_final is None else d.planned_final
         lines.append(f"{d.axis:<4} {d.node_id:>4} {planned:>9} {d.actual:>10} {d.following_error:>8} "
                      f"{d.last_period:>12}  {d.state:<19} {d.fault}" + ("  exact" if d.exact else ""))
+    if result.keep_alives:
+        lines.append(f"planner behind: {result.keep_alives} life signs sent to the drives while waiting")
     if result.injected:
         kinds: dict[str, int] = {}
         for _, kind in result.injected:
