@@ -12,7 +12,7 @@ from bus_synthetic import quintic_stream
 from cnc.bus import Controller, ServoNode
 from cnc.config import machine_from_dict
 
-WATCHDOG_S = 0.05          # [bus] flow_watchdog_s; the planner below stalls 6 x as long between chunks
+WATCHDOG_S = 0.2           # [bus] flow_watchdog_s; the planner below stalls 5 x as long between chunks
 
 
 def _slow(chunks, pause_s):
@@ -38,7 +38,7 @@ def test_planner_stalls_longer_than_the_watchdog_do_not_fault_the_drives():
     machine = machine_from_dict({"bus": {"flow_watchdog_s": WATCHDOG_S, "prefill_periods": 0,
                                          "low_water_periods": 0}})
     hdr, chunks = quintic_stream(1200, (25.0, -12.3457, 3.21), chunk=300)
-    result = _stream(machine, hdr, _slow(chunks, 6 * WATCHDOG_S))
+    result = _stream(machine, hdr, _slow(chunks, 5 * WATCHDOG_S))
     assert result.first_fault is None and not result.error, result
     assert result.ok and result.program_periods == 1200
     # every frame accounted for: SYNC + setpoint per period, 2 setpoints ahead, 4 CONTROL per drive (shutdown,
