@@ -38,9 +38,8 @@ import numpy as np
 from ..config import EXTRA_NAMES, Machine, extra_of
 from ..setpoints import SetpointChunk, SetpointHeader
 from .codec import (CLASSIC_DLC, CONTROL_BASE, FD_DLC, INC16_MAX, INC32_MAX, STATUS_BASE, SYNC_ID,
-                    Controlword, Fault, FieldOverflow, State, decode_status, encode_control, encode_setpoint,
-                    groups, setpoint_id)
-from .config import bus_config, servo_config
+                    Controlword, Fault, FieldOverflow, State, decode_status, encode_control, encode_setpoint)
+from .config import bus_config, servo_config, setpoint_frames
 from .inject import Injection, Injector
 from .load import BusLoad, bus_load, check_bus_load
 from .pacing import fifo_priority, lateness_stats, wait_until
@@ -91,6 +90,7 @@ class StreamResult:
     drives: list[DriveReport] = field(default_factory=list)
     first_fault: dict[str, Any] | None = None
     injected: list[tuple[int, str]] = field(default_factory=list)
+    keep_alives: int = 0                  # life signs sent to every drive while waiting for the planner
     timing: dict[str, Any] = field(default_factory=dict)
     error: str = ""
 
@@ -116,8 +116,9 @@ class Controller:
         self.fd = self.bcfg.fd
         self.dlc = FD_DLC if self.fd else CLASSIC_DLC
         self.node_ids = self.bcfg.node_ids
-        self.group_axes = groups(self.node_ids, self.fd)
-        self.group_ids = [setpoint_id(self.node_ids[g[0]], self.fd) for g in self.group_axes]
+        layout = setpoint_frames(machine, self.axes, self.fd)
+        self.group_ids = [cob for cob, _ in layout]
+        self.group_fields = [members for _, members in layout]
         self._status_index = {STATUS_BASE + n: i for i, n in enumerate(self.node_ids)}
         self._scheduler = "default"
 
@@ -127,6 +128,7 @@ class Controller:
         if tuple(header.axes) != self.axes:
             raise StreamError(f"setpoint axes {list(header.axes)} differ from the drives' {list(self.axes)}")
         load = check_bus_load(bus_load(len(header.axes), header.period_s, self.bcfg.bitrate,
+                                       n_setpoint=len(self.group_ids),
                                        status_every=self.bcfg.status_every, fd=self.fd,
                                        data_bitrate=self.bcfg.data_bitrate))
         m, v_extra = self.machine.motion, extra_of(self.machine, "velocity")
@@ -151,7 +153,7 @@ class Controller:
                            is_extended_id=False, bitrate_switch=self.fd)
 
     def _zero_payloads(self, k: int) -> list[bytes]:
-        return [encode_setpoint([0] * len(g), k & 0xFF, self.fd) for g in self.group_axes]
+        return [encode_setpoint([0] * (m[-1][0] + 1), k & 0xFF, self.fd) for m in self.group_fields]
 
     def _on_status(self, msg: can.Message) -> None:
         i = self._status_index.get(msg.arbitration_id)
@@ -219,6 +221,7 @@ class Controller:
                 raise StreamError(f"drive {a} stands at {self._status[i][2]} counts, the program starts at "
                                   f"{int(start[i])} counts")
         self._fault = None
+        self._enabled = True
 
     def _watchdog_periods(self, ts: float) -> int:
         """SYNC watchdog set in the drives: [servo] watchdog_periods with --realtime, else flow_watchdog_s."""
@@ -240,13 +243,15 @@ class Controller:
         self._fault: dict[str, Any] | None = None
         self._k_sent = 0
         self._tx = self._rx = 0
+        self._enabled = False                   # True once every drive is in OPERATION_ENABLED
+        self._keep_alives = 0
         writer = None
         tmp_log = None
         if self.log_file is not None:
             tmp_log = self.log_file.with_name(f".{self.log_file.stem}.tmp{os.getpid()}{self.log_file.suffix}")
             writer = can.Logger(tmp_log)
         self._log = writer.on_message_received if writer is not None else None
-        producer = Producer(header, chunks, self.group_axes, self.fd)
+        producer = Producer(header, chunks, self.group_fields, self.fd)
         injector = (Injector(self.injection, (self._watchdog_periods(header.period_s) + 1) * header.period_s)
                     if self.injection is not None else None)
         switch = sys.getswitchinterval()
@@ -271,6 +276,7 @@ class Controller:
         if injector is not None:
             result.injected = injector.events
         result.frames_sent, result.frames_received = self._tx, self._rx
+        result.keep_alives = self._keep_alives
         return result
 
     def _safe_shutdown(self) -> None:
@@ -285,7 +291,8 @@ class Controller:
              result: StreamResult) -> None:
         ts = header.period_s
         cfg = self.bcfg
-        blocks = producer.blocks()
+        keep_alive = None if self.realtime else self._keep_alive
+        blocks = producer.blocks(keep_alive, self._watchdog_periods(ts) * ts / 4)
         pending: list[Block] = []             # blocks not fully sent yet
         offset = 0                             # next row of pending[0] to send
         inc_sum = np.zeros(len(self._axes), dtype=np.int64)
@@ -383,6 +390,21 @@ class Controller:
                     break
         elapsed = time.perf_counter() - t0
         self._finish(header, producer, k, total, inc_sum, elapsed, lateness, result)
+
+    def _keep_alive(self) -> None:
+        """The planner is behind (flow-controlled stream): no period can be sent, so tell the enabled drives
+        the master is alive (enable operation again restarts their SYNC watchdog) instead of letting them
+        fault. With --realtime a late planner is an underrun and the drives fault, as real ones would."""
+        if not self._enabled or self._fault is not None:
+            return
+        data = encode_control(Controlword.ENABLE_OPERATION)
+        self._keep_alives += 1
+        for n in self.node_ids:
+            _send(self.bus, can.Message(arbitration_id=CONTROL_BASE + n, data=data, is_extended_id=False),
+                  self._log)
+            self._tx += 1
+        while self._poll():
+            pass
 
     def _send_one(self, msg: can.Message) -> None:
         _send(self.bus, msg, self._log)
