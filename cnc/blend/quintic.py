@@ -95,27 +95,35 @@ def _distance_to_polyline(p: np.ndarray, pts: np.ndarray) -> np.ndarray:
     for all points and vertices in one matrix product, coordinates taken from the first vertex (so the terms
     are of the polyline's size, not of its coordinates: a rounding error near 1e-16 of its square)."""
     n, m = len(p), len(pts)
-    v = pts - pts[0]
+    o = pts[0]
+    v = pts - o
     vt = np.empty((4, m))
-    vt[:3] = -2.0 * v.T
-    vt[3] = np.add.reduce(v * v, axis=1)
+    np.multiply(v.T, -2.0, out=vt[:3])
+    np.add.reduce(v * v, axis=1, out=vt[3])
     x = np.empty((n, 4))
-    np.subtract(p, pts[0], out=x[:, :3])
+    np.subtract(p, o, out=x[:, :3])
     x[:, 3] = 1.0
     j = (x @ vt).argmin(axis=1)
-    i = np.concatenate([j - 1, j])
-    np.maximum(i, 0, out=i)
-    np.minimum(i, m - 2, out=i)
+    i = np.empty(2 * n, dtype=j.dtype)                  # the segments before and after each nearest vertex
+    np.subtract(j, 1, out=i[:n])
+    i[n:] = j
+    np.clip(i, 0, m - 2, out=i)
     seg = pts[1:] - pts[:-1]                             # each polyline segment once, then the candidates'
     dd = np.einsum("ij,ij->i", seg, seg)
     dd[~(dd > 0)] = 1.0                                  # a repeated vertex (or NaN): no division by 0
-    d = seg[i]
-    w = np.concatenate([p, p]) - pts[i]
-    t = np.einsum("ij,ij->i", w, d) / dd[i]
-    np.maximum(t, 0.0, out=t)
-    np.minimum(t, 1.0, out=t)
-    w -= t[:, None] * d
-    dist = row_norms(w)
+    d = seg.take(i, axis=0)
+    w = np.empty((2 * n, 3))
+    w[:n] = p
+    w[n:] = p
+    w -= pts.take(i, axis=0)
+    t = np.einsum("ij,ij->i", w, d)
+    t /= dd.take(i)
+    np.clip(t, 0.0, 1.0, out=t)
+    d *= t[:, None]
+    w -= d
+    w *= w
+    dist = np.add.reduce(w, axis=1)                      # ``row_norms``, in place
+    np.sqrt(dist, out=dist)
     return np.minimum(dist[:n], dist[n:])
 
 
