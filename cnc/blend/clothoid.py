@@ -158,14 +158,22 @@ class Clothoid:
         +90 degrees in the plane of u1, n)."""
         s, first, sigma = self._halves(s)
         theta = 0.5 * self.deflection * (sigma / self.half) ** 2
-        c, sn = np.cos(theta), np.sin(theta)
-        u1, n, u2, m = self.u1[:, None], self.n[:, None], self.u2[:, None], self.m[:, None]
-        t = np.where(first, u1 * c + n * sn, u2 * c - m * sn)                    # (3, n): axis rows
-        normal = np.where(first, -u1 * sn + n * c, u2 * sn + m * c)
-        k = self.deflection * sigma / (self.half * self.half)                   # ``curvature``
+        f = first[:, None]
+        # each point's half: T = c A + s B, N = sign (c B - s A) with (A, B, sign) = (u1, n, +1) on the first
+        # half and (u2, -m, -1) on the second (the same products, negated exactly)
+        a, b = np.where(f, self.u1, self.u2), np.where(f, self.n, -self.m)
+        c, sn = np.cos(theta)[:, None], np.sin(theta)[:, None]
+        t = a * c
+        t += b * sn
+        normal = b * c
+        normal -= a * sn
         k1 = self.deflection / (self.half * self.half)
-        dk = np.where(first, k1, -k1)                                           # ``curvature_derivative``
-        return _points(t), _points(k * normal), _points(dk * normal - k * k * t)
+        k = (self.deflection * sigma / (self.half * self.half))[:, None]        # ``curvature``
+        dk = np.where(f, k1, -k1)                                               # ``curvature_derivative``
+        np.negative(normal, out=normal, where=~f)
+        r3 = dk * normal
+        r3 -= (k * k) * t
+        return t, k * normal, r3
 
     def curvature_maxima(self) -> np.ndarray:
         """The one interior curvature maximum: the middle, s = L (mm)."""

@@ -209,13 +209,16 @@ class Budget:
         sqrt = math.sqrt
         # per point, in floats (a handful of points: a corner's transition has one, a curve some 9 to 17)
         rows2, rows3 = r2.tolist(), r3.tolist()
-        k2 = [_dot(x, x) for x in rows2]
+        # a dot product of 3-vectors summed (x0 y0 + x2 y2) + x1 y1: the order ``np.einsum("ij,ij->i")`` sums
+        # three columns in on the machines measured, so that these floats give its bits
+        k2 = [(x * x + z * z) + y * y for x, y, z in rows2]
         k = [sqrt(x) for x in k2]
-        g = [sqrt(_dot(x, x)) for x in rows3]             # |r'''|^2 = kappa^4 + kappa'^2 + (kappa tau)^2
+        g = [sqrt((x * x + z * z) + y * y) for x, y, z in rows3]  # |r'''|^2 = kappa^4 + kappa'^2 + (kappa tau)^2
         # v_0 and the curvature limits fall as kappa and |r'''| rise: their lowest are at the largest of each
         k_top, g_top = max(k), max(g)
         v0 = 0.0                                            # a singular point (nan): no velocity
-        if k_top == k_top and g_top == g_top and all(x == x for x in k) and all(x == x for x in g):
+        nan_free = sum(k) + sum(g)                          # terms >= 0 (or inf): nan only if one is nan
+        if nan_free == nan_free:
             v0 = min(sqrt(A / k_top) if k_top > 0.0 else math.inf,
                      float(np.cbrt(J / g_top)) if g_top > 0.0 else math.inf)
         v = min(float(v_max), SHARE_SPEED * min(v0, curvature_velocity_at(k_top, self.motion)))
@@ -227,8 +230,8 @@ class Budget:
         jj = J * J
         points = []
         sa = math.inf
-        for k2_i, k_i, g_i, x3, x2 in zip(k2, k, g, rows3, rows2):
-            dk = _dot(x3, x2) / k_i if k_i > 0 else 0.0
+        for k2_i, k_i, g_i, (x0, x1, x2), (y0, y1, y2) in zip(k2, k, g, rows3, rows2):
+            dk = ((x0 * y0 + x2 * y2) + x1 * y1) / k_i if k_i > 0 else 0.0
             kt2 = g_i * g_i - k2_i * k2_i - dk * dk
             c1, c2, c3 = k2_i * v3, abs(dk) * v3, sqrt(kt2 if kt2 > 0.0 else 0.0) * v3
             b = 3.0 * k_i * v * A
@@ -247,12 +250,6 @@ class Budget:
             q = rest - q * q
             sj = min(sj, (sqrt(q if q > 0.0 else 0.0) - c1) / J)
         return sa, min(max(sj, floor), SHARE_MAX)
-
-
-def _dot(a: list[float], b: list[float]) -> float:
-    """a . b of two 3-vectors summed (a0 b0 + a2 b2) + a1 b1: the order ``np.einsum("ij,ij->i")`` sums three
-    columns in on the machines measured, so that a dot product in floats gives its bits."""
-    return (a[0] * b[0] + a[2] * b[2]) + a[1] * b[1]
 
 
 def _curve_terms(t: np.ndarray, r2: np.ndarray, r3: np.ndarray) -> tuple[np.ndarray, ...]:
