@@ -81,7 +81,7 @@ def end_speed(t0: np.ndarray, t5: np.ndarray) -> float:
     against 2.6 mm/s with c = 1.3 (the corner's clothoid pair: 2.5); at 135 degrees 0.80 against 1.6 mm/s.
     Faster ends spread the turn along a longer curve within the same deviation. (Larger c, about 2 at 90
     degrees, fits as well but bulges; the speed is not monotone in c, so c stays on its first rise.)"""
-    cos = float(np.clip(np.dot(t0, t5), -1.0, 1.0))
+    cos = min(max(float(np.dot(t0, t5)), -1.0), 1.0)
     turn = math.acos(cos) / (0.5 * math.pi)
     return 1.0 + END_SPEED_GAIN * turn * turn
 
