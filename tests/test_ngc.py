@@ -184,3 +184,11 @@ def test_shared_shapes_evaluate_as_each_line_compiled_alone():
                 continue
             assert _evaluated(shared, code, True) == want
     check()
+
+
+def test_spaces_inside_o_word_keywords_mean_nothing():
+    # LinuxCNC ignores spaces outside comments, so 'end sub' is 'endsub' and 'end while' is 'endwhile'
+    spaced = ("#1 = 0\no1 while [#1 LT 2]\nG0 X#1\n#1 = [#1 + 1]\no1 end while\n"
+              "o<s> sub\nG0 Y#1\no<s> end sub\no<s> call [3]\nM2")
+    assert ends(spaced) == ends(spaced.replace("end while", "endwhile").replace("end sub", "endsub"))
+    assert ends(spaced) == [(1.0, 0.0, 0.0), (1.0, 3.0, 0.0)]           # X0 from X0 does not move

@@ -32,7 +32,7 @@ LOOP_BUDGET = 100_000
 MAX_CALL_DEPTH = 200
 """Nested O calls / M98 calls allowed (deeper is an error: runaway recursion)."""
 
-_O_LINE = re.compile(r"\s*(?:/\s*)?(?:[nN][\d.\s]*)?[oO]\s*(<[^>]*>|\d[\d\s]*)\s*([a-zA-Z]*)")
+_O_LINE = re.compile(r"\s*(?:/\s*)?(?:[nN][\d.\s]*)?[oO]\s*(<[^>]*>|\d[\d\s]*)\s*([a-zA-Z\s]*)")
 _M99 = re.compile(r"[mM]\s*0*99(?![\d.])")
 
 
@@ -56,7 +56,8 @@ class Buffer:
             if m:
                 name = m.group(1)
                 name = "".join(name.lower().split()) if name.startswith("<") else str(int("".join(name.split())))
-                self.where.setdefault(name, []).append((pos, m.group(2).lower()))
+                keyword = "".join(m.group(2).split()).lower()      # spaces mean nothing: 'end sub' is 'endsub'
+                self.where.setdefault(name, []).append((pos, keyword))
             elif ("M" in raw or "m" in raw) and _M99.search(_COMMENT_RE.sub("", raw)):
                 self.m99.append(pos)
         for entries in self.where.values():
