@@ -192,3 +192,15 @@ def test_spaces_inside_o_word_keywords_mean_nothing():
               "o<s> sub\nG0 Y#1\no<s> end sub\no<s> call [3]\nM2")
     assert ends(spaced) == ends(spaced.replace("end while", "endwhile").replace("end sub", "endsub"))
     assert ends(spaced) == [(1.0, 0.0, 0.0), (1.0, 3.0, 0.0)]           # X0 from X0 does not move
+
+
+def test_g52_and_g92_suspend_restore_follow_linuxcnc():
+    # LinuxCNC: G92 X1 at X5 makes the offset 4; G92.2 zeroes the offsets but #5211 keeps 4 and #5210
+    # reads 0; G92.3 applies #5211 again; G52 X10 sets the offset itself; G92.1 zeroes offsets and
+    # parameters. G52 takes program units (G20: inches).
+    got = ends("G21\nG0 X5\nG92 X1\nG0 X0\nG92.2\nG0 X0\nG0 Y#5211 Z#5210\nG92.3\nG0 X0 Z#5210\n"
+               "G52 X10\nG0 X0\nG0 Y#5211\nG92.1\nG0 X0 Y#5211 Z#5210\nG20 G52 X1\nG0 X0\nM2")
+    assert got == [(5.0, 0.0, 0.0), (4.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 4.0, 0.0), (4.0, 4.0, 1.0),
+                   (10.0, 4.0, 1.0), (10.0, 10.0, 1.0), (0.0, 0.0, 0.0), (25.4, 0.0, 0.0)]
+    with pytest.raises(InputError, match="G52 needs at least one axis word"):
+        parse_text("G52\nM2")

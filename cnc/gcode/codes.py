@@ -10,7 +10,7 @@ G_GROUPS: dict[str, int] = {
     "0": 1, "1": 1, "2": 1, "3": 1, "5": 1, "5.1": 1, "5.2": 1, "5.3": 1, "6.2": 1, "38.2": 1, "38.3": 1, "38.4": 1, "38.5": 1,
     "33": 1, "33.1": 1, "76": 1, "73": 1, "81": 1, "82": 1, "83": 1, "84": 1, "85": 1, "86": 1, "87": 1, "88": 1, "89": 1,
     "80": 9,          # cancels a canned cycle (LinuxCNC's group 1; kept apart so 'G80 G0' is one block)
-    "4": 0, "10": 0, "28": 0, "30": 0, "53": 0, "92": 0, "92.1": 0,
+    "4": 0, "10": 0, "28": 0, "30": 0, "52": 0, "53": 0, "92": 0, "92.1": 0, "92.2": 0, "92.3": 0,
     "17": 2, "18": 2, "19": 2,
     "90": 3, "91": 3,
     "90.1": 4, "91.1": 4,
@@ -28,7 +28,7 @@ G_GROUPS: dict[str, int] = {
 MOTION = {"0", "1", "2", "3", "5", "5.1", "5.2", "6.2", "38.2", "38.3", "38.4", "38.5", "33", "33.1", "76", "73", "81", "82", "83", "84", "85", "86", "87", "88", "89"}
 """Group-1 codes that move (G5.3 ends a G5.2 block)."""
 
-AXIS_USERS = {"10", "28", "30", "92"}
+AXIS_USERS = {"10", "28", "30", "52", "92"}
 """Non-modal codes that consume the block's axis words (cannot share a block with a motion code)."""
 
 
@@ -41,9 +41,7 @@ G_REFUSED: dict[str, str] = {
     **_refuse("17.1 18.1 19.1", "UVW planes G17.1/G18.1/G19.1 are not supported yet"),
     **_refuse("28.1 30.1", "G28.1/G30.1 (storing home positions) are not supported yet"),
     **_refuse("43.2", "additional tool length offsets G43.2 are not supported yet"),
-    **_refuse("52", "local coordinate systems G52 are not supported yet"),
     **_refuse("74", "the left-hand tapping cycle G74 is not supported yet"),
-    **_refuse("92.2 92.3", "G92.2/G92.3 (suspending/restoring G92 offsets) are not supported yet"),
     **_refuse("95", "feed per revolution G95 is not supported yet (use G94 units per minute)"),
     **_refuse("70 71", "G70/G71 (MillMaster inch/metric, or Fanuc lathe cycles) are not supported yet; "
                        "use G20/G21"),

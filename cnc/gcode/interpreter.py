@@ -190,6 +190,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self._turn = None                            # the block's extra-axis motion, for its line or arc
         self.work_ext = {k: ZERO6 for k in _WORK}
         self.g92_ext = list(ZERO6)
+        self.g92_params: tuple[list[float], list[float]] | None = None   # G92.2: the offsets #5211.. keep
+        self.g92_applied = False                     # #5210: G92/G52/G92.3 set, G92.1/G92.2 cleared
         self.rotations = {k: 0.0 for k in _WORK}     # G10 R: XY rotation of each system, degrees
         self.rot = 0.0                               # the rotation in force, and its cos/sin
         self._cs = (1.0, 0.0)
@@ -336,9 +338,11 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                         return self.work_offsets[_WORK[n]][axis] / self.user
                     return self.work_ext[_WORK[n]][axis - 3] / self._scale(axis - 3)
                 return 0.0
+            if key == 5210:
+                return float(self.g92_applied)
             if 5211 <= key <= 5219:
-                return self.g92[key - 5211] / self.user if key < 5214 else \
-                    self.g92_ext[key - 5214] / self._scale(key - 5214)
+                g, g_ext = self.g92_params or (self.g92, self.g92_ext)
+                return g[key - 5211] / self.user if key < 5214 else g_ext[key - 5214] / self._scale(key - 5214)
             if key == 5400:
                 return float(self.tool)
             if 5401 <= key <= 5413:
@@ -834,16 +838,29 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             self.arc_absolute = True
         if "91.1" in ks:
             self.arc_absolute = False
-        if "92.1" in ks:
-            self.g92 = [0.0, 0.0, 0.0]
-            self.g92_ext = list(ZERO6)
-            self._offset()
-            if self.canon is not None:
-                self.canon.g92()
+        if "92.1" in ks or "92.2" in ks or "92.3" in ks:
+            self._g92_family(ks)
         if "53" in ks and not self.absolute:
             raise Fault("G53 (machine coordinates) cannot be used in G91 incremental mode",
                         "G53 needs G90", "G")
         return used
+
+    def _g92_family(self, ks) -> None:
+        """G92.1 clears the G92 offsets and #5211-#5219; G92.2 clears the offsets, the parameters keep
+        them; G92.3 applies the parameters again (LinuxCNC)."""
+        if "92.3" in ks:
+            if self.g92_params is not None:
+                self.g92, self.g92_ext = self.g92_params
+            self.g92_params, self.g92_applied = None, True
+        else:
+            if "92.2" in ks and self.g92_params is None:
+                self.g92_params = (self.g92, self.g92_ext)
+            elif "92.1" in ks:
+                self.g92_params = None
+            self.g92, self.g92_ext, self.g92_applied = [0.0, 0.0, 0.0], list(ZERO6), False
+        self._offset()
+        if self.canon is not None:
+            self.canon.g92()
 
     def _polar(self, vals: dict[str, str]) -> None:
         """``@`` radius and ``^`` angle (degrees) -> X, Y words (G17 only): from the work origin in G90, from
@@ -1103,23 +1120,33 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         return self._g52_start(vals)
 
     # ----------------------------------------------------------------------------------------------
+    def _g92_here(self, vals) -> None:
+        """G92 X..: the G92 offsets that make the current point read the given X, Y, Z (mm, unrotated)."""
+        w, t = self.work_offsets[self.work], self.tool_offset
+        c, s = self._cs
+        dx, dy = self.pos[0] - w[0] - t[0], self.pos[1] - w[1] - t[1]
+        unrotated = [c * dx + s * dy, c * dy - s * dx, self.pos[2] - w[2] - t[2]]
+        for a, i in IDX.items():
+            if a in vals:
+                self.g92[i] = unrotated[i] - float(vals[a]) * self.units
+
     def _group0_move(self, code: str, vals) -> list | None:
         if code == "10":
             return None                       # G10 set its offsets with the modal codes
         rotary = has_extra(vals)
         axes = "X" in vals or "Y" in vals or "Z" in vals
-        if code == "92":
-            self._rotary_g92(vals)
+        if code in ("52", "92"):
             if not axes and not rotary:
-                raise Fault("G92 needs at least one axis word", "G92 needs axes", "G")
-            u, w = self.units, self.work_offsets[self.work]
-            c, s = self._cs
-            t = self.tool_offset
-            dx, dy = self.pos[0] - w[0] - t[0], self.pos[1] - w[1] - t[1]
-            unrotated = [c * dx + s * dy, c * dy - s * dx, self.pos[2] - w[2] - t[2]]
-            for a, i in IDX.items():
-                if a in vals:
-                    self.g92[i] = unrotated[i] - float(vals[a]) * u
+                raise Fault(f"G{code} needs at least one axis word", f"G{code} needs axes", "G")
+            self.g92, self.g92_ext = list(self.g92), list(self.g92_ext)
+            if code == "52":            # the offsets themselves (program units), G91 or not
+                self.g92 = [float(vals[a]) * self.units if a in vals else self.g92[i] for a, i in IDX.items()]
+                self.g92_ext = [float(vals[a]) * self._scale(i) if a in vals else self.g92_ext[i]
+                                for i, a in enumerate(EXTRA)]
+            else:
+                self._rotary_g92(vals)
+                self._g92_here(vals)
+            self.g92_params, self.g92_applied = None, True
             self._offset()
             if self.canon is not None:
                 self.canon.g92()
