@@ -74,6 +74,7 @@ REACH_MARGIN = 1.0          # mm/s
 # with v_max, a_max and j_max, the period and the method), so they are shared across re-planned windows,
 # repaired spans and the reach confirmations. Bounded: cleared when full (a cache, results never depend on it).
 RAW_MEMO_SIZE = 65536
+CHECK_ROWS = 65536           # periods of one curvature-check block (bounded memory)
 
 
 class PlanError(RuntimeError):
@@ -250,11 +251,23 @@ class Lookahead:
         consecutive setpoints against the junction model (v_k |t_{k+1} - t_k| <= A_n Ts, with 10 %
         slack so smooth curves, already bounded by the normal-acceleration limit, never trip it): the
         second one catches kinks inside a NURBS (a zero derivative), where the curvature is singular at a
-        single point between samples."""
+        single point between samples. The periods are checked ``CHECK_ROWS`` at a time (consecutive
+        blocks share a sample, so every pair of neighbours is seen): memory stays bounded on a span of
+        millions of periods (a slow feed), and the worst ratio is the same as over the whole span."""
         if not span.curved or not self.safe:
             return None
+        worst = (1.0 + REL, None)
+        for k0 in range(0, max(p.periods, 1), CHECK_ROWS):
+            k = np.arange(k0, min(k0 + CHECK_ROWS, p.periods) + 1)
+            ratio, found = self._curvature_block(span, *p.sample(k))
+            if ratio > worst[0]:
+                worst = (ratio, found)
+        return worst[1]
+
+    def _curvature_block(self, span: Span, s, v, a, j) -> tuple[float, tuple[float, float]]:
+        """The worst ratio of velocity to its curvature/turn limit over consecutive samples, and (s, limit)
+        there (``_curvature_violation``)."""
         motion = self.machine.motion
-        s, v, a, j = p.sample()
         with np.errstate(divide="ignore", invalid="ignore"):
             frame = span.frenet(s)
             k = np.sqrt(np.einsum("ij,ij->i", frame[1], frame[1]))
@@ -282,9 +295,7 @@ class Lookahead:
             vlim[1:] = np.minimum(vlim[1:], vt)
             ratio = np.where(v > 0, v / vlim, 0.0)
         i = int(np.argmax(ratio))
-        if ratio[i] <= 1.0 + REL:
-            return None
-        return float(s[i]), float(min(vc[i], vlim[i] / TURN_SLACK if vlim[i] < vc[i] else vc[i]))
+        return float(ratio[i]), (float(s[i]), float(min(vc[i], vlim[i] / TURN_SLACK if vlim[i] < vc[i] else vc[i])))
 
     # -- one window --------------------------------------------------------------------------------------
     def plan_window(self, spans: list[Span], v0: float, old: dict[int, Profile]) -> tuple[list[Span], list[Profile]]:

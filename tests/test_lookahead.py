@@ -204,3 +204,21 @@ def test_kink_inside_nurbs_is_slowed_to_the_junction_model():
     v = (s[k + 1] - s[k - 1]) / (2 * TS)
     corner = M.motion.normal_acceleration_mm_s2 * TS / math.sqrt(2)          # 0.707 mm/s at 90 degrees
     assert v <= 1.1 * corner * 1.05
+
+
+def test_curvature_check_in_blocks_equals_the_whole_span(monkeypatch):
+    # the per-period curvature check runs CHECK_ROWS periods at a time (bounded memory on slow feeds);
+    # a second method, the whole span at once (one block), must give the same plan, profile for profile
+    import cnc.lookahead as la
+    lines = ["G21 G90", "G0 X0 Y0", "G06.2 P4 K0 X0 Y0 R1 F6000", "K0 X10 Y0 R1", "K0 X20 Y10 R1",
+             "K0 X20 Y10 R1", "K0.25 X20 Y10 R1", "K0.5 X30 Y0 R1", "K0.75 X40 Y0 R1", "K1", "K1", "K1", "K1",
+             "G2 X50 Y0 I5 F30", "M2"]                # a kink the check finds (above), then a slow arc
+
+    def plan(rows):
+        monkeypatch.setattr(la, "CHECK_ROWS", rows)
+        return [(i.profile.periods, i.profile.v_start, i.profile.v_end, i.span.length)
+                for i in planned_of(lines) if isinstance(i, Planned)]
+
+    whole = plan(10 ** 9)
+    assert plan(7) == whole and plan(1) == whole
+    assert sum(n for n, *_ in whole) > 7 * len(whole)          # the blocks did split the spans
