@@ -204,3 +204,12 @@ def test_g52_and_g92_suspend_restore_follow_linuxcnc():
                    (10.0, 4.0, 1.0), (10.0, 10.0, 1.0), (0.0, 0.0, 0.0), (25.4, 0.0, 0.0)]
     with pytest.raises(InputError, match="G52 needs at least one axis word"):
         parse_text("G52\nM2")
+
+
+def test_g28_1_and_g30_1_store_the_current_machine_position():
+    # LinuxCNC: G28.1 / G30.1 store the absolute (machine) position in #5161-#5163 / #5181-#5183; G28 / G30
+    # then return there. G55 shifts the program frame by (100, 0, 0), not the stored machine position.
+    got = ends("G21\nG10 L2 P2 X100\nG0 X5 Y6 Z7\nG28.1\nG0 X1 Y2 Z3\nG30.1\nG0 X0 Y0 Z0\nG28\nG30\n"
+               "G55\nG0 X#5161 Y#5182 Z#5183\nM2")
+    assert got == [(5.0, 6.0, 7.0), (1.0, 2.0, 3.0), (0.0, 0.0, 0.0), (5.0, 6.0, 7.0), (1.0, 2.0, 3.0),
+                   (105.0, 2.0, 3.0)]

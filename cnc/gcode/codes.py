@@ -10,7 +10,7 @@ G_GROUPS: dict[str, int] = {
     "0": 1, "1": 1, "2": 1, "3": 1, "5": 1, "5.1": 1, "5.2": 1, "5.3": 1, "6.2": 1, "38.2": 1, "38.3": 1, "38.4": 1, "38.5": 1,
     "33": 1, "33.1": 1, "76": 1, "73": 1, "81": 1, "82": 1, "83": 1, "84": 1, "85": 1, "86": 1, "87": 1, "88": 1, "89": 1,
     "80": 9,          # cancels a canned cycle (LinuxCNC's group 1; kept apart so 'G80 G0' is one block)
-    "4": 0, "10": 0, "28": 0, "30": 0, "52": 0, "53": 0, "92": 0, "92.1": 0, "92.2": 0, "92.3": 0,
+    "4": 0, "10": 0, "28": 0, "28.1": 0, "30": 0, "30.1": 0, "52": 0, "53": 0, "92": 0, "92.1": 0, "92.2": 0, "92.3": 0,
     "17": 2, "18": 2, "19": 2,
     "90": 3, "91": 3,
     "90.1": 4, "91.1": 4,
@@ -39,7 +39,6 @@ def _refuse(keys: str, reason: str) -> dict[str, str]:
 G_REFUSED: dict[str, str] = {
     **_refuse("15 16", "Fanuc polar coordinates G15/G16 are not supported yet"),
     **_refuse("17.1 18.1 19.1", "UVW planes G17.1/G18.1/G19.1 are not supported yet"),
-    **_refuse("28.1 30.1", "G28.1/G30.1 (storing home positions) are not supported yet"),
     **_refuse("43.2", "additional tool length offsets G43.2 are not supported yet"),
     **_refuse("74", "the left-hand tapping cycle G74 is not supported yet"),
     **_refuse("95", "feed per revolution G95 is not supported yet (use G94 units per minute)"),

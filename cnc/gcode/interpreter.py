@@ -189,6 +189,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self.ext = list(extra_of(m, "start"))         # A, B, C machine degrees, U, V, W machine mm
         self._turn = None                            # the block's extra-axis motion, for its line or arc
         self.work_ext = {k: ZERO6 for k in _WORK}
+        self.homes = {k: [float(v) for v in m.offsets["G" + k]] for k in ("28", "30")}   # machine mm; G28.1/G30.1
         self.g92_ext = list(ZERO6)
         self.g92_params: tuple[list[float], list[float]] | None = None   # G92.2: the offsets #5211.. keep
         self.g92_applied = False                     # #5210: G92/G52/G92.3 set, G92.1/G92.2 cleared
@@ -340,6 +341,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 return 0.0
             if key == 5210:
                 return float(self.g92_applied)
+            if 5161 <= key <= 5169 or 5181 <= key <= 5189:
+                home, axis = self.homes["28" if key < 5170 else "30"], (key - 1) % 20
+                return home[axis] / self.user if axis < 3 else 0.0
             if 5211 <= key <= 5219:
                 g, g_ext = self.g92_params or (self.g92, self.g92_ext)
                 return g[key - 5211] / self.user if key < 5214 else g_ext[key - 5214] / self._scale(key - 5214)
@@ -838,6 +842,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             self.arc_absolute = True
         if "91.1" in ks:
             self.arc_absolute = False
+        for code in ("28", "30"):
+            if code + ".1" in ks:           # the current machine position becomes the G28/G30 position
+                self.homes[code] = list(self.pos[:3])
         if "92.1" in ks or "92.2" in ks or "92.3" in ks:
             self._g92_family(ks)
         if "53" in ks and not self.absolute:
@@ -1151,7 +1158,7 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             if self.canon is not None:
                 self.canon.g92()
             return None
-        home = [float(v) for v in self.machine.offsets["G" + code]]
+        home = self.homes[code]
         items = []
         if rotary:                      # the extra axes go to the given positions, then to their home 0
             self._rotary_move(vals)
