@@ -213,3 +213,14 @@ def test_g28_1_and_g30_1_store_the_current_machine_position():
                "G55\nG0 X#5161 Y#5182 Z#5183\nM2")
     assert got == [(5.0, 6.0, 7.0), (1.0, 2.0, 3.0), (0.0, 0.0, 0.0), (5.0, 6.0, 7.0), (1.0, 2.0, 3.0),
                    (105.0, 2.0, 3.0)]
+
+
+def test_computed_o_word_numbers_in_call():
+    # LinuxCNC evaluates O[expr] call and O#n call when the call runs
+    subs = "o100 sub\nG0 X#1\no100 endsub\no2 sub\nG0 Y#1\no2 endsub\n"
+    assert ends(subs + "#2 = 10\nO[#2 * 10] call [5]\n#<n> = 2\no#<n> call [3]\nM2") == \
+        [(5.0, 0.0, 0.0), (5.0, 3.0, 0.0)]
+    with pytest.raises(InputError, match="not a whole number"):
+        parse_text(subs + "O[2.5] call\nM2")
+    with pytest.raises(InputError, match="works only with call"):
+        parse_text("O[1] sub\nO[1] endsub\nM2")

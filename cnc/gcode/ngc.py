@@ -51,11 +51,13 @@ Value = float | Callable[[], float]
 @dataclass
 class OWord:
     """An O-word line: ``name`` (``"100"`` or ``"<name>"`` lower-case), keyword (``""`` for a Fanuc
-    program number ``O100``) and the compiled ``[expr]`` values after the keyword."""
+    program number ``O100``) and the compiled ``[expr]`` values after the keyword. ``O[expr] call`` and
+    ``O#n call`` compute the number when the call runs: ``number`` holds it (``name`` is ``""`` then)."""
 
     name: str
     keyword: str
     args: list[Value]
+    number: Value | None = None
 
 
 @dataclass
@@ -244,8 +246,14 @@ class Reader:
         start = self.i
         self.i += 1
         s = self.s
+        number = None
         if self.i < self.n and s[self.i] == "<":
             name = "<" + self._bracketed_name("named O-word", "O-word syntax") + ">"
+        elif self.i < self.n and s[self.i] in "[#":
+            name, number = "", self.value()
+            if not s.startswith("call", self.i):
+                raise self.fail("a computed O-word number (O[...] or O#) works only with call", start,
+                                "O-word syntax")
         else:
             j = self.i
             while j < self.n and s[j].isdigit():
@@ -262,7 +270,7 @@ class Reader:
                     if s[self.i] != "[":
                         raise self.fail("expected '[' starting an expression", self.i, "O-word syntax")
                     args.append(self.value())
-                return OWord(name, kw, args)
+                return OWord(name, kw, args, number)
         if self.i < self.n:
             raise self.fail(f"unknown O-word keyword after O{name}", self.i, "O-word syntax")
         return OWord(name, "", [])

@@ -42,6 +42,8 @@ class OWordMoves:
             values = self._values(ow, raw)
             self._return(values[0] if values else None)
         elif kw == "call":
+            if ow.number is not None:
+                name = self._computed_name(ow, raw)
             target, sub_pos = self._find_sub(name)
             args = self._values(ow, raw)
             src.call(target, sub_pos, f"O{name}")
@@ -137,6 +139,13 @@ class OWordMoves:
             return self.source.find_sub(name)
         except FlowError as exc:
             raise Fault(str(exc), "subroutine not found", "O") from None
+
+    def _computed_name(self, ow: OWord, raw: str) -> str:
+        """The subroutine number of ``O[expr] call`` / ``O#n call``, evaluated now (a whole number)."""
+        (v,) = self.reader.values([ow.number], raw, self.file, self.lineno)
+        if not abs(v - round(v)) < 1e-6 or v < 0:
+            raise Fault(f"computed O-word number {v:g} is not a whole number >= 0", "O-word syntax", "O")
+        return str(int(round(v)))
 
     def _branch(self, ow: OWord, raw: str, pos: int) -> None:
         """``if``: fall into the first branch whose condition holds, else past ``endif``."""
