@@ -467,3 +467,23 @@ def test_lathe_diameter_mode_halves_x_words():
     # expression lines alike); G8 (the default) reads radii again
     got = ends("G18 G21 G0 X10 Z0\nG7\nG1 X10 Z-5 F100\nG0 X[2 * 10]\nG91 G1 X-4\nG90 G8 G0 X10\nG7 G0 X30 Z1\n")
     assert got == [(10, 0, 0), (5, 0, -5), (10, 0, -5), (8, 0, -5), (10, 0, -5), (15, 0, 1)]
+
+
+def test_m19_orients_the_spindle_with_the_axes_at_rest(tmp_path):
+    # LinuxCNC: M19 R<deg> Q<timeout> P<0|1|2> stops the spindle and orients it once motion is done;
+    # its canonical calls are ORIENT_SPINDLE(0, R, P) and, with Q, SPINDLE.0.WAIT_ORIENT_COMPLETE(Q)
+    from cnc.commands.canon import canon_lines
+    from cnc.errors import InputError
+    from cnc.geometry import Stop
+    text = "G21 F100\nM3 S1000\nG1 X10\nM19 R45 Q2\nG1 X20\nM19 P1\nM2"
+    stops = [i for i in parse_text(text).items if isinstance(i, Stop)]
+    assert [(s.code, s.line) for s in stops] == [("M19", 4), ("M19", 6), ("M2", 7)]
+    path = tmp_path / "m19.ngc"
+    path.write_text(text + "\n")
+    calls = [c.split("N..... ")[-1] for c in canon_lines(str(path), None, None) if "ORIENT" in c]
+    assert calls == ["ORIENT_SPINDLE(0, 45.0000, 0)", "SPINDLE.0.WAIT_ORIENT_COMPLETE(2.0000)",
+                     "ORIENT_SPINDLE(0, 0.0000, 1)"]
+    for bad, why in (("M19 P3", "must be 0, 1 or 2"), ("M19 Q-1", "must be >= 0"),
+                     ("G64 M19 R90", "ambiguous")):
+        with pytest.raises(InputError, match=why):
+            parse_text(f"G21\n{bad}\nM2")

@@ -636,6 +636,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         if "T" in vals:
             self._select_tool(vals)
         if mk:
+            if "19" in mk and "R" in vals and gk and "64" in gk:
+                raise Fault("R word is ambiguous on a line with both G64 and M19 - use separate lines",
+                            "one R user per block", "R")
             items = self._mcodes_before(mk, vals)
         if gk and (len(gk) > 1 or motion_code is None):
             used = self._modal_gcodes(gk, vals) | (used or set())
@@ -696,6 +699,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 self.spindle = "M" + k
                 if self.canon is not None:
                     self.canon.spindle(self.spindle, self.speed)
+            elif k == "19":
+                items = (items or []) + [self._orient(vals)]
             elif k in ("7", "8", "9"):
                 self.coolant = "M" + k
             elif k in STATE_CODES:
@@ -705,6 +710,23 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 if more:
                     items = (items or []) + more
         return items
+
+    def _orient(self, vals) -> Stop:
+        """M19 R<degrees> Q<timeout s> P<0|1|2 direction>: LinuxCNC stops the spindle and orients it once
+        the axes are at rest, so the motion stops here."""
+        p = float(vals.get("P", 0))
+        if p not in (0.0, 1.0, 2.0):
+            raise Fault(f"M19 P{vals['P']}: the direction P must be 0, 1 or 2", "M19 P is 0, 1 or 2", "P")
+        q = float(vals.get("Q", 0))
+        if q < 0:
+            raise Fault(f"M19 Q{vals['Q']}: the timeout Q must be >= 0", "M19 Q >= 0", "Q")
+        angle = float(vals.get("R", 0))
+        self.spindle = "M5"
+        if self.canon is not None:
+            self.canon.call(f"ORIENT_SPINDLE(0, {angle:.4f}, {int(p)})")
+            if "Q" in vals:
+                self.canon.call(f"SPINDLE.0.WAIT_ORIENT_COMPLETE({q:.4f})")
+        return Stop("M19", self.lineno, f"spindle orient to {angle:g} deg")
 
     def _mcodes_after(self, mk, items):
         for k in mk:

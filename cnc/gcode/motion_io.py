@@ -23,6 +23,7 @@ from cnc.gcode.fault import Fault
 from cnc.geometry import Dwell, Stop
 
 M_WORDS: dict[str, set[str]] = {
+    "19": {"R", "Q", "P"},
     "50": {"P"}, "51": {"P"}, "52": {"P"}, "53": {"P"},
     "61": {"Q"},
     "62": {"P"}, "63": {"P"}, "64": {"P"}, "65": {"P"},
