@@ -184,3 +184,43 @@ def test_shared_shapes_evaluate_as_each_line_compiled_alone():
                 continue
             assert _evaluated(shared, code, True) == want
     check()
+
+
+def test_spaces_inside_o_word_keywords_mean_nothing():
+    # LinuxCNC ignores spaces outside comments, so 'end sub' is 'endsub' and 'end while' is 'endwhile'
+    spaced = ("#1 = 0\no1 while [#1 LT 2]\nG0 X#1\n#1 = [#1 + 1]\no1 end while\n"
+              "o<s> sub\nG0 Y#1\no<s> end sub\no<s> call [3]\nM2")
+    assert ends(spaced) == ends(spaced.replace("end while", "endwhile").replace("end sub", "endsub"))
+    assert ends(spaced) == [(1.0, 0.0, 0.0), (1.0, 3.0, 0.0)]           # X0 from X0 does not move
+
+
+def test_g52_and_g92_suspend_restore_follow_linuxcnc():
+    # LinuxCNC: G92 X1 at X5 makes the offset 4; G92.2 zeroes the offsets but #5211 keeps 4 and #5210
+    # reads 0; G92.3 applies #5211 again; G52 X10 sets the offset itself; G92.1 zeroes offsets and
+    # parameters. G52 takes program units (G20: inches).
+    got = ends("G21\nG0 X5\nG92 X1\nG0 X0\nG92.2\nG0 X0\nG0 Y#5211 Z#5210\nG92.3\nG0 X0 Z#5210\n"
+               "G52 X10\nG0 X0\nG0 Y#5211\nG92.1\nG0 X0 Y#5211 Z#5210\nG20 G52 X1\nG0 X0\nM2")
+    assert got == [(5.0, 0.0, 0.0), (4.0, 0.0, 0.0), (0.0, 0.0, 0.0), (0.0, 4.0, 0.0), (4.0, 4.0, 1.0),
+                   (10.0, 4.0, 1.0), (10.0, 10.0, 1.0), (0.0, 0.0, 0.0), (25.4, 0.0, 0.0)]
+    with pytest.raises(InputError, match="G52 needs at least one axis word"):
+        parse_text("G52\nM2")
+
+
+def test_g28_1_and_g30_1_store_the_current_machine_position():
+    # LinuxCNC: G28.1 / G30.1 store the absolute (machine) position in #5161-#5163 / #5181-#5183; G28 / G30
+    # then return there. G55 shifts the program frame by (100, 0, 0), not the stored machine position.
+    got = ends("G21\nG10 L2 P2 X100\nG0 X5 Y6 Z7\nG28.1\nG0 X1 Y2 Z3\nG30.1\nG0 X0 Y0 Z0\nG28\nG30\n"
+               "G55\nG0 X#5161 Y#5182 Z#5183\nM2")
+    assert got == [(5.0, 6.0, 7.0), (1.0, 2.0, 3.0), (0.0, 0.0, 0.0), (5.0, 6.0, 7.0), (1.0, 2.0, 3.0),
+                   (105.0, 2.0, 3.0)]
+
+
+def test_computed_o_word_numbers_in_call():
+    # LinuxCNC evaluates O[expr] call and O#n call when the call runs
+    subs = "o100 sub\nG0 X#1\no100 endsub\no2 sub\nG0 Y#1\no2 endsub\n"
+    assert ends(subs + "#2 = 10\nO[#2 * 10] call [5]\n#<n> = 2\no#<n> call [3]\nM2") == \
+        [(5.0, 0.0, 0.0), (5.0, 3.0, 0.0)]
+    with pytest.raises(InputError, match="not a whole number"):
+        parse_text(subs + "O[2.5] call\nM2")
+    with pytest.raises(InputError, match="works only with call"):
+        parse_text("O[1] sub\nO[1] endsub\nM2")

@@ -189,7 +189,10 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         self.ext = list(extra_of(m, "start"))         # A, B, C machine degrees, U, V, W machine mm
         self._turn = None                            # the block's extra-axis motion, for its line or arc
         self.work_ext = {k: ZERO6 for k in _WORK}
+        self.homes = {k: [float(v) for v in m.offsets["G" + k]] for k in ("28", "30")}   # machine mm; G28.1/G30.1
         self.g92_ext = list(ZERO6)
+        self.g92_params: tuple[list[float], list[float]] | None = None   # G92.2: the offsets #5211.. keep
+        self.g92_applied = False                     # #5210: G92/G52/G92.3 set, G92.1/G92.2 cleared
         self.rotations = {k: 0.0 for k in _WORK}     # G10 R: XY rotation of each system, degrees
         self.rot = 0.0                               # the rotation in force, and its cos/sin
         self._cs = (1.0, 0.0)
@@ -336,9 +339,14 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                         return self.work_offsets[_WORK[n]][axis] / self.user
                     return self.work_ext[_WORK[n]][axis - 3] / self._scale(axis - 3)
                 return 0.0
+            if key == 5210:
+                return float(self.g92_applied)
+            if 5161 <= key <= 5169 or 5181 <= key <= 5189:
+                home, axis = self.homes["28" if key < 5170 else "30"], (key - 1) % 20
+                return home[axis] / self.user if axis < 3 else 0.0
             if 5211 <= key <= 5219:
-                return self.g92[key - 5211] / self.user if key < 5214 else \
-                    self.g92_ext[key - 5214] / self._scale(key - 5214)
+                g, g_ext = self.g92_params or (self.g92, self.g92_ext)
+                return g[key - 5211] / self.user if key < 5214 else g_ext[key - 5214] / self._scale(key - 5214)
             if key == 5400:
                 return float(self.tool)
             if 5401 <= key <= 5413:
@@ -628,6 +636,9 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         if "T" in vals:
             self._select_tool(vals)
         if mk:
+            if "19" in mk and "R" in vals and gk and "64" in gk:
+                raise Fault("R word is ambiguous on a line with both G64 and M19 - use separate lines",
+                            "one R user per block", "R")
             items = self._mcodes_before(mk, vals)
         if gk and (len(gk) > 1 or motion_code is None):
             used = self._modal_gcodes(gk, vals) | (used or set())
@@ -688,6 +699,8 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 self.spindle = "M" + k
                 if self.canon is not None:
                     self.canon.spindle(self.spindle, self.speed)
+            elif k == "19":
+                items = (items or []) + [self._orient(vals)]
             elif k in ("7", "8", "9"):
                 self.coolant = "M" + k
             elif k in STATE_CODES:
@@ -697,6 +710,23 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
                 if more:
                     items = (items or []) + more
         return items
+
+    def _orient(self, vals) -> Stop:
+        """M19 R<degrees> Q<timeout s> P<0|1|2 direction>: LinuxCNC stops the spindle and orients it once
+        the axes are at rest, so the motion stops here."""
+        p = float(vals.get("P", 0))
+        if p not in (0.0, 1.0, 2.0):
+            raise Fault(f"M19 P{vals['P']}: the direction P must be 0, 1 or 2", "M19 P is 0, 1 or 2", "P")
+        q = float(vals.get("Q", 0))
+        if q < 0:
+            raise Fault(f"M19 Q{vals['Q']}: the timeout Q must be >= 0", "M19 Q >= 0", "Q")
+        angle = float(vals.get("R", 0))
+        self.spindle = "M5"
+        if self.canon is not None:
+            self.canon.call(f"ORIENT_SPINDLE(0, {angle:.4f}, {int(p)})")
+            if "Q" in vals:
+                self.canon.call(f"SPINDLE.0.WAIT_ORIENT_COMPLETE({q:.4f})")
+        return Stop("M19", self.lineno, f"spindle orient to {angle:g} deg")
 
     def _mcodes_after(self, mk, items):
         for k in mk:
@@ -834,16 +864,32 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
             self.arc_absolute = True
         if "91.1" in ks:
             self.arc_absolute = False
-        if "92.1" in ks:
-            self.g92 = [0.0, 0.0, 0.0]
-            self.g92_ext = list(ZERO6)
-            self._offset()
-            if self.canon is not None:
-                self.canon.g92()
+        for code in ("28", "30"):
+            if code + ".1" in ks:           # the current machine position becomes the G28/G30 position
+                self.homes[code] = list(self.pos[:3])
+        if "92.1" in ks or "92.2" in ks or "92.3" in ks:
+            self._g92_family(ks)
         if "53" in ks and not self.absolute:
             raise Fault("G53 (machine coordinates) cannot be used in G91 incremental mode",
                         "G53 needs G90", "G")
         return used
+
+    def _g92_family(self, ks) -> None:
+        """G92.1 clears the G92 offsets and #5211-#5219; G92.2 clears the offsets, the parameters keep
+        them; G92.3 applies the parameters again (LinuxCNC)."""
+        if "92.3" in ks:
+            if self.g92_params is not None:
+                self.g92, self.g92_ext = self.g92_params
+            self.g92_params, self.g92_applied = None, True
+        else:
+            if "92.2" in ks and self.g92_params is None:
+                self.g92_params = (self.g92, self.g92_ext)
+            elif "92.1" in ks:
+                self.g92_params = None
+            self.g92, self.g92_ext, self.g92_applied = [0.0, 0.0, 0.0], list(ZERO6), False
+        self._offset()
+        if self.canon is not None:
+            self.canon.g92()
 
     def _polar(self, vals: dict[str, str]) -> None:
         """``@`` radius and ``^`` angle (degrees) -> X, Y words (G17 only): from the work origin in G90, from
@@ -1103,28 +1149,38 @@ class Interpreter(ArcMoves, NurbsMoves, OWordMoves, CycleMoves, CompMoves, ToolM
         return self._g52_start(vals)
 
     # ----------------------------------------------------------------------------------------------
+    def _g92_here(self, vals) -> None:
+        """G92 X..: the G92 offsets that make the current point read the given X, Y, Z (mm, unrotated)."""
+        w, t = self.work_offsets[self.work], self.tool_offset
+        c, s = self._cs
+        dx, dy = self.pos[0] - w[0] - t[0], self.pos[1] - w[1] - t[1]
+        unrotated = [c * dx + s * dy, c * dy - s * dx, self.pos[2] - w[2] - t[2]]
+        for a, i in IDX.items():
+            if a in vals:
+                self.g92[i] = unrotated[i] - float(vals[a]) * self.units
+
     def _group0_move(self, code: str, vals) -> list | None:
         if code == "10":
             return None                       # G10 set its offsets with the modal codes
         rotary = has_extra(vals)
         axes = "X" in vals or "Y" in vals or "Z" in vals
-        if code == "92":
-            self._rotary_g92(vals)
+        if code in ("52", "92"):
             if not axes and not rotary:
-                raise Fault("G92 needs at least one axis word", "G92 needs axes", "G")
-            u, w = self.units, self.work_offsets[self.work]
-            c, s = self._cs
-            t = self.tool_offset
-            dx, dy = self.pos[0] - w[0] - t[0], self.pos[1] - w[1] - t[1]
-            unrotated = [c * dx + s * dy, c * dy - s * dx, self.pos[2] - w[2] - t[2]]
-            for a, i in IDX.items():
-                if a in vals:
-                    self.g92[i] = unrotated[i] - float(vals[a]) * u
+                raise Fault(f"G{code} needs at least one axis word", f"G{code} needs axes", "G")
+            self.g92, self.g92_ext = list(self.g92), list(self.g92_ext)
+            if code == "52":            # the offsets themselves (program units), G91 or not
+                self.g92 = [float(vals[a]) * self.units if a in vals else self.g92[i] for a, i in IDX.items()]
+                self.g92_ext = [float(vals[a]) * self._scale(i) if a in vals else self.g92_ext[i]
+                                for i, a in enumerate(EXTRA)]
+            else:
+                self._rotary_g92(vals)
+                self._g92_here(vals)
+            self.g92_params, self.g92_applied = None, True
             self._offset()
             if self.canon is not None:
                 self.canon.g92()
             return None
-        home = [float(v) for v in self.machine.offsets["G" + code]]
+        home = self.homes[code]
         items = []
         if rotary:                      # the extra axes go to the given positions, then to their home 0
             self._rotary_move(vals)
